@@ -1,0 +1,45 @@
+#version 450
+// Final raster, fragment stage: L = albedo/pi * (E_direct * shadow + E_indirect).
+// Direct light is evaluated per fragment by default, shadowed by the spot's shadow map
+// with a 3x3 percentage-closer filter.
+#include "common.glsl"
+
+layout(set = 0, binding = 6) uniform sampler2DShadow direct_shadow_map;
+
+layout(location = 0) in vec3 world_position;
+layout(location = 1) in vec3 world_normal;
+layout(location = 2) in vec3 surface_albedo;
+layout(location = 3) in vec3 indirect;
+layout(location = 4) in vec3 direct_per_vertex;
+layout(location = 0) out vec4 out_color;
+
+// Fraction of the 3x3 neighbourhood lit. The receiver is pushed along its normal by about
+// a texel's footprint before projecting (normal-offset bias): a depth map stores one depth
+// per texel, so without it a lit surface shadows itself in a moire of "acne", and a
+// constant bias alone is either too small at grazing angles or detaches shadows (peter
+// panning) head-on.
+float direct_visibility(vec3 x, vec3 n) {
+    vec4 clip = frame.light_view_proj * vec4(x + n * frame.shadow.z, 1.0);
+    if (clip.w <= 0.0) return 0.0;
+    vec3 ndc = clip.xyz / clip.w;
+    vec2 uv = ndc.xy * 0.5 + 0.5;
+    vec2 texel = frame.shadow.xy;
+    float lit = 0.0;
+    for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+            lit += texture(direct_shadow_map, vec3(uv + vec2(dx, dy) * texel, ndc.z));
+        }
+    }
+    return lit / 9.0;
+}
+
+void main() {
+    vec3 n = normalize(world_normal);
+    vec3 direct = frame.counts.w == 1u
+        ? direct_per_vertex
+        : direct_irradiance(world_position, n);
+    direct *= direct_visibility(world_position, n);
+    vec3 radiance = surface_albedo / PI * (direct + indirect);
+    // Exposure 1, linear radiance; the sRGB attachment encodes it and clamps at 1.
+    out_color = vec4(radiance, 1.0);
+}

@@ -1,0 +1,26 @@
+#version 450
+// Final raster, vertex stage: pulls the vertex by gl_VertexIndex and passes on the
+// per-vertex indirect irradiance from the gather, which the rasterizer then interpolates
+// across the triangle (the seed shades indirect light per vertex).
+#include "common.glsl"
+
+layout(std430, set = 0, binding = 4) readonly buffer Irradiance { vec4 irradiance[]; };
+
+layout(location = 0) out vec3 world_position;
+layout(location = 1) out vec3 world_normal;
+layout(location = 2) out vec3 surface_albedo;
+layout(location = 3) out vec3 indirect;
+layout(location = 4) out vec3 direct_per_vertex;
+
+void main() {
+    uint v = gl_VertexIndex;
+    vec3 p = positions[v].xyz;
+    vec3 n = normals[v].xyz;
+    world_position = p;
+    world_normal = n;
+    surface_albedo = albedo[v].rgb;
+    indirect = frame.counts.z == MODE_DIRECT ? vec3(0.0) : irradiance[v].rgb;
+    // The seed's per-vertex direct light (unshadowed), used only with counts.w == 1.
+    direct_per_vertex = frame.counts.w == 1u ? direct_irradiance(p, n) : vec3(0.0);
+    gl_Position = frame.view_proj * vec4(p, 1.0);
+}

@@ -1,0 +1,71 @@
+//! The command line: `lightwave render …` (more subcommands as the issues land).
+//!
+//! Exit codes: 0 success, 2 bad input (flags, sizes, paths; clap's own usage errors are
+//! 2 as well), 1 anything else (no Vulkan device, a driver failure).
+pub mod render;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "lightwave",
+    version,
+    about = "Indirect illumination with indirect shadows from waves of virtual point lights, on raw Vulkan"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render one frame headless and write a PNG.
+    Render(render::RenderArgs),
+}
+
+/// An error with the exit code it deserves.
+#[derive(Debug)]
+pub enum AppError {
+    /// The user can fix it by changing the input (exit 2).
+    Input(String),
+    /// Anything else (exit 1).
+    Runtime(String),
+}
+
+impl AppError {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            AppError::Input(_) => 2,
+            AppError::Runtime(_) => 1,
+        }
+    }
+    pub fn message(&self) -> &str {
+        match self {
+            AppError::Input(m) | AppError::Runtime(m) => m,
+        }
+    }
+}
+
+impl From<crate::gpu::GpuError> for AppError {
+    fn from(e: crate::gpu::GpuError) -> Self {
+        use crate::gpu::GpuError as G;
+        match e {
+            G::DeviceNotFound { .. } | G::OverBudget { .. } | G::OutOfMemory { .. } => {
+                AppError::Input(e.to_string())
+            }
+            e => AppError::Runtime(e.to_string()),
+        }
+    }
+}
+
+impl From<crate::lightwave::settings::SettingsError> for AppError {
+    fn from(e: crate::lightwave::settings::SettingsError) -> Self {
+        AppError::Input(e.to_string())
+    }
+}
+
+pub fn run(cli: Cli) -> Result<(), AppError> {
+    match cli.command {
+        Command::Render(args) => render::run(&args),
+    }
+}

@@ -1,0 +1,131 @@
+//! Buffers. Small ones are sub-allocated from the arenas, large ones are dedicated; both
+//! come from the ledger and go back to it on drop.
+use super::memory::{AllocationRequest, DedicatedTo, MemoryKind, MemoryLocation};
+use super::{memory::Allocation, Gpu, GpuError, GpuResult};
+use ash::vk;
+
+/// What to make.
+pub struct BufferDesc<'a> {
+    pub name: &'a str,
+    pub kind: MemoryKind,
+    pub size: u64,
+    pub usage: vk::BufferUsageFlags,
+    pub location: MemoryLocation,
+}
+
+pub struct Buffer {
+    gpu: Gpu,
+    pub handle: vk::Buffer,
+    pub size: u64,
+    allocation: Option<Allocation>,
+}
+
+impl Buffer {
+    pub fn new(gpu: &Gpu, desc: &BufferDesc) -> GpuResult<Buffer> {
+        let device = gpu.device();
+        // GpuOnly buffers may be filled through a staging copy, so they are transfer dsts.
+        let usage = desc.usage | vk::BufferUsageFlags::TRANSFER_DST;
+        let info = vk::BufferCreateInfo::default().size(desc.size.max(4)).usage(usage);
+        // SAFETY: valid device and create info.
+        let handle =
+            unsafe { device.create_buffer(&info, None) }.map_err(|e| GpuError::vk("vkCreateBuffer", e))?;
+        // SAFETY: `handle` is a live buffer.
+        let requirements = unsafe { device.get_buffer_memory_requirements(handle) };
+        let request = AllocationRequest {
+            name: desc.name,
+            kind: desc.kind,
+            detail: format!("buffer, {} B", desc.size),
+            requirements,
+            location: desc.location,
+            dedicated: (requirements.size >= super::memory::DEDICATED_THRESHOLD)
+                .then_some(DedicatedTo::Buffer(handle)),
+        };
+        let allocation = match gpu.0.memory.borrow_mut().allocate(device, request) {
+            Ok(a) => a,
+            Err(e) => {
+                // SAFETY: never bound, never used.
+                unsafe { device.destroy_buffer(handle, None) };
+                return Err(e);
+            }
+        };
+        let mut buffer = Buffer { gpu: gpu.clone(), handle, size: desc.size, allocation: None };
+        // SAFETY: the allocation is large enough and aligned (the ledger used the requirements).
+        unsafe { device.bind_buffer_memory(handle, allocation.memory, allocation.offset) }
+            .map_err(|e| GpuError::vk("vkBindBufferMemory", e))?;
+        buffer.allocation = Some(allocation);
+        Ok(buffer)
+    }
+
+    /// A buffer filled with `data`: mapped directly where the memory is host-visible
+    /// (lavapipe, resizable BAR), else through a staging copy.
+    pub fn with_data(gpu: &Gpu, desc: &BufferDesc, data: &[u8]) -> GpuResult<Buffer> {
+        let buffer = Buffer::new(gpu, desc)?;
+        if buffer.is_mapped() {
+            buffer.write(0, data);
+        } else {
+            let staging = Buffer::new(
+                gpu,
+                &BufferDesc {
+                    name: "staging upload",
+                    kind: MemoryKind::Staging,
+                    size: data.len() as u64,
+                    usage: vk::BufferUsageFlags::TRANSFER_SRC,
+                    location: MemoryLocation::CpuToGpu,
+                },
+            )?;
+            staging.write(0, data);
+            super::commands::one_shot(gpu, |cmd| {
+                let region = vk::BufferCopy::default().size(data.len() as u64);
+                // SAFETY: both buffers are live and large enough.
+                unsafe { gpu.device().cmd_copy_buffer(cmd, staging.handle, buffer.handle, &[region]) };
+            })?;
+        }
+        Ok(buffer)
+    }
+
+    pub fn is_mapped(&self) -> bool {
+        self.allocation.as_ref().and_then(|a| a.mapped).is_some()
+    }
+
+    /// Writes bytes at `offset`; panics if the buffer is not host-visible or too small
+    /// (both are programming errors, not input errors).
+    pub fn write(&self, offset: u64, data: &[u8]) {
+        assert!(offset + data.len() as u64 <= self.size, "write past the end of a buffer");
+        let ptr = self.allocation.as_ref().and_then(|a| a.mapped).expect("buffer is host-visible");
+        // SAFETY: the mapping covers [offset, offset + len) (checked above); the memory
+        // is host-coherent, so no flush is needed.
+        unsafe { std::ptr::copy_nonoverlapping(data.as_ptr(), ptr.add(offset as usize), data.len()) };
+    }
+
+    /// Copies the whole buffer out (host-visible buffers only, after the GPU is done).
+    pub fn read_bytes(&self) -> Vec<u8> {
+        let ptr = self.allocation.as_ref().and_then(|a| a.mapped).expect("buffer is host-visible");
+        let mut out = vec![0u8; self.size as usize];
+        // SAFETY: the mapping covers the whole buffer; the caller waited on the fence.
+        unsafe { std::ptr::copy_nonoverlapping(ptr, out.as_mut_ptr(), out.len()) };
+        out
+    }
+
+    /// The buffer's contents as `T`s.
+    pub fn read<T: bytemuck::Pod>(&self) -> Vec<T> {
+        let bytes = self.read_bytes();
+        bytemuck::pod_collect_to_vec(
+            &bytes[..bytes.len() / std::mem::size_of::<T>() * std::mem::size_of::<T>()],
+        )
+    }
+
+    pub fn descriptor(&self) -> vk::DescriptorBufferInfo {
+        vk::DescriptorBufferInfo::default().buffer(self.handle).offset(0).range(vk::WHOLE_SIZE)
+    }
+}
+
+impl Drop for Buffer {
+    fn drop(&mut self) {
+        let device = self.gpu.device();
+        // SAFETY: the owner waited for the GPU to finish with this buffer.
+        unsafe { device.destroy_buffer(self.handle, None) };
+        if let Some(a) = self.allocation.take() {
+            self.gpu.0.memory.borrow_mut().free(device, a);
+        }
+    }
+}

@@ -1,0 +1,296 @@
+//! Command buffers: the per-frame one (with its fence), one-shot submits, barriers and
+//! readback copies.
+use super::{Buffer, Gpu, GpuError, GpuResult, Image};
+use ash::vk;
+
+/// One frame's command pool, command buffer and fence. The fence starts signalled so the
+/// first `begin` does not wait.
+pub struct Frame {
+    gpu: Gpu,
+    pool: vk::CommandPool,
+    pub cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+}
+
+impl Frame {
+    pub fn new(gpu: &Gpu) -> GpuResult<Frame> {
+        let device = gpu.device();
+        let info = vk::CommandPoolCreateInfo::default().queue_family_index(gpu.0.queue_family);
+        // SAFETY: valid device and create infos; `frame` owns and destroys each handle.
+        let pool = unsafe { device.create_command_pool(&info, None) }
+            .map_err(|e| GpuError::vk("vkCreateCommandPool", e))?;
+        let mut frame =
+            Frame { gpu: gpu.clone(), pool, cmd: vk::CommandBuffer::null(), fence: vk::Fence::null() };
+        let alloc = vk::CommandBufferAllocateInfo::default().command_pool(pool).command_buffer_count(1);
+        frame.cmd = unsafe { device.allocate_command_buffers(&alloc) }
+            .map_err(|e| GpuError::vk("vkAllocateCommandBuffers", e))?[0];
+        let fence_info = vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED);
+        frame.fence = unsafe { device.create_fence(&fence_info, None) }
+            .map_err(|e| GpuError::vk("vkCreateFence", e))?;
+        Ok(frame)
+    }
+
+    /// Waits for this frame's previous submission, then starts recording anew.
+    pub fn begin(&self) -> GpuResult<vk::CommandBuffer> {
+        self.wait()?;
+        let device = self.gpu.device();
+        // SAFETY: the fence says the GPU is done with the pool's command buffer.
+        unsafe {
+            device.reset_fences(&[self.fence]).map_err(|e| GpuError::vk("vkResetFences", e))?;
+            device
+                .reset_command_pool(self.pool, vk::CommandPoolResetFlags::empty())
+                .map_err(|e| GpuError::vk("vkResetCommandPool", e))?;
+            let begin =
+                vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+            device
+                .begin_command_buffer(self.cmd, &begin)
+                .map_err(|e| GpuError::vk("vkBeginCommandBuffer", e))?;
+        }
+        Ok(self.cmd)
+    }
+
+    /// Ends recording and submits; the fence signals when the GPU is done.
+    pub fn submit(
+        &self,
+        wait: &[(vk::Semaphore, vk::PipelineStageFlags2)],
+        signal: &[vk::Semaphore],
+    ) -> GpuResult<()> {
+        let device = self.gpu.device();
+        let waits: Vec<_> = wait
+            .iter()
+            .map(|(s, stage)| vk::SemaphoreSubmitInfo::default().semaphore(*s).stage_mask(*stage))
+            .collect();
+        let signals: Vec<_> = signal
+            .iter()
+            .map(|s| {
+                vk::SemaphoreSubmitInfo::default()
+                    .semaphore(*s)
+                    .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)
+            })
+            .collect();
+        let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(self.cmd)];
+        let submit = vk::SubmitInfo2::default()
+            .wait_semaphore_infos(&waits)
+            .command_buffer_infos(&cmds)
+            .signal_semaphore_infos(&signals);
+        // SAFETY: the command buffer is fully recorded; the fence is unsignalled.
+        unsafe {
+            device.end_command_buffer(self.cmd).map_err(|e| GpuError::vk("vkEndCommandBuffer", e))?;
+            device
+                .queue_submit2(self.gpu.0.queue, &[submit], self.fence)
+                .map_err(|e| GpuError::vk("vkQueueSubmit2", e))
+        }
+    }
+
+    /// Blocks until this frame's last submission finished.
+    pub fn wait(&self) -> GpuResult<()> {
+        // SAFETY: valid fence.
+        unsafe { self.gpu.device().wait_for_fences(&[self.fence], true, u64::MAX) }
+            .map_err(|e| GpuError::vk("vkWaitForFences", e))
+    }
+
+    /// Whether the last submission finished (never blocks).
+    pub fn is_done(&self) -> bool {
+        // SAFETY: valid fence.
+        unsafe { self.gpu.device().get_fence_status(self.fence) }.unwrap_or(false)
+    }
+}
+
+impl Drop for Frame {
+    fn drop(&mut self) {
+        let device = self.gpu.device();
+        // SAFETY: wait so nothing is in flight, then destroy what `new` made.
+        unsafe {
+            if self.fence != vk::Fence::null() {
+                let _ = device.wait_for_fences(&[self.fence], true, u64::MAX);
+                device.destroy_fence(self.fence, None);
+            }
+            device.destroy_command_pool(self.pool, None);
+        }
+    }
+}
+
+/// Records with `record` into a fresh command buffer, submits it and waits. For uploads
+/// and readbacks outside the frame loop only: it stalls the CPU.
+pub fn one_shot(gpu: &Gpu, record: impl FnOnce(vk::CommandBuffer)) -> GpuResult<()> {
+    let device = gpu.device();
+    let alloc =
+        vk::CommandBufferAllocateInfo::default().command_pool(gpu.0.upload_pool).command_buffer_count(1);
+    // SAFETY: the pool belongs to this thread's device; the buffer is freed below.
+    let cmd = unsafe { device.allocate_command_buffers(&alloc) }
+        .map_err(|e| GpuError::vk("vkAllocateCommandBuffers", e))?[0];
+    let result = (|| unsafe {
+        let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+        device.begin_command_buffer(cmd, &begin).map_err(|e| GpuError::vk("vkBeginCommandBuffer", e))?;
+        record(cmd);
+        device.end_command_buffer(cmd).map_err(|e| GpuError::vk("vkEndCommandBuffer", e))?;
+        let fence = device
+            .create_fence(&vk::FenceCreateInfo::default(), None)
+            .map_err(|e| GpuError::vk("vkCreateFence", e))?;
+        let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(cmd)];
+        let submit = vk::SubmitInfo2::default().command_buffer_infos(&cmds);
+        let submitted = device
+            .queue_submit2(gpu.0.queue, &[submit], fence)
+            .map_err(|e| GpuError::vk("vkQueueSubmit2", e));
+        let waited = submitted.and_then(|_| {
+            device.wait_for_fences(&[fence], true, u64::MAX).map_err(|e| GpuError::vk("vkWaitForFences", e))
+        });
+        device.destroy_fence(fence, None);
+        waited
+    })();
+    // SAFETY: the submission finished (or never started).
+    unsafe { device.free_command_buffers(gpu.0.upload_pool, &[cmd]) };
+    result
+}
+
+/// An image layout transition with the exact stages and accesses on both sides
+/// (synchronization2), instead of a wait-on-everything barrier.
+#[derive(Clone, Copy)]
+pub struct ImageBarrier {
+    pub src_stage: vk::PipelineStageFlags2,
+    pub src_access: vk::AccessFlags2,
+    pub dst_stage: vk::PipelineStageFlags2,
+    pub dst_access: vk::AccessFlags2,
+    pub old_layout: vk::ImageLayout,
+    pub new_layout: vk::ImageLayout,
+}
+
+pub fn image_barrier(gpu: &Gpu, cmd: vk::CommandBuffer, image: &Image, b: ImageBarrier) {
+    image_barriers(gpu, cmd, &[(image, b)]);
+}
+
+pub fn image_barriers(gpu: &Gpu, cmd: vk::CommandBuffer, images: &[(&Image, ImageBarrier)]) {
+    let barriers: Vec<_> = images
+        .iter()
+        .map(|(image, b)| {
+            vk::ImageMemoryBarrier2::default()
+                .src_stage_mask(b.src_stage)
+                .src_access_mask(b.src_access)
+                .dst_stage_mask(b.dst_stage)
+                .dst_access_mask(b.dst_access)
+                .old_layout(b.old_layout)
+                .new_layout(b.new_layout)
+                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .image(image.handle)
+                .subresource_range(image.full_range())
+        })
+        .collect();
+    let dep = vk::DependencyInfo::default().image_memory_barriers(&barriers);
+    // SAFETY: recording state; the images are alive for the submission.
+    unsafe { gpu.device().cmd_pipeline_barrier2(cmd, &dep) };
+}
+
+/// A global memory dependency (buffers written by one pass and read by the next).
+pub fn memory_barrier(
+    gpu: &Gpu,
+    cmd: vk::CommandBuffer,
+    src: (vk::PipelineStageFlags2, vk::AccessFlags2),
+    dst: (vk::PipelineStageFlags2, vk::AccessFlags2),
+) {
+    let barrier = [vk::MemoryBarrier2::default()
+        .src_stage_mask(src.0)
+        .src_access_mask(src.1)
+        .dst_stage_mask(dst.0)
+        .dst_access_mask(dst.1)];
+    let dep = vk::DependencyInfo::default().memory_barriers(&barrier);
+    // SAFETY: recording state.
+    unsafe { gpu.device().cmd_pipeline_barrier2(cmd, &dep) };
+}
+
+/// Records a copy of a whole image (in TRANSFER_SRC_OPTIMAL) into a tightly packed buffer.
+pub fn copy_image_to_buffer(gpu: &Gpu, cmd: vk::CommandBuffer, image: &Image, buffer: &Buffer) {
+    let region = vk::BufferImageCopy::default()
+        .image_subresource(vk::ImageSubresourceLayers::default().aspect_mask(image.aspect).layer_count(1))
+        .image_extent(vk::Extent3D { width: image.width, height: image.height, depth: 1 });
+    // SAFETY: the caller transitioned the image and sized the buffer (`packed_bytes`).
+    unsafe {
+        gpu.device().cmd_copy_image_to_buffer(
+            cmd,
+            image.handle,
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            buffer.handle,
+            &[region],
+        )
+    };
+}
+
+/// Makes host reads of `buffer` see what transfers wrote to it.
+pub fn transfer_to_host_barrier(gpu: &Gpu, cmd: vk::CommandBuffer) {
+    memory_barrier(
+        gpu,
+        cmd,
+        (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE),
+        (vk::PipelineStageFlags2::HOST, vk::AccessFlags2::HOST_READ),
+    );
+}
+
+/// Starts dynamic rendering into an optional colour target (cleared to `clear`) and a
+/// depth target (cleared to 1 = far), with the viewport and scissor covering the depth
+/// target.
+pub fn begin_rendering(gpu: &Gpu, cmd: vk::CommandBuffer, color: Option<(&Image, [f32; 4])>, depth: &Image) {
+    let colors: Vec<_> = color
+        .iter()
+        .map(|(image, clear)| {
+            vk::RenderingAttachmentInfo::default()
+                .image_view(image.view)
+                .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: *clear } })
+        })
+        .collect();
+    let depth_attachment = vk::RenderingAttachmentInfo::default()
+        .image_view(depth.view)
+        .image_layout(vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL)
+        .load_op(vk::AttachmentLoadOp::CLEAR)
+        .store_op(vk::AttachmentStoreOp::STORE)
+        .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 } });
+    let area = vk::Rect2D { offset: vk::Offset2D::default(), extent: depth.extent() };
+    let info = vk::RenderingInfo::default()
+        .render_area(area)
+        .layer_count(1)
+        .color_attachments(&colors)
+        .depth_attachment(&depth_attachment);
+    let viewport = vk::Viewport {
+        x: 0.0,
+        y: 0.0,
+        width: depth.width as f32,
+        height: depth.height as f32,
+        min_depth: 0.0,
+        max_depth: 1.0,
+    };
+    let device = gpu.device();
+    // SAFETY: recording state; the attachments are in the layouts named above.
+    unsafe {
+        device.cmd_begin_rendering(cmd, &info);
+        device.cmd_set_viewport(cmd, 0, &[viewport]);
+        device.cmd_set_scissor(cmd, 0, &[area]);
+    }
+}
+
+pub fn end_rendering(gpu: &Gpu, cmd: vk::CommandBuffer) {
+    // SAFETY: inside a rendering scope begun by `begin_rendering`.
+    unsafe { gpu.device().cmd_end_rendering(cmd) };
+}
+
+/// Draws `index_count` indices of a u32 index buffer.
+pub fn draw_indexed(gpu: &Gpu, cmd: vk::CommandBuffer, indices: &Buffer, index_count: u32) {
+    // SAFETY: recording state inside a rendering scope with a pipeline bound.
+    unsafe {
+        gpu.device().cmd_bind_index_buffer(cmd, indices.handle, 0, vk::IndexType::UINT32);
+        gpu.device().cmd_draw_indexed(cmd, index_count, 1, 0, 0, 0);
+    }
+}
+
+pub fn dispatch(gpu: &Gpu, cmd: vk::CommandBuffer, groups_x: u32) {
+    // SAFETY: recording state with a compute pipeline bound.
+    unsafe { gpu.device().cmd_dispatch(cmd, groups_x, 1, 1) };
+}
+
+/// Records a copy of all of `src` into the start of `dst`.
+pub fn copy_buffer(gpu: &Gpu, cmd: vk::CommandBuffer, src: &Buffer, dst: &Buffer) {
+    let region = vk::BufferCopy::default().size(src.size.min(dst.size));
+    // SAFETY: recording state; both buffers outlive the submission.
+    unsafe { gpu.device().cmd_copy_buffer(cmd, src.handle, dst.handle, &[region]) };
+}

@@ -1,0 +1,336 @@
+//! Instance, physical-device choice, logical device and queue.
+//!
+//! [`Gpu`] is a cheap handle (`Rc`) to the device. Every resource keeps a clone, so the
+//! device outlives everything made from it, and Rust's drop order destroys resources
+//! before the device: teardown is reverse creation order by construction, on success
+//! and on every error path alike.
+use super::debug::{messenger_info, ValidationCounts};
+use super::memory::MemoryManager;
+use super::GpuError;
+use ash::vk;
+use std::cell::RefCell;
+use std::ffi::{c_char, CStr};
+use std::rc::Rc;
+use std::sync::Arc;
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// How to open the device.
+#[derive(Clone, Debug, Default)]
+pub struct GpuOptions {
+    /// Enable `VK_LAYER_KHRONOS_validation` with synchronization validation.
+    pub validate: bool,
+    /// Pick the device whose name contains this (case-insensitive).
+    pub device_name: Option<String>,
+    /// Refuse allocations past this many bytes in total (the ledger's budget).
+    pub budget: Option<u64>,
+    /// Instance extensions a window system needs (the viewer adds its surface ones).
+    pub extra_instance_extensions: Vec<&'static CStr>,
+}
+
+/// A handle to the device; clone it freely.
+#[derive(Clone)]
+pub struct Gpu(pub(crate) Rc<GpuInner>);
+
+pub(crate) struct GpuInner {
+    pub entry: ash::Entry,
+    pub instance: ash::Instance,
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    pub physical: vk::PhysicalDevice,
+    pub device: ash::Device,
+    pub queue: vk::Queue,
+    pub queue_family: u32,
+    pub properties: vk::PhysicalDeviceProperties,
+    pub memory_properties: vk::PhysicalDeviceMemoryProperties,
+    pub memory: RefCell<MemoryManager>,
+    pub validation: Arc<ValidationCounts>,
+    pub upload_pool: vk::CommandPool,
+}
+
+impl Gpu {
+    /// Opens the best device: discrete, then integrated, then virtual, then CPU (lavapipe).
+    pub fn new(options: &GpuOptions) -> Result<Gpu, GpuError> {
+        let validation = Arc::new(ValidationCounts::default());
+        // SAFETY: loading the system's Vulkan loader; failure is reported, not assumed.
+        let entry = unsafe { ash::Entry::load() }.map_err(|_| GpuError::NoLoader)?;
+        let instance = create_instance(&entry, options, &validation)?;
+        // From here on, a failure must destroy what exists: `PartialInstance` does it.
+        let partial = PartialInstance { instance, debug: None };
+        let mut partial = partial;
+        if options.validate {
+            partial.debug = Some(create_messenger(&entry, &partial.instance, &validation)?);
+        }
+        let (physical, queue_family) = pick_device(&partial.instance, options.device_name.as_deref())?;
+        let device = create_device(&partial.instance, physical, queue_family)?;
+        // SAFETY: the device was created with one queue in `queue_family`.
+        let queue = unsafe { device.get_device_queue(queue_family, 0) };
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(queue_family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER | vk::CommandPoolCreateFlags::TRANSIENT);
+        // SAFETY: valid device and create info.
+        let upload_pool = match unsafe { device.create_command_pool(&pool_info, None) } {
+            Ok(pool) => pool,
+            Err(e) => {
+                unsafe { device.destroy_device(None) };
+                return Err(GpuError::vk("vkCreateCommandPool", e));
+            }
+        };
+        let (instance, debug) = partial.release();
+        // SAFETY: plain queries on a valid physical device.
+        let properties = unsafe { instance.get_physical_device_properties(physical) };
+        let memory_properties = unsafe { instance.get_physical_device_memory_properties(physical) };
+        let memory = RefCell::new(MemoryManager::new(memory_properties, options.budget));
+        log::info!("device: {}", device_name(&properties));
+        Ok(Gpu(Rc::new(GpuInner {
+            entry,
+            instance,
+            debug,
+            physical,
+            device,
+            queue,
+            queue_family,
+            properties,
+            memory_properties,
+            memory,
+            validation,
+            upload_pool,
+        })))
+    }
+
+    pub fn device(&self) -> &ash::Device {
+        &self.0.device
+    }
+    pub fn name(&self) -> String {
+        device_name(&self.0.properties)
+    }
+    pub fn device_type(&self) -> String {
+        format!("{:?}", self.0.properties.device_type)
+    }
+    pub fn limits(&self) -> &vk::PhysicalDeviceLimits {
+        &self.0.properties.limits
+    }
+    /// The validation counters; keep the `Arc` to read them after the device is gone.
+    pub fn validation(&self) -> Arc<ValidationCounts> {
+        self.0.validation.clone()
+    }
+    pub fn validation_enabled(&self) -> bool {
+        self.0.debug.is_some()
+    }
+    /// A snapshot of the memory ledger.
+    pub fn ledger(&self) -> super::memory::LedgerReport {
+        self.0.memory.borrow().report()
+    }
+    /// Waits until the queue is idle (used at teardown and by one-shot work).
+    pub fn wait_idle(&self) -> Result<(), GpuError> {
+        // SAFETY: valid device.
+        unsafe { self.0.device.device_wait_idle() }.map_err(|e| GpuError::vk("vkDeviceWaitIdle", e))
+    }
+    /// Whether a depth format can be sampled with linear filtering (for hardware PCF).
+    pub fn supports_linear_depth_filter(&self, format: vk::Format) -> bool {
+        // SAFETY: plain query.
+        let props = unsafe { self.0.instance.get_physical_device_format_properties(self.0.physical, format) };
+        props.optimal_tiling_features.contains(vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR)
+    }
+}
+
+impl Drop for GpuInner {
+    fn drop(&mut self) {
+        // SAFETY: every resource holds an `Rc<GpuInner>`, so when this runs nothing made
+        // from the device is alive except the memory blocks the manager itself owns.
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            self.device.destroy_command_pool(self.upload_pool, None);
+            self.memory.get_mut().free_all(&self.device);
+            self.device.destroy_device(None);
+            if let Some((loader, messenger)) = self.debug.take() {
+                loader.destroy_debug_utils_messenger(messenger, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}
+
+/// An instance (and messenger) not yet owned by a `GpuInner`; destroys them if
+/// device creation fails half way.
+struct PartialInstance {
+    instance: ash::Instance,
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+}
+
+impl PartialInstance {
+    fn release(
+        self,
+    ) -> (ash::Instance, Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>) {
+        let me = std::mem::ManuallyDrop::new(self);
+        // SAFETY: `me` is never dropped, so each field is moved out exactly once.
+        unsafe { (std::ptr::read(&me.instance), std::ptr::read(&me.debug)) }
+    }
+}
+
+impl Drop for PartialInstance {
+    fn drop(&mut self) {
+        // SAFETY: nothing else refers to these handles yet.
+        unsafe {
+            if let Some((loader, messenger)) = self.debug.take() {
+                loader.destroy_debug_utils_messenger(messenger, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}
+
+fn device_name(props: &vk::PhysicalDeviceProperties) -> String {
+    props.device_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
+fn create_instance(
+    entry: &ash::Entry,
+    options: &GpuOptions,
+    validation: &Arc<ValidationCounts>,
+) -> Result<ash::Instance, GpuError> {
+    let app = vk::ApplicationInfo::default()
+        .application_name(c"lightwave")
+        .engine_name(c"lightwave")
+        .api_version(vk::API_VERSION_1_3);
+    let mut layers: Vec<*const c_char> = Vec::new();
+    let mut extensions: Vec<*const c_char> =
+        options.extra_instance_extensions.iter().map(|e| e.as_ptr()).collect();
+    if options.validate {
+        if !has_layer(entry, VALIDATION_LAYER) {
+            return Err(GpuError::NoValidationLayer);
+        }
+        layers.push(VALIDATION_LAYER.as_ptr());
+        extensions.push(ash::ext::debug_utils::NAME.as_ptr());
+    }
+    // Synchronization validation is off by default in the layer; it is the check that
+    // catches missing barriers between our passes, so it is always on with --validate.
+    let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+    let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
+    let mut messenger = messenger_info(validation);
+    let mut info = vk::InstanceCreateInfo::default()
+        .application_info(&app)
+        .enabled_layer_names(&layers)
+        .enabled_extension_names(&extensions);
+    if options.validate {
+        info = info.push_next(&mut features).push_next(&mut messenger);
+    }
+    // SAFETY: every pointer in `info` outlives this call.
+    unsafe { entry.create_instance(&info, None) }.map_err(|e| match e {
+        vk::Result::ERROR_INCOMPATIBLE_DRIVER => GpuError::NoDevice(String::new()),
+        e => GpuError::vk("vkCreateInstance", e),
+    })
+}
+
+fn has_layer(entry: &ash::Entry, name: &CStr) -> bool {
+    // SAFETY: plain enumeration.
+    let layers = unsafe { entry.enumerate_instance_layer_properties() }.unwrap_or_default();
+    layers.iter().any(|l| l.layer_name_as_c_str() == Ok(name))
+}
+
+fn create_messenger(
+    entry: &ash::Entry,
+    instance: &ash::Instance,
+    validation: &Arc<ValidationCounts>,
+) -> Result<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT), GpuError> {
+    let loader = ash::ext::debug_utils::Instance::new(entry, instance);
+    // SAFETY: `validation` lives in the GpuInner that owns this messenger.
+    let messenger = unsafe { loader.create_debug_utils_messenger(&messenger_info(validation), None) }
+        .map_err(|e| GpuError::vk("vkCreateDebugUtilsMessengerEXT", e))?;
+    Ok((loader, messenger))
+}
+
+/// Ranks devices (discrete > integrated > virtual > CPU) among those with Vulkan 1.3 and a
+/// graphics+compute queue; `wanted` narrows the choice to names containing it.
+fn pick_device(
+    instance: &ash::Instance,
+    wanted: Option<&str>,
+) -> Result<(vk::PhysicalDevice, u32), GpuError> {
+    // SAFETY: plain enumeration.
+    let devices = unsafe { instance.enumerate_physical_devices() }
+        .map_err(|e| GpuError::vk("vkEnumeratePhysicalDevices", e))?;
+    let mut candidates = Vec::new();
+    for pd in devices {
+        // SAFETY: plain query.
+        let props = unsafe { instance.get_physical_device_properties(pd) };
+        let name = device_name(&props);
+        if vk::api_version_minor(props.api_version) < 3 && vk::api_version_major(props.api_version) == 1 {
+            log::warn!(
+                "skipping {name}: Vulkan {}.{} < 1.3",
+                vk::api_version_major(props.api_version),
+                vk::api_version_minor(props.api_version)
+            );
+            continue;
+        }
+        let Some(family) = graphics_compute_family(instance, pd) else { continue };
+        let rank = match props.device_type {
+            vk::PhysicalDeviceType::DISCRETE_GPU => 0,
+            vk::PhysicalDeviceType::INTEGRATED_GPU => 1,
+            vk::PhysicalDeviceType::VIRTUAL_GPU => 2,
+            vk::PhysicalDeviceType::CPU => 3,
+            _ => 4,
+        };
+        candidates.push((rank, name, pd, family));
+    }
+    if candidates.is_empty() {
+        return Err(GpuError::NoDevice(String::new()));
+    }
+    candidates.sort_by_key(|c| c.0);
+    let names: Vec<String> = candidates.iter().map(|c| c.1.clone()).collect();
+    let chosen = match wanted {
+        None => candidates.first(),
+        Some(w) => candidates.iter().find(|c| c.1.to_lowercase().contains(&w.to_lowercase())),
+    };
+    match chosen {
+        Some(c) => Ok((c.2, c.3)),
+        None => Err(GpuError::DeviceNotFound {
+            wanted: wanted.unwrap_or_default().into(),
+            available: names.join(", "),
+        }),
+    }
+}
+
+fn graphics_compute_family(instance: &ash::Instance, pd: vk::PhysicalDevice) -> Option<u32> {
+    // SAFETY: plain query.
+    let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+    let needed = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
+    families
+        .iter()
+        .position(|f| f.queue_flags.contains(needed) && f.timestamp_valid_bits > 0)
+        .or_else(|| families.iter().position(|f| f.queue_flags.contains(needed)))
+        .map(|i| i as u32)
+}
+
+fn create_device(
+    instance: &ash::Instance,
+    pd: vk::PhysicalDevice,
+    family: u32,
+) -> Result<ash::Device, GpuError> {
+    let priorities = [1.0f32];
+    let queues =
+        [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
+    // Dynamic rendering (no render-pass objects) and synchronization2 (explicit stage and
+    // access masks per barrier) are the two 1.3 features the passes are written against.
+    let mut v13 =
+        vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(true).synchronization2(true);
+    let extensions: Vec<*const c_char> = device_extensions(instance, pd);
+    let info = vk::DeviceCreateInfo::default()
+        .queue_create_infos(&queues)
+        .enabled_extension_names(&extensions)
+        .push_next(&mut v13);
+    // SAFETY: every pointer in `info` outlives this call.
+    unsafe { instance.create_device(pd, &info, None) }.map_err(|e| GpuError::vk("vkCreateDevice", e))
+}
+
+/// Optional device extensions that are enabled where present.
+fn device_extensions(instance: &ash::Instance, pd: vk::PhysicalDevice) -> Vec<*const c_char> {
+    // SAFETY: plain enumeration.
+    let available = unsafe { instance.enumerate_device_extension_properties(pd) }.unwrap_or_default();
+    let has = |name: &CStr| available.iter().any(|e| e.extension_name_as_c_str() == Ok(name));
+    let mut out = Vec::new();
+    for name in [ash::ext::memory_budget::NAME] {
+        if has(name) {
+            out.push(name.as_ptr());
+        }
+    }
+    out
+}

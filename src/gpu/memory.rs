@@ -1,0 +1,480 @@
+//! Device memory: one ledger through which every `vkAllocateMemory` goes.
+//!
+//! Two ways to get memory:
+//! - **dedicated**: one `VkDeviceMemory` per image (shadow maps, render targets) and per
+//!   large buffer, sized by the driver's own `VkMemoryRequirements`, so the figures the
+//!   program reports are the driver's, exactly;
+//! - **arena**: small buffers share 16 MiB blocks (one block list per memory type) and
+//!   are sub-allocated first-fit, because one allocation per small buffer wastes memory
+//!   and runs into `maxMemoryAllocationCount` on real drivers.
+//!
+//! The ledger names every allocation and every sub-allocation, and refuses anything that
+//! would exceed the budget *before* calling the driver.
+use super::GpuError;
+use ash::vk;
+use serde::Serialize;
+
+/// Block size of the buffer arenas.
+pub const ARENA_BLOCK_BYTES: u64 = 16 << 20;
+/// Buffers at least this large get a dedicated allocation instead.
+pub const DEDICATED_THRESHOLD: u64 = ARENA_BLOCK_BYTES / 4;
+
+/// What an allocation holds, for the subtotals of the memory report.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MemoryKind {
+    ShadowMap,
+    SceneBuffer,
+    VplBuffer,
+    PerVertexBuffer,
+    RenderTarget,
+    Uniform,
+    Staging,
+    /// A shared block of small buffers (each sub-allocation keeps its own kind).
+    Arena,
+}
+
+/// Where the CPU needs to reach the memory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MemoryLocation {
+    /// Device-local; the CPU never maps it (uploads go through staging if needed).
+    GpuOnly,
+    /// Written by the CPU every frame (uniforms): host-visible and coherent.
+    CpuToGpu,
+    /// Read back by the CPU: host-visible, preferably cached.
+    GpuToCpu,
+}
+
+/// One `vkAllocateMemory`.
+#[derive(Clone, Debug, Serialize)]
+pub struct LedgerEntry {
+    pub id: u64,
+    pub name: String,
+    pub kind: MemoryKind,
+    /// What it holds, e.g. "3840x2160 D32_SFLOAT".
+    pub detail: String,
+    /// `VkMemoryAllocateInfo::allocationSize`: the driver's `VkMemoryRequirements::size`
+    /// for dedicated allocations, the block size for arenas.
+    pub bytes: u64,
+    pub alignment: u64,
+    pub memory_type: u32,
+    pub heap: u32,
+    pub dedicated: bool,
+}
+
+/// One buffer placed inside an arena block.
+#[derive(Clone, Debug, Serialize)]
+pub struct SubAllocation {
+    pub name: String,
+    pub kind: MemoryKind,
+    pub block_id: u64,
+    pub offset: u64,
+    pub bytes: u64,
+}
+
+/// A snapshot of the ledger.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct LedgerReport {
+    pub allocations: Vec<LedgerEntry>,
+    pub sub_allocations: Vec<SubAllocation>,
+    pub total_bytes: u64,
+    pub budget_bytes: Option<u64>,
+    /// Highest total seen so far.
+    pub peak_bytes: u64,
+}
+
+/// A piece of memory handed to a buffer or image.
+#[derive(Debug)]
+pub struct Allocation {
+    pub memory: vk::DeviceMemory,
+    pub offset: u64,
+    pub size: u64,
+    /// Persistently mapped pointer to `offset`, if host-visible.
+    pub mapped: Option<*mut u8>,
+    owner: Owner,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Owner {
+    Dedicated { id: u64 },
+    Arena { block_id: u64 },
+}
+
+/// What to allocate.
+pub struct AllocationRequest<'a> {
+    pub name: &'a str,
+    pub kind: MemoryKind,
+    pub detail: String,
+    pub requirements: vk::MemoryRequirements,
+    pub location: MemoryLocation,
+    /// Force a dedicated allocation (images always are).
+    pub dedicated: Option<DedicatedTo>,
+}
+
+/// The resource a dedicated allocation is for (`VkMemoryDedicatedAllocateInfo`).
+#[derive(Clone, Copy)]
+pub enum DedicatedTo {
+    Image(vk::Image),
+    Buffer(vk::Buffer),
+}
+
+struct Block {
+    id: u64,
+    memory: vk::DeviceMemory,
+    memory_type: u32,
+    mapped: Option<*mut u8>,
+    free: RangeAllocator,
+    live: usize,
+}
+
+/// The allocator and its ledger. Lives inside the device handle.
+pub struct MemoryManager {
+    properties: vk::PhysicalDeviceMemoryProperties,
+    budget: Option<u64>,
+    entries: Vec<LedgerEntry>,
+    memories: Vec<(u64, vk::DeviceMemory)>,
+    subs: Vec<(u64, SubAllocation)>,
+    blocks: Vec<Block>,
+    next_id: u64,
+    peak: u64,
+}
+
+impl MemoryManager {
+    pub fn new(properties: vk::PhysicalDeviceMemoryProperties, budget: Option<u64>) -> Self {
+        MemoryManager {
+            properties,
+            budget,
+            entries: Vec::new(),
+            memories: Vec::new(),
+            subs: Vec::new(),
+            blocks: Vec::new(),
+            next_id: 1,
+            peak: 0,
+        }
+    }
+
+    pub fn total_bytes(&self) -> u64 {
+        self.entries.iter().map(|e| e.bytes).sum()
+    }
+
+    pub fn report(&self) -> LedgerReport {
+        LedgerReport {
+            allocations: self.entries.clone(),
+            sub_allocations: self.subs.iter().map(|(_, s)| s.clone()).collect(),
+            total_bytes: self.total_bytes(),
+            budget_bytes: self.budget,
+            peak_bytes: self.peak,
+        }
+    }
+
+    /// Picks a memory type: required flags must be present, preferred ones win ties.
+    pub fn memory_type(&self, type_bits: u32, location: MemoryLocation) -> Option<u32> {
+        use vk::MemoryPropertyFlags as F;
+        let (required, preferred) = match location {
+            MemoryLocation::GpuOnly => (F::empty(), F::DEVICE_LOCAL),
+            MemoryLocation::CpuToGpu => (F::HOST_VISIBLE | F::HOST_COHERENT, F::DEVICE_LOCAL),
+            MemoryLocation::GpuToCpu => (F::HOST_VISIBLE | F::HOST_COHERENT, F::HOST_CACHED),
+        };
+        let types = &self.properties.memory_types[..self.properties.memory_type_count as usize];
+        let candidates = types
+            .iter()
+            .enumerate()
+            .filter(|(i, t)| type_bits & (1 << i) != 0 && t.property_flags.contains(required));
+        candidates
+            .max_by_key(|(i, t)| (t.property_flags.contains(preferred), std::cmp::Reverse(*i)))
+            .map(|(i, _)| i as u32)
+    }
+
+    fn is_host_visible(&self, memory_type: u32) -> bool {
+        self.properties.memory_types[memory_type as usize]
+            .property_flags
+            .contains(vk::MemoryPropertyFlags::HOST_VISIBLE)
+    }
+
+    fn heap_of(&self, memory_type: u32) -> u32 {
+        self.properties.memory_types[memory_type as usize].heap_index
+    }
+
+    /// Refuses `bytes` more if that would pass the budget.
+    fn check_budget(&self, name: &str, bytes: u64) -> Result<(), GpuError> {
+        match self.budget {
+            Some(budget) if self.total_bytes() + bytes > budget => {
+                Err(GpuError::OverBudget { name: name.to_owned(), bytes, in_use: self.total_bytes(), budget })
+            }
+            _ => Ok(()),
+        }
+    }
+
+    pub fn allocate(&mut self, device: &ash::Device, req: AllocationRequest) -> Result<Allocation, GpuError> {
+        let memory_type = self
+            .memory_type(req.requirements.memory_type_bits, req.location)
+            .ok_or_else(|| GpuError::NoMemoryType(req.name.to_owned()))?;
+        let small = req.requirements.size < DEDICATED_THRESHOLD;
+        match req.dedicated {
+            None if small => self.sub_allocate(device, &req, memory_type),
+            _ => self.allocate_dedicated(device, &req, memory_type),
+        }
+    }
+
+    fn allocate_dedicated(
+        &mut self,
+        device: &ash::Device,
+        req: &AllocationRequest,
+        memory_type: u32,
+    ) -> Result<Allocation, GpuError> {
+        let size = req.requirements.size;
+        self.check_budget(req.name, size)?;
+        let id = self.next_id;
+        let memory = self.vk_allocate(device, size, memory_type, req.dedicated)?;
+        self.next_id += 1;
+        let mapped = self.map_if_visible(device, memory, memory_type)?;
+        self.record(
+            LedgerEntry {
+                id,
+                name: req.name.to_owned(),
+                kind: req.kind,
+                detail: req.detail.clone(),
+                bytes: size,
+                alignment: req.requirements.alignment,
+                memory_type,
+                heap: self.heap_of(memory_type),
+                dedicated: true,
+            },
+            memory,
+        );
+        Ok(Allocation { memory, offset: 0, size, mapped, owner: Owner::Dedicated { id } })
+    }
+
+    fn sub_allocate(
+        &mut self,
+        device: &ash::Device,
+        req: &AllocationRequest,
+        memory_type: u32,
+    ) -> Result<Allocation, GpuError> {
+        let (size, align) = (req.requirements.size, req.requirements.alignment.max(16));
+        let found = self
+            .blocks
+            .iter_mut()
+            .filter(|b| b.memory_type == memory_type)
+            .find_map(|b| b.free.allocate(size, align).map(|offset| (b.id, offset)));
+        let (block_id, offset) = match found {
+            Some(hit) => hit,
+            None => {
+                let id = self.new_block(device, memory_type)?;
+                let block = self.blocks.last_mut().expect("block just pushed");
+                (id, block.free.allocate(size, align).expect("a fresh block fits a small buffer"))
+            }
+        };
+        let block = self.blocks.iter_mut().find(|b| b.id == block_id).expect("block exists");
+        block.live += 1;
+        let mapped = block.mapped.map(|p| unsafe { p.add(offset as usize) });
+        let memory = block.memory;
+        let sub = SubAllocation { name: req.name.to_owned(), kind: req.kind, block_id, offset, bytes: size };
+        self.subs.push((block_id, sub));
+        Ok(Allocation { memory, offset, size, mapped, owner: Owner::Arena { block_id } })
+    }
+
+    fn new_block(&mut self, device: &ash::Device, memory_type: u32) -> Result<u64, GpuError> {
+        let name = format!("buffer arena {} (type {memory_type})", self.blocks.len());
+        self.check_budget(&name, ARENA_BLOCK_BYTES)?;
+        let memory = self.vk_allocate(device, ARENA_BLOCK_BYTES, memory_type, None)?;
+        let id = self.next_id;
+        self.next_id += 1;
+        let mapped = self.map_if_visible(device, memory, memory_type)?;
+        self.record(
+            LedgerEntry {
+                id,
+                name,
+                kind: MemoryKind::Arena,
+                detail: "sub-allocated small buffers".into(),
+                bytes: ARENA_BLOCK_BYTES,
+                alignment: 256,
+                memory_type,
+                heap: self.heap_of(memory_type),
+                dedicated: false,
+            },
+            memory,
+        );
+        self.blocks.push(Block {
+            id,
+            memory,
+            memory_type,
+            mapped,
+            free: RangeAllocator::new(ARENA_BLOCK_BYTES),
+            live: 0,
+        });
+        Ok(id)
+    }
+
+    fn record(&mut self, entry: LedgerEntry, memory: vk::DeviceMemory) {
+        log::debug!("alloc #{} {} ({}): {} B", entry.id, entry.name, entry.detail, entry.bytes);
+        self.memories.push((entry.id, memory));
+        self.entries.push(entry);
+        self.peak = self.peak.max(self.total_bytes());
+    }
+
+    fn vk_allocate(
+        &self,
+        device: &ash::Device,
+        size: u64,
+        memory_type: u32,
+        dedicated: Option<DedicatedTo>,
+    ) -> Result<vk::DeviceMemory, GpuError> {
+        let mut dedicated_info = vk::MemoryDedicatedAllocateInfo::default();
+        match dedicated {
+            Some(DedicatedTo::Image(image)) => dedicated_info = dedicated_info.image(image),
+            Some(DedicatedTo::Buffer(buffer)) => dedicated_info = dedicated_info.buffer(buffer),
+            None => {}
+        }
+        let mut info = vk::MemoryAllocateInfo::default().allocation_size(size).memory_type_index(memory_type);
+        if dedicated.is_some() {
+            info = info.push_next(&mut dedicated_info);
+        }
+        // SAFETY: valid device and allocate info; the ledger frees it.
+        unsafe { device.allocate_memory(&info, None) }.map_err(|e| match e {
+            vk::Result::ERROR_OUT_OF_DEVICE_MEMORY | vk::Result::ERROR_OUT_OF_HOST_MEMORY => {
+                GpuError::OutOfMemory { bytes: size }
+            }
+            e => GpuError::vk("vkAllocateMemory", e),
+        })
+    }
+
+    fn map_if_visible(
+        &self,
+        device: &ash::Device,
+        memory: vk::DeviceMemory,
+        memory_type: u32,
+    ) -> Result<Option<*mut u8>, GpuError> {
+        if !self.is_host_visible(memory_type) {
+            return Ok(None);
+        }
+        // SAFETY: host-visible memory, mapped once for its whole life.
+        let ptr = unsafe { device.map_memory(memory, 0, vk::WHOLE_SIZE, vk::MemoryMapFlags::empty()) }
+            .map_err(|e| GpuError::vk("vkMapMemory", e))?;
+        Ok(Some(ptr as *mut u8))
+    }
+
+    /// Returns an allocation; a dedicated one is freed at once, an arena block when its
+    /// last buffer goes (then the ledger no longer counts it).
+    pub fn free(&mut self, device: &ash::Device, allocation: Allocation) {
+        match allocation.owner {
+            Owner::Dedicated { id } => self.free_memory(device, id),
+            Owner::Arena { block_id } => {
+                if let Some(i) =
+                    self.subs.iter().position(|(b, s)| *b == block_id && s.offset == allocation.offset)
+                {
+                    self.subs.remove(i);
+                }
+                let block = self.blocks.iter_mut().find(|b| b.id == block_id).expect("block exists");
+                block.free.release(allocation.offset, allocation.size);
+                block.live -= 1;
+                if block.live == 0 {
+                    self.blocks.retain(|b| b.id != block_id);
+                    self.free_memory(device, block_id);
+                }
+            }
+        }
+    }
+
+    fn free_memory(&mut self, device: &ash::Device, id: u64) {
+        if let Some(i) = self.memories.iter().position(|(m, _)| *m == id) {
+            let (_, memory) = self.memories.remove(i);
+            // SAFETY: the resource bound to it was destroyed by the caller.
+            unsafe { device.free_memory(memory, None) };
+        }
+        self.entries.retain(|e| e.id != id);
+    }
+
+    /// Frees whatever is left (at device destruction). Non-empty means a resource leaked.
+    pub fn free_all(&mut self, device: &ash::Device) {
+        if !self.entries.is_empty() {
+            log::warn!("{} allocation(s) still alive at device destruction", self.entries.len());
+        }
+        for (_, memory) in self.memories.drain(..) {
+            // SAFETY: device is idle and about to be destroyed.
+            unsafe { device.free_memory(memory, None) };
+        }
+        self.entries.clear();
+        self.blocks.clear();
+        self.subs.clear();
+    }
+}
+
+/// First-fit allocator of byte ranges inside one block; free ranges are kept sorted and
+/// merged with their neighbours on release, so a block never fragments into slivers.
+#[derive(Debug, Clone)]
+pub struct RangeAllocator {
+    free: Vec<(u64, u64)>, // (offset, size), sorted by offset
+}
+
+impl RangeAllocator {
+    pub fn new(size: u64) -> Self {
+        RangeAllocator { free: vec![(0, size)] }
+    }
+
+    pub fn allocate(&mut self, size: u64, align: u64) -> Option<u64> {
+        for i in 0..self.free.len() {
+            let (start, len) = self.free[i];
+            let aligned = start.div_ceil(align) * align;
+            let end = aligned.checked_add(size)?;
+            if end > start + len {
+                continue;
+            }
+            self.free.remove(i);
+            // Keep the tail and the alignment gap in front as free ranges.
+            if end < start + len {
+                self.free.insert(i, (end, start + len - end));
+            }
+            if aligned > start {
+                self.free.insert(i, (start, aligned - start));
+            }
+            return Some(aligned);
+        }
+        None
+    }
+
+    pub fn release(&mut self, offset: u64, size: u64) {
+        let i = self.free.partition_point(|&(o, _)| o < offset);
+        self.free.insert(i, (offset, size));
+        // Merge with the next range, then with the previous one.
+        if i + 1 < self.free.len() && self.free[i].0 + self.free[i].1 == self.free[i + 1].0 {
+            self.free[i].1 += self.free[i + 1].1;
+            self.free.remove(i + 1);
+        }
+        if i > 0 && self.free[i - 1].0 + self.free[i - 1].1 == self.free[i].0 {
+            self.free[i - 1].1 += self.free[i].1;
+            self.free.remove(i);
+        }
+    }
+
+    /// Total free bytes.
+    pub fn free_bytes(&self) -> u64 {
+        self.free.iter().map(|r| r.1).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn range_allocator_aligns_and_merges() {
+        let mut r = RangeAllocator::new(1024);
+        let a = r.allocate(100, 64).unwrap();
+        let b = r.allocate(100, 64).unwrap();
+        assert_eq!((a, b), (0, 128));
+        assert_eq!(r.free_bytes(), 1024 - 100 - 100);
+        r.release(a, 100);
+        r.release(b, 100);
+        assert_eq!(r.free, vec![(0, 1024)], "everything merges back into one range");
+    }
+
+    #[test]
+    fn range_allocator_refuses_what_does_not_fit() {
+        let mut r = RangeAllocator::new(256);
+        assert_eq!(r.allocate(200, 16), Some(0));
+        assert_eq!(r.allocate(100, 16), None);
+        assert_eq!(r.allocate(56, 8), Some(200));
+        assert_eq!(r.free_bytes(), 0);
+    }
+}

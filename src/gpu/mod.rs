@@ -1,0 +1,61 @@
+//! The GPU layer: the only module with `unsafe` Vulkan calls.
+//!
+//! - [`context`]: instance (validation + messenger at creation), device choice, queue;
+//! - [`memory`]: the ledger every `vkAllocateMemory` goes through;
+//! - [`buffer`], [`image`]: resources that free themselves (RAII, device outlives them);
+//! - [`commands`]: command buffers, one-shot submits, barriers, readback;
+//! - [`pipeline`]: shader modules, descriptor sets, graphics and compute pipelines;
+//! - [`timestamps`]: GPU timestamp queries per pass.
+pub mod buffer;
+pub mod commands;
+pub mod context;
+pub mod debug;
+pub mod image;
+pub mod memory;
+pub mod pipeline;
+pub mod shaders;
+pub mod timestamps;
+
+pub use ash::vk;
+pub use buffer::{Buffer, BufferDesc};
+pub use commands::{Frame, ImageBarrier};
+pub use context::{Gpu, GpuOptions};
+pub use debug::ValidationCounts;
+pub use image::{Image, ImageDesc};
+pub use memory::{LedgerEntry, LedgerReport, MemoryKind, MemoryLocation};
+pub use pipeline::{ComputePipeline, DescriptorSet, GraphicsPipeline, GraphicsPipelineDesc, SetLayout};
+pub use timestamps::{PassTiming, Timestamps};
+
+/// Everything that can go wrong below the technique.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error("no Vulkan loader (libvulkan.so.1) found: install it with `apt-get install libvulkan1 mesa-vulkan-drivers` (lavapipe gives a CPU device)")]
+    NoLoader,
+    #[error("no Vulkan 1.3 device with a graphics+compute queue{0}: install a driver, e.g. `apt-get install mesa-vulkan-drivers` for lavapipe")]
+    NoDevice(String),
+    #[error("no device name contains '{wanted}'; available: {available} (fix --device)")]
+    DeviceNotFound { wanted: String, available: String },
+    #[error("--validate needs VK_LAYER_KHRONOS_validation: install it with `apt-get install vulkan-validationlayers`")]
+    NoValidationLayer,
+    #[error("{0} failed: {1}")]
+    Vk(&'static str, vk::Result),
+    #[error("no memory type suits '{0}'")]
+    NoMemoryType(String),
+    #[error(
+        "the device is out of memory allocating {bytes} bytes: lower --sm-ratio or the number of shadow maps"
+    )]
+    OutOfMemory { bytes: u64 },
+    #[error("allocating '{name}' ({bytes} B) would use {} B, over the budget of {budget} B by {} B", in_use + bytes, in_use + bytes - budget)]
+    OverBudget { name: String, bytes: u64, in_use: u64, budget: u64 },
+    #[error("{0}")]
+    Unsupported(String),
+}
+
+impl GpuError {
+    pub(crate) fn vk(call: &'static str, result: vk::Result) -> Self {
+        GpuError::Vk(call, result)
+    }
+}
+
+/// Shorthand for results of this layer.
+pub type GpuResult<T> = Result<T, GpuError>;

@@ -1,0 +1,11 @@
+//! SPIR-V compiled by `build.rs` from `shaders-glsl/`, embedded in the binary.
+macro_rules! spirv {
+    ($name:literal) => {
+        include_bytes!(concat!(env!("OUT_DIR"), "/", $name, ".spv"))
+    };
+}
+
+pub const SHADOW_DEPTH_VERT: &[u8] = spirv!("shadow_depth.vert");
+pub const GATHER_COMP: &[u8] = spirv!("gather.comp");
+pub const SHADE_VERT: &[u8] = spirv!("shade.vert");
+pub const SHADE_FRAG: &[u8] = spirv!("shade.frag");

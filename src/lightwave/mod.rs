@@ -1,0 +1,13 @@
+//! The LightWave technique, one file per idea:
+//! - [`vpl`]: the wave of virtual point lights (pure math);
+//! - [`reference`]: the CPU reference of the per-vertex math (the tests' oracle);
+//! - [`settings`]: what a frame is asked to do, validated before any Vulkan object;
+//! - [`shadows`]: shadow-map projections and the depth-only pass;
+//! - [`shading`]: the per-vertex VPL gather and the final raster;
+//! - [`renderer`]: one frame, the passes in order.
+pub mod reference;
+pub mod renderer;
+pub mod settings;
+pub mod shading;
+pub mod shadows;
+pub mod vpl;

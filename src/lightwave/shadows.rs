@@ -1,0 +1,165 @@
+//! Shadow maps: depth-only renders of the scene from a light.
+//!
+//! This only map is the direct one, from the primary spot; the indirect-shadow
+//! maps (from VPLs) reuse the same pass with another projection. Every map is its own
+//! `D32_SFLOAT` image with a dedicated allocation (DESIGN §3–4).
+use crate::gpu::{
+    self, vk, Buffer, Gpu, GpuResult, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, MemoryKind,
+    SetLayout,
+};
+use crate::scene::{vulkan_perspective, Aabb, SpotLight};
+use glam::{Mat4, Vec3, Vec4Swizzles};
+
+pub const SHADOW_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+
+/// A perspective frustum from a light position along an axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightProjection {
+    pub view: Mat4,
+    pub proj: Mat4,
+    pub near: f32,
+    pub far: f32,
+    pub fov_y: f32,
+    pub aspect: f32,
+}
+
+impl LightProjection {
+    /// The spot's frustum. It covers the outer cone on the map's short side plus a few
+    /// degrees, so the PCF kernel never reads outside the map at the cone's edge. Near and
+    /// far are fitted to the scene bounds: far reaches the farthest corner along the
+    /// axis, and near is a fixed fraction of far, which keeps D32 precision where the
+    /// receivers are instead of wasting it on empty space.
+    pub fn spot(light: &SpotLight, bounds: &Aabb, aspect: f32) -> LightProjection {
+        let fov_y = (2.0 * light.outer_cone + 4f32.to_radians()).min(170f32.to_radians());
+        Self::looking(light.position, light.direction, bounds, fov_y, aspect)
+    }
+
+    /// A frustum from `eye` along `axis` with its depth range fitted to `bounds`.
+    pub fn looking(eye: Vec3, axis: Vec3, bounds: &Aabb, fov_y: f32, aspect: f32) -> LightProjection {
+        let up = if axis.normalize().y.abs() > 0.99 { Vec3::Z } else { Vec3::Y };
+        let view = Mat4::look_at_rh(eye, eye + axis, up);
+        let farthest = bounds.corners().iter().map(|c| -(view * c.extend(1.0)).z).fold(0.0, f32::max);
+        let far = (farthest * 1.01).max(1e-3);
+        let near = far / 500.0;
+        LightProjection { view, proj: vulkan_perspective(fov_y, aspect, near, far), near, far, fov_y, aspect }
+    }
+
+    pub fn view_proj(&self) -> Mat4 {
+        self.proj * self.view
+    }
+
+    /// Texture coordinates (u, v in [0, 1], v down) and depth of a world point, exactly as
+    /// the depth pass and the shaders compute them.
+    pub fn project(&self, p: Vec3) -> Vec3 {
+        let clip = self.view_proj() * p.extend(1.0);
+        let ndc = clip.xyz() / clip.w;
+        Vec3::new(ndc.x * 0.5 + 0.5, ndc.y * 0.5 + 0.5, ndc.z)
+    }
+
+    /// Distance from the light along its axis (view-space depth) for a stored depth value.
+    pub fn linear_depth(&self, depth: f32) -> f32 {
+        // Inverse of z_ndc = far (d - near) / (d (far - near)) for a right-handed [0,1] projection.
+        self.near * self.far / (self.far - depth * (self.far - self.near))
+    }
+
+    /// World size of one texel at the far plane, for a map `height` texels tall: the
+    /// upper bound of the depth-sampling error that the normal-offset bias must cover.
+    pub fn texel_footprint(&self, height: u32) -> f32 {
+        2.0 * self.far * (self.fov_y * 0.5).tan() / height as f32
+    }
+}
+
+/// A `D32_SFLOAT` shadow map (dedicated allocation; sampled, and copyable for readback).
+pub fn new_shadow_map(gpu: &Gpu, name: &str, width: u32, height: u32) -> GpuResult<Image> {
+    Image::new(gpu, &shadow_map_desc(name, width, height))
+}
+
+pub fn shadow_map_desc(name: &str, width: u32, height: u32) -> ImageDesc<'_> {
+    ImageDesc {
+        name,
+        kind: MemoryKind::ShadowMap,
+        width,
+        height,
+        format: SHADOW_FORMAT,
+        usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT
+            | vk::ImageUsageFlags::SAMPLED
+            | vk::ImageUsageFlags::TRANSFER_SRC,
+    }
+}
+
+/// The depth-only pipeline and its descriptor set (the positions buffer).
+pub struct ShadowPass {
+    gpu: Gpu,
+    pipeline: GraphicsPipeline,
+    set: gpu::DescriptorSet,
+    layout: SetLayout,
+}
+
+impl ShadowPass {
+    pub fn new(gpu: &Gpu, positions: &Buffer) -> GpuResult<ShadowPass> {
+        let bindings = [gpu::pipeline::Binding::storage(0, vk::ShaderStageFlags::VERTEX)];
+        let layout = SetLayout::new(gpu, &bindings, Some((vk::ShaderStageFlags::VERTEX, 64)))?;
+        // No culling: the room's walls are single-sided, yet they must cast shadows seen
+        // from either side.
+        let desc = GraphicsPipelineDesc {
+            vertex: gpu::shaders::SHADOW_DEPTH_VERT,
+            fragment: None,
+            color_format: None,
+            depth_format: SHADOW_FORMAT,
+            cull: vk::CullModeFlags::NONE,
+        };
+        let pipeline = GraphicsPipeline::new(gpu, &desc, &layout)?;
+        let set = gpu::DescriptorSet::new(gpu, &layout)?;
+        set.write_storage(0, positions);
+        Ok(ShadowPass { gpu: gpu.clone(), pipeline, set, layout })
+    }
+
+    /// Records the depth render of the scene into `map`, leaving it ready for sampling by
+    /// fragment and compute shaders.
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        map: &Image,
+        view_proj: Mat4,
+        indices: &Buffer,
+        index_count: u32,
+    ) {
+        let gpu = &self.gpu;
+        // The previous contents are not needed (UNDEFINED); the wait is for last frame's
+        // readers of the map before it is overwritten.
+        gpu::commands::image_barrier(
+            gpu,
+            cmd,
+            map,
+            gpu::ImageBarrier {
+                src_stage: vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
+                src_access: vk::AccessFlags2::NONE,
+                dst_stage: vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS
+                    | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+                dst_access: vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE
+                    | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ,
+                old_layout: vk::ImageLayout::UNDEFINED,
+                new_layout: vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+            },
+        );
+        gpu::commands::begin_rendering(gpu, cmd, None, map);
+        self.pipeline.bind(cmd);
+        self.set.bind(cmd, vk::PipelineBindPoint::GRAPHICS, &self.layout);
+        self.layout.push(cmd, bytemuck::bytes_of(&view_proj.to_cols_array()));
+        gpu::commands::draw_indexed(gpu, cmd, indices, index_count);
+        gpu::commands::end_rendering(gpu, cmd);
+        gpu::commands::image_barrier(
+            gpu,
+            cmd,
+            map,
+            gpu::ImageBarrier {
+                src_stage: vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS,
+                src_access: vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+                dst_stage: vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
+                dst_access: vk::AccessFlags2::SHADER_SAMPLED_READ,
+                old_layout: vk::ImageLayout::DEPTH_ATTACHMENT_OPTIMAL,
+                new_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            },
+        );
+    }
+}

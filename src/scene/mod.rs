@@ -1,0 +1,185 @@
+//! Scenes: geometry, materials, the primary light and the camera.
+//!
+//! Everything here is plain data with no Vulkan in it. The renderer uploads a [`Scene`]
+//! as structure-of-arrays storage buffers (positions, normals, albedo), which is why the
+//! mesh keeps one `Vec` per attribute rather than an array of vertex structs.
+//!
+//! Conventions: right-handed, +Y up, metres. Angles are radians.
+
+pub mod cornell;
+
+use glam::{Mat4, Vec3};
+
+/// Axis-aligned bounding box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+impl Aabb {
+    /// The smallest box that holds every point (an empty iterator gives an inverted box).
+    pub fn from_points(points: impl IntoIterator<Item = Vec3>) -> Self {
+        points
+            .into_iter()
+            .fold(Aabb { min: Vec3::splat(f32::INFINITY), max: Vec3::splat(f32::NEG_INFINITY) }, |b, p| {
+                Aabb { min: b.min.min(p), max: b.max.max(p) }
+            })
+    }
+    pub fn center(&self) -> Vec3 {
+        (self.min + self.max) * 0.5
+    }
+    pub fn diagonal(&self) -> f32 {
+        (self.max - self.min).length()
+    }
+    /// The eight corners, in no particular order.
+    pub fn corners(&self) -> [Vec3; 8] {
+        let (a, b) = (self.min, self.max);
+        [
+            Vec3::new(a.x, a.y, a.z),
+            Vec3::new(b.x, a.y, a.z),
+            Vec3::new(a.x, b.y, a.z),
+            Vec3::new(b.x, b.y, a.z),
+            Vec3::new(a.x, a.y, b.z),
+            Vec3::new(b.x, a.y, b.z),
+            Vec3::new(a.x, b.y, b.z),
+            Vec3::new(b.x, b.y, b.z),
+        ]
+    }
+    /// Distance from `p` to the farthest corner: the default VPL reach (DESIGN §2).
+    pub fn farthest_corner_distance(&self, p: Vec3) -> f32 {
+        self.corners().iter().map(|c| c.distance(p)).fold(0.0, f32::max)
+    }
+}
+
+/// An indexed triangle mesh, structure of arrays: vertex `i` is
+/// (`positions[i]`, `normals[i]`, `albedo[i]`). Triangles are counter-clockwise seen
+/// from the side the normal points to.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    pub positions: Vec<Vec3>,
+    pub normals: Vec<Vec3>,
+    /// Linear RGB diffuse reflectance in [0, 1].
+    pub albedo: Vec<Vec3>,
+    pub indices: Vec<u32>,
+}
+
+impl Mesh {
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+    pub fn bounds(&self) -> Aabb {
+        Aabb::from_points(self.positions.iter().copied())
+    }
+    /// The three vertex indices of triangle `t`.
+    pub fn triangle(&self, t: usize) -> [u32; 3] {
+        [self.indices[3 * t], self.indices[3 * t + 1], self.indices[3 * t + 2]]
+    }
+}
+
+/// The primary light: a spot, with glTF KHR_lights_punctual semantics. `intensity` is
+/// radiant intensity in W/sr on the axis (no luminous-efficacy factor, DESIGN §1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpotLight {
+    pub position: Vec3,
+    /// Unit vector along the cone axis.
+    pub direction: Vec3,
+    /// Half angle where the falloff starts (radians).
+    pub inner_cone: f32,
+    /// Half angle where the light reaches zero (radians), < π/2.
+    pub outer_cone: f32,
+    pub intensity: f32,
+    /// Linear RGB colour, multiplied by `intensity`.
+    pub color: Vec3,
+}
+
+impl SpotLight {
+    /// KHR_lights_punctual's reference angular falloff: a linear ramp in cos θ between
+    /// the outer and the inner cone, squared. `to_point` is the unit vector from the
+    /// light to the lit point.
+    pub fn angular_falloff(&self, to_point: Vec3) -> f32 {
+        let (scale, offset) = self.cone_scale_offset();
+        let t = (self.direction.dot(to_point) * scale + offset).clamp(0.0, 1.0);
+        t * t
+    }
+    /// `(scale, offset)` such that the ramp is `cos θ · scale + offset` (the shader form).
+    pub fn cone_scale_offset(&self) -> (f32, f32) {
+        let scale = 1.0 / (self.inner_cone.cos() - self.outer_cone.cos()).max(1e-3);
+        (scale, -self.outer_cone.cos() * scale)
+    }
+}
+
+/// A pinhole camera.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub position: Vec3,
+    pub target: Vec3,
+    pub up: Vec3,
+    /// Vertical field of view (radians).
+    pub fov_y: f32,
+    pub near: f32,
+    pub far: f32,
+}
+
+impl Camera {
+    pub fn view(&self) -> Mat4 {
+        Mat4::look_at_rh(self.position, self.target, self.up)
+    }
+    /// Vulkan clip space: depth in [0, 1] and +Y down, so the image is not upside down.
+    pub fn projection(&self, aspect: f32) -> Mat4 {
+        vulkan_perspective(self.fov_y, aspect, self.near, self.far)
+    }
+    pub fn view_projection(&self, aspect: f32) -> Mat4 {
+        self.projection(aspect) * self.view()
+    }
+}
+
+/// A right-handed perspective projection into Vulkan's clip space (y down, z in [0, 1]).
+pub fn vulkan_perspective(fov_y: f32, aspect: f32, near: f32, far: f32) -> Mat4 {
+    let mut p = Mat4::perspective_rh(fov_y, aspect, near, far);
+    p.y_axis.y = -p.y_axis.y;
+    p
+}
+
+/// A named, contiguous range of triangles (for tests and, later, moving objects).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Object {
+    pub name: String,
+    /// Range into `Mesh::indices / 3`.
+    pub first_triangle: usize,
+    pub triangle_count: usize,
+}
+
+/// Everything a frame needs to know about the world.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub name: String,
+    pub mesh: Mesh,
+    pub objects: Vec<Object>,
+    pub light: SpotLight,
+    pub camera: Camera,
+}
+
+impl Scene {
+    pub fn bounds(&self) -> Aabb {
+        self.mesh.bounds()
+    }
+    pub fn object(&self, name: &str) -> Option<&Object> {
+        self.objects.iter().find(|o| o.name == name)
+    }
+}
+
+/// The built-in scenes, by the name the command line uses.
+pub const BUILTIN_SCENES: &[&str] = &["cornell", "cornell-dense"];
+
+/// Builds a built-in scene by name, or `None` for an unknown name.
+pub fn builtin(name: &str) -> Option<Scene> {
+    match name {
+        "cornell" => Some(cornell::cornell(cornell::Density::Default)),
+        "cornell-dense" => Some(cornell::cornell(cornell::Density::Dense)),
+        _ => None,
+    }
+}
