@@ -2,6 +2,7 @@
 //!
 //! Exit codes: 0 success, 2 bad input (flags, sizes, paths; clap's own usage errors are
 //! 2 as well), 1 anything else (no Vulkan device, a driver failure).
+pub mod bench_gather;
 pub mod render;
 
 use clap::{Parser, Subcommand};
@@ -21,6 +22,15 @@ pub struct Cli {
 pub enum Command {
     /// Render one frame headless and write a PNG.
     Render(render::RenderArgs),
+    /// Benchmarks (`bench gather`: GPU gather against the rayon CPU reference).
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Subcommand, Debug)]
+pub enum BenchCommand {
+    /// VPL×vertex evaluations per second: the GPU gather against the rayon CPU reference.
+    Gather(bench_gather::GatherBenchArgs),
 }
 
 /// An error with the exit code it deserves.
@@ -67,5 +77,6 @@ impl From<crate::lightwave::settings::SettingsError> for AppError {
 pub fn run(cli: Cli) -> Result<(), AppError> {
     match cli.command {
         Command::Render(args) => render::run(&args),
+        Command::Bench(BenchCommand::Gather(args)) => bench_gather::run(&args),
     }
 }

@@ -33,7 +33,8 @@ pub struct GpuOptions {
 pub struct Gpu(pub(crate) Rc<GpuInner>);
 
 pub(crate) struct GpuInner {
-    pub entry: ash::Entry,
+    /// Keeps the loader library loaded for as long as the device exists.
+    _entry: ash::Entry,
     pub instance: ash::Instance,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     pub physical: vk::PhysicalDevice,
@@ -41,7 +42,6 @@ pub(crate) struct GpuInner {
     pub queue: vk::Queue,
     pub queue_family: u32,
     pub properties: vk::PhysicalDeviceProperties,
-    pub memory_properties: vk::PhysicalDeviceMemoryProperties,
     pub memory: RefCell<MemoryManager>,
     pub validation: Arc<ValidationCounts>,
     pub upload_pool: vk::CommandPool,
@@ -82,7 +82,7 @@ impl Gpu {
         let memory = RefCell::new(MemoryManager::new(memory_properties, options.budget));
         log::info!("device: {}", device_name(&properties));
         Ok(Gpu(Rc::new(GpuInner {
-            entry,
+            _entry: entry,
             instance,
             debug,
             physical,
@@ -90,7 +90,6 @@ impl Gpu {
             queue,
             queue_family,
             properties,
-            memory_properties,
             memory,
             validation,
             upload_pool,

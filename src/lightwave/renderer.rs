@@ -88,7 +88,8 @@ pub struct Renderer {
     gather: GatherPass,
     frame_set: FrameSet,
     shadow_pass: ShadowPass,
-    shadow_sampler: Sampler,
+    /// Referenced by the frame set's descriptor; kept alive with it.
+    _shadow_sampler: Sampler,
     timestamps: Timestamps,
     frame: Frame,
     readback: Buffer,
@@ -189,7 +190,7 @@ impl Renderer {
             gather: GatherPass::new(gpu, &frame_set)?,
             shadow_pass: ShadowPass::new(gpu, &buffers.positions)?,
             frame_set,
-            shadow_sampler,
+            _shadow_sampler: shadow_sampler,
             timestamps: Timestamps::new(gpu, 8)?,
             frame: Frame::new(gpu)?,
             readback,

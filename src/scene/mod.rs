@@ -7,6 +7,7 @@
 //! Conventions: right-handed, +Y up, metres. Angles are radians.
 
 pub mod cornell;
+pub mod raycast;
 
 use glam::{Mat4, Vec3};
 

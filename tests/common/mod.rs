@@ -1,0 +1,93 @@
+//! Shared test helpers: a validated device, the renderer, and geometric pixel lookups.
+#![allow(dead_code)]
+
+use glam::{Vec3, Vec4Swizzles};
+use lightwave::gpu::{Gpu, GpuOptions};
+use lightwave::lightwave::renderer::Renderer;
+use lightwave::lightwave::settings::RenderSettings;
+use lightwave::scene::{raycast, Scene};
+
+/// A small frame: 320×180, shadow map 3× (960×540).
+pub fn small_settings() -> RenderSettings {
+    RenderSettings { width: 320, height: 180, ..Default::default() }
+}
+
+/// Opens a device with validation (core + synchronization), builds a renderer, runs `f`,
+/// tears everything down, and asserts the layer reported no error, leaks included
+/// (those are reported at vkDestroyDevice, i.e. after `f`).
+pub fn with_renderer<R>(scene: Scene, settings: RenderSettings, f: impl FnOnce(&mut Renderer) -> R) -> R {
+    let gpu =
+        Gpu::new(&GpuOptions { validate: true, ..Default::default() }).expect("a Vulkan device (lavapipe)");
+    let counts = gpu.validation();
+    let result = {
+        let mut renderer = Renderer::new(&gpu, scene, settings).expect("renderer");
+        f(&mut renderer)
+    };
+    assert_eq!(gpu.ledger().allocations.len(), 0, "every allocation is freed with its resource");
+    drop(gpu);
+    assert_eq!(counts.errors(), 0, "validation errors: {:#?}", counts.first_errors());
+    result
+}
+
+/// The pixel (x, y) a world point projects to, if on screen and in front of the camera.
+pub fn project_to_pixel(scene: &Scene, settings: &RenderSettings, p: Vec3) -> Option<(u32, u32)> {
+    let aspect = settings.width as f32 / settings.height as f32;
+    let clip = scene.camera.view_projection(aspect) * p.extend(1.0);
+    if clip.w <= 0.0 {
+        return None;
+    }
+    let ndc = clip.xyz() / clip.w;
+    let x = (ndc.x * 0.5 + 0.5) * settings.width as f32;
+    let y = (ndc.y * 0.5 + 0.5) * settings.height as f32;
+    let inside = (0.0..settings.width as f32).contains(&x) && (0.0..settings.height as f32).contains(&y);
+    inside.then_some((x as u32, y as u32))
+}
+
+/// The camera ray through the centre of pixel (x, y).
+pub fn pixel_ray(scene: &Scene, settings: &RenderSettings, x: u32, y: u32) -> (Vec3, Vec3) {
+    let aspect = settings.width as f32 / settings.height as f32;
+    let inv = scene.camera.view_projection(aspect).inverse();
+    let ndc_x = (x as f32 + 0.5) / settings.width as f32 * 2.0 - 1.0;
+    let ndc_y = (y as f32 + 0.5) / settings.height as f32 * 2.0 - 1.0;
+    let far = inv.project_point3(Vec3::new(ndc_x, ndc_y, 1.0));
+    let origin = scene.camera.position;
+    (origin, (far - origin).normalize())
+}
+
+/// Whether the camera sees `p` unobstructed (nothing between the eye and p).
+pub fn camera_sees(scene: &Scene, p: Vec3) -> bool {
+    !raycast::occluded(&scene.mesh, scene.camera.position, p, 2e-3)
+}
+
+/// Whether the spot light reaches `p` unobstructed.
+pub fn light_sees(scene: &Scene, p: Vec3) -> bool {
+    !raycast::occluded(&scene.mesh, scene.light.position, p, 2e-3)
+}
+
+/// Mean RGB (0..255) of the 3×3 block around (x, y).
+pub fn mean_rgb(image: &image::RgbaImage, (x, y): (u32, u32)) -> Vec3 {
+    let mut sum = Vec3::ZERO;
+    let mut n = 0.0;
+    for dy in -1i32..=1 {
+        for dx in -1i32..=1 {
+            let (px, py) = (x as i32 + dx, y as i32 + dy);
+            if px >= 0 && py >= 0 && (px as u32) < image.width() && (py as u32) < image.height() {
+                let p = image.get_pixel(px as u32, py as u32);
+                sum += Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
+                n += 1.0;
+            }
+        }
+    }
+    sum / n
+}
+
+/// Vertex indices of the named object.
+pub fn object_vertices(scene: &Scene, name: &str) -> Vec<u32> {
+    let o = scene.object(name).unwrap_or_else(|| panic!("object {name}"));
+    let mut v: Vec<u32> = (o.first_triangle..o.first_triangle + o.triangle_count)
+        .flat_map(|t| scene.mesh.triangle(t))
+        .collect();
+    v.sort_unstable();
+    v.dedup();
+    v
+}
