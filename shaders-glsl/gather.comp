@@ -7,6 +7,7 @@
 // memory once (one VPL per thread, coalesced), then every thread reads them from there.
 // That turns N_vpl global loads per vertex into N_vpl / TILE per thread.
 #include "common.glsl"
+#include "visibility.glsl"
 
 #define TILE 128
 layout(local_size_x = TILE) in;
@@ -14,6 +15,8 @@ layout(local_size_x = TILE) in;
 struct Vpl { vec4 position; vec4 normal; vec4 intensity; };
 layout(std430, set = 0, binding = 4) writeonly buffer Irradiance { vec4 irradiance[]; };
 layout(std430, set = 0, binding = 5) readonly buffer Vpls { Vpl vpls[]; };
+// x = V_ind, y = the number of depth tests behind it.
+layout(std430, set = 0, binding = 10) writeonly buffer Visibility { vec4 visibility[]; };
 
 shared vec4 tile_position[TILE];
 shared vec4 tile_normal[TILE];
@@ -58,6 +61,9 @@ void main() {
         barrier();
     }
     if (in_range) {
-        irradiance[v] = vec4(sum, 0.0);
+        // V_ind multiplies the whole gather: the seed's one visibility per vertex.
+        vec2 vis = indirect_visibility(x, n);
+        irradiance[v] = vec4(sum * vis.x, 0.0);
+        visibility[v] = vec4(vis, 0.0, 0.0);
     }
 }

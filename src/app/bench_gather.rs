@@ -1,6 +1,393 @@
-//! Placeholder until the benchmark lands (being written now).
+//! `lightwave bench gather`: VPL×vertex evaluations per second of the per-vertex gather,
+//! the GPU compute shader against the rayon CPU reference, side by side in one run.
+//!
+//! * GPU: the GPU timestamps around the "gather" pass of [`Renderer::render`]. Every
+//!   frame recomputes the gather, so each render is one sample; the frame's other passes
+//!   (shadow map, raster, readback) are not counted. The frame is kept small (160×90,
+//!   shadow map 1×) because its size does not change the per-vertex work.
+//! * CPU: [`reference::gather_cpu`] (rayon over vertices, f64 sums) on the same
+//!   positions, normals, VPLs and d_min, timed by the wall clock.
+//!
+//! Each side gets one warm-up and then `--runs` timed repetitions; the report gives the
+//! median with min and max, and the throughput vertices × VPLs / median. Before a scene's
+//! figures count, the GPU's irradiance is checked against the CPU's to 1e-3 relative
+//! ([`compare`]): a fast wrong kernel is not a result, so a mismatch fails the run.
+use super::render::load_scene;
+use super::AppError;
+use crate::gpu::{Gpu, GpuOptions};
+use crate::lightwave::reference;
+use crate::lightwave::renderer::{pass, Renderer};
+use crate::lightwave::settings::{Mode, RenderSettings};
+use crate::scene::Scene;
+use glam::Vec3;
+use serde::Serialize;
+use std::time::Instant;
+
+/// GPU and CPU irradiance must agree to this, per channel, relative to the CPU value.
+pub const REL_TOLERANCE: f64 = 1e-3;
+/// The absolute floor, as a fraction of the largest CPU irradiance of the scene: a vertex
+/// that gets (almost) nothing is dominated by the f32 rounding of the many terms summed
+/// for its brighter neighbours and by grazing terms that round to 0 on one side and not
+/// the other, neither of which says anything about the kernel.
+pub const FLOOR_FRACTION: f64 = 1e-6;
+
 #[derive(clap::Args, Debug, Clone)]
-pub struct GatherBenchArgs {}
-pub fn run(_args: &GatherBenchArgs) -> Result<(), super::AppError> {
-    Err(super::AppError::Runtime("not built yet".into()))
+pub struct GatherBenchArgs {
+    /// Comma-separated built-in scenes.
+    #[arg(long, default_value = "cornell,cornell-dense")]
+    pub scenes: String,
+    /// Timed repetitions of each side per scene (after one warm-up each).
+    #[arg(long, default_value_t = 7)]
+    pub runs: u32,
+    /// VPL angle step in degrees; must divide 90.
+    #[arg(long, default_value_t = 5)]
+    pub angle: u32,
+    /// VPLs per ray (stacked hemispherical shells), 1..=16.
+    #[arg(long, default_value_t = 5)]
+    pub vpls_per_ray: u32,
+    /// Pick the Vulkan device whose name contains this.
+    #[arg(long)]
+    pub device: Option<String>,
+    /// Enable VK_LAYER_KHRONOS_validation (slows the GPU side: timings are then not representative).
+    #[arg(long)]
+    pub validate: bool,
+    /// Print a JSON object on stdout instead of the Markdown table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Median, min and max of a set of timings (milliseconds).
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Stats {
+    pub median_ms: f64,
+    pub min_ms: f64,
+    pub max_ms: f64,
+}
+
+impl Stats {
+    /// # Panics
+    /// If `samples` is empty.
+    pub fn of(samples: &[f64]) -> Stats {
+        assert!(!samples.is_empty(), "at least one sample");
+        let mut s = samples.to_vec();
+        s.sort_by(f64::total_cmp);
+        let n = s.len();
+        let median = if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) };
+        Stats { median_ms: median, min_ms: s[0], max_ms: s[n - 1] }
+    }
+}
+
+/// How far the GPU's irradiance is from the CPU reference.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Agreement {
+    /// max |gpu − cpu| / |cpu| over the channels whose CPU value is above the floor.
+    pub worst_relative_error: f64,
+    /// The absolute floor used: [`FLOOR_FRACTION`] × the largest CPU channel value.
+    pub absolute_floor: f64,
+    /// Channels whose CPU value is at or below the floor (held to the floor only).
+    pub channels_at_floor: usize,
+    /// Channels with |gpu − cpu| > REL_TOLERANCE·|cpu| + floor (or a non-finite GPU value).
+    pub failures: usize,
+    /// The first failing vertex, if any.
+    pub first_failure: Option<usize>,
+}
+
+impl Agreement {
+    pub fn passes(&self) -> bool {
+        self.failures == 0
+    }
+}
+
+/// Compares per-vertex irradiance channel by channel: pass iff
+/// |gpu − cpu| ≤ [`REL_TOLERANCE`]·|cpu| + [`FLOOR_FRACTION`]·max(cpu).
+///
+/// # Panics
+/// If the two have different lengths.
+pub fn compare(gpu: &[Vec3], cpu: &[Vec3]) -> Agreement {
+    assert_eq!(gpu.len(), cpu.len(), "one GPU value per CPU value");
+    let max = cpu.iter().map(|c| f64::from(c.abs().max_element())).fold(0.0, f64::max);
+    let floor = FLOOR_FRACTION * max;
+    let mut a = Agreement {
+        worst_relative_error: 0.0,
+        absolute_floor: floor,
+        channels_at_floor: 0,
+        failures: 0,
+        first_failure: None,
+    };
+    for (v, (g, c)) in gpu.iter().zip(cpu).enumerate() {
+        for ch in 0..3 {
+            let (g, c) = (f64::from(g[ch]), f64::from(c[ch]));
+            let err = (g - c).abs();
+            if !(err <= REL_TOLERANCE * c.abs() + floor) {
+                a.failures += 1;
+                a.first_failure.get_or_insert(v);
+            }
+            if c.abs() > floor {
+                a.worst_relative_error = a.worst_relative_error.max(err / c.abs());
+            } else {
+                a.channels_at_floor += 1;
+            }
+        }
+    }
+    a
+}
+
+/// One scene's figures.
+#[derive(Clone, Debug, Serialize)]
+pub struct SceneResult {
+    pub scene: String,
+    pub vertices: usize,
+    pub vpls: usize,
+    pub gpu: Stats,
+    pub cpu: Stats,
+    /// Billions of VPL×vertex evaluations per second at the median.
+    pub gpu_gevals_per_s: f64,
+    pub cpu_gevals_per_s: f64,
+    /// GPU throughput over CPU throughput (= CPU median / GPU median).
+    pub gpu_over_cpu: f64,
+    pub agreement: Agreement,
+}
+
+/// The whole run (the `--json` object).
+#[derive(Clone, Debug, Serialize)]
+pub struct GatherBenchReport {
+    pub device: String,
+    pub device_type: String,
+    pub rayon_threads: usize,
+    pub angle: u32,
+    pub vpls_per_ray: u32,
+    pub runs: u32,
+    pub validation: bool,
+    pub relative_tolerance: f64,
+    pub scenes: Vec<SceneResult>,
+}
+
+/// The frame each GPU sample renders: small, since only the per-vertex gather is timed.
+fn bench_settings(args: &GatherBenchArgs) -> RenderSettings {
+    RenderSettings {
+        width: 160,
+        height: 90,
+        sm_ratio: 1.0,
+        mode: Mode::IndirectNoShadows,
+        angle: args.angle,
+        vpls_per_ray: args.vpls_per_ray,
+        ..Default::default()
+    }
+}
+
+/// Checks every flag and loads every scene before the device is opened.
+fn parse(args: &GatherBenchArgs) -> Result<(RenderSettings, Vec<(String, Scene)>), AppError> {
+    if args.runs == 0 {
+        return Err(AppError::Input("--runs 0: use at least 1 timed repetition (7 is the default)".into()));
+    }
+    let settings = bench_settings(args);
+    settings.validate()?;
+    let names: Vec<&str> = args.scenes.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
+    if names.is_empty() {
+        return Err(AppError::Input(format!(
+            "--scenes '{}' names no scene: give a comma-separated list such as cornell,cornell-dense",
+            args.scenes
+        )));
+    }
+    let scenes =
+        names.iter().map(|&n| Ok((n.to_string(), load_scene(n)?))).collect::<Result<_, AppError>>()?;
+    Ok((settings, scenes))
+}
+
+pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
+    let (settings, scenes) = parse(args)?;
+    if args.validate {
+        eprintln!("note: --validate slows the GPU side; these timings are not representative");
+    }
+    let options =
+        GpuOptions { validate: args.validate, device_name: args.device.clone(), ..Default::default() };
+    let gpu = Gpu::new(&options)?;
+    let counts = gpu.validation();
+    let (device, device_type) = (gpu.name(), gpu.device_type());
+    let results = (|| -> Result<Vec<SceneResult>, AppError> {
+        settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
+        let mut results = Vec::with_capacity(scenes.len());
+        for (name, scene) in scenes {
+            results.push(bench_scene(&gpu, name, scene, &settings, args.runs)?);
+        }
+        Ok(results)
+    })();
+    // Teardown first, so that leaks reported at vkDestroyDevice count too.
+    drop(gpu);
+    let report = GatherBenchReport {
+        device,
+        device_type,
+        rayon_threads: rayon::current_num_threads(),
+        angle: args.angle,
+        vpls_per_ray: args.vpls_per_ray,
+        runs: args.runs,
+        validation: args.validate,
+        relative_tolerance: REL_TOLERANCE,
+        scenes: results?,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report).map_err(|e| AppError::Runtime(e.to_string()))?);
+    } else {
+        print_table(&report);
+    }
+    if counts.errors() > 0 {
+        return Err(AppError::Runtime(format!(
+            "{} validation error(s); rerun with RUST_LOG=warn to see them",
+            counts.errors()
+        )));
+    }
+    let wrong: Vec<String> = report
+        .scenes
+        .iter()
+        .filter(|s| !s.agreement.passes())
+        .map(|s| {
+            format!(
+                "{}: {} channel(s) off, first at vertex {:?}, worst relative error {:.3e}",
+                s.scene, s.agreement.failures, s.agreement.first_failure, s.agreement.worst_relative_error
+            )
+        })
+        .collect();
+    if !wrong.is_empty() {
+        return Err(AppError::Runtime(format!(
+            "the GPU gather disagrees with the CPU reference beyond {REL_TOLERANCE:e} relative, so its timings mean nothing: {}",
+            wrong.join("; ")
+        )));
+    }
+    Ok(())
+}
+
+/// Times both sides on one scene and checks that they agree.
+fn bench_scene(
+    gpu: &Gpu,
+    name: String,
+    scene: Scene,
+    settings: &RenderSettings,
+    runs: u32,
+) -> Result<SceneResult, AppError> {
+    let mut renderer = Renderer::new(gpu, scene, settings.clone())?;
+    // GPU: the warm-up frame also computes and uploads the VPLs; later frames only redo
+    // the gather (and the rest of the frame, which is not counted).
+    let gather_ms = |renderer: &mut Renderer| -> Result<f64, AppError> {
+        let report = renderer.render()?;
+        report.pass_ms(pass::GATHER).ok_or_else(|| {
+            AppError::Runtime(
+                "no GPU timestamp for the gather pass: this device's queue cannot time (timestampValidBits = 0)"
+                    .into(),
+            )
+        })
+    };
+    gather_ms(&mut renderer)?;
+    let gpu_samples = (0..runs).map(|_| gather_ms(&mut renderer)).collect::<Result<Vec<f64>, AppError>>()?;
+    let gpu_irradiance = renderer.read_irradiance()?;
+
+    // CPU: the same inputs the GPU had.
+    let vpls = renderer.vpls().to_vec();
+    let (positions, normals) = (&renderer.scene.mesh.positions, &renderer.scene.mesh.normals);
+    let d_min = renderer.d_min;
+    let mut cpu_irradiance = reference::gather_cpu(positions, normals, &vpls, d_min);
+    let mut cpu_samples = Vec::with_capacity(runs as usize);
+    for _ in 0..runs {
+        let start = Instant::now();
+        cpu_irradiance = reference::gather_cpu(positions, normals, &vpls, d_min);
+        cpu_samples.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+
+    let (vertices, vpl_count) = (positions.len(), vpls.len());
+    let (gpu_stats, cpu_stats) = (Stats::of(&gpu_samples), Stats::of(&cpu_samples));
+    let gevals = |ms: f64| (vertices * vpl_count) as f64 / (ms * 1e-3) / 1e9;
+    Ok(SceneResult {
+        scene: name,
+        vertices,
+        vpls: vpl_count,
+        gpu: gpu_stats,
+        cpu: cpu_stats,
+        gpu_gevals_per_s: gevals(gpu_stats.median_ms),
+        cpu_gevals_per_s: gevals(cpu_stats.median_ms),
+        gpu_over_cpu: cpu_stats.median_ms / gpu_stats.median_ms,
+        agreement: compare(&gpu_irradiance, &cpu_irradiance),
+    })
+}
+
+fn print_table(r: &GatherBenchReport) {
+    println!(
+        "gather throughput on {} ({}), CPU reference on {} rayon thread(s); a = {}, K = {}; {} run(s) after 1 warm-up{}",
+        r.device,
+        r.device_type,
+        r.rayon_threads,
+        r.angle,
+        r.vpls_per_ray,
+        r.runs,
+        if r.validation { "; validation ON (timings not representative)" } else { "" }
+    );
+    println!();
+    println!(
+        "| scene | vertices | VPLs | GPU median ms [min, max] | CPU median ms [min, max] | GPU Gevals/s | CPU Gevals/s | GPU/CPU | worst rel. err |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for s in &r.scenes {
+        let ms = |t: &Stats| format!("{:.2} [{:.2}, {:.2}]", t.median_ms, t.min_ms, t.max_ms);
+        println!(
+            "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.2}× | {:.2e}{} |",
+            s.scene,
+            s.vertices,
+            s.vpls,
+            ms(&s.gpu),
+            ms(&s.cpu),
+            s.gpu_gevals_per_s,
+            s.cpu_gevals_per_s,
+            s.gpu_over_cpu,
+            s.agreement.worst_relative_error,
+            if s.agreement.passes() { "" } else { " FAIL" }
+        );
+    }
+    println!();
+    println!(
+        "GPU time: the \"gather\" pass's timestamps only. Agreement: |gpu − cpu| ≤ {:e}·|cpu| + {:e}·max per channel.",
+        REL_TOLERANCE, FLOOR_FRACTION
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_take_the_middle() {
+        assert_eq!(Stats::of(&[3.0, 1.0, 2.0]), Stats { median_ms: 2.0, min_ms: 1.0, max_ms: 3.0 });
+        assert_eq!(Stats::of(&[4.0, 1.0, 2.0, 3.0]).median_ms, 2.5);
+        assert_eq!(Stats::of(&[5.0]).median_ms, 5.0);
+    }
+
+    #[test]
+    fn compare_holds_each_channel_to_1e3_relative_with_a_floor() {
+        let cpu = [Vec3::new(1.0, 2.0, 1000.0), Vec3::ZERO];
+        let ok = compare(&[Vec3::new(1.0009, 2.0, 1000.5), Vec3::splat(5e-4)], &cpu);
+        assert!(ok.passes(), "{ok:?}");
+        assert!((ok.worst_relative_error - 9e-4).abs() < 1e-6);
+        assert_eq!((ok.absolute_floor, ok.channels_at_floor), (1e-3, 3));
+        let off = compare(&[Vec3::new(1.0, 2.01, 1000.0), Vec3::ZERO], &cpu);
+        assert_eq!((off.failures, off.first_failure), (1, Some(0)));
+        let nan = compare(&[Vec3::new(f32::NAN, 2.0, 1000.0), Vec3::ZERO], &cpu);
+        assert!(!nan.passes());
+    }
+
+    #[test]
+    fn bad_flags_are_input_errors() {
+        let args = GatherBenchArgs {
+            scenes: "cornell".into(),
+            runs: 7,
+            angle: 5,
+            vpls_per_ray: 5,
+            device: None,
+            validate: false,
+            json: false,
+        };
+        assert!(parse(&args).is_ok());
+        let code = |a: GatherBenchArgs| parse(&a).err().map(|e| e.exit_code());
+        assert_eq!(code(GatherBenchArgs { runs: 0, ..args.clone() }), Some(2));
+        assert_eq!(code(GatherBenchArgs { angle: 7, ..args.clone() }), Some(2));
+        assert_eq!(code(GatherBenchArgs { vpls_per_ray: 0, ..args.clone() }), Some(2));
+        assert_eq!(code(GatherBenchArgs { scenes: "cornell,nope".into(), ..args.clone() }), Some(2));
+        assert_eq!(code(GatherBenchArgs { scenes: " , ".into(), ..args }), Some(2));
+    }
 }

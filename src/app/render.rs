@@ -28,6 +28,15 @@ pub struct RenderArgs {
     /// VPLs per ray (stacked hemispherical shells), 1..=16.
     #[arg(long, default_value_t = 5)]
     pub vpls_per_ray: u32,
+    /// Accurate mode: shadow maps from N randomly chosen VPLs, 0..=64 [default: 20].
+    #[arg(long)]
+    pub indirect_shadow_maps: Option<u32>,
+    /// Integrated mode: steps between each pair's projections, 0..=64 [default: 2].
+    #[arg(long)]
+    pub steps: Option<u32>,
+    /// Seed of the accurate mode's random VPL choice.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
     /// Evaluate direct light per vertex, as the seed does (default: per fragment).
     #[arg(long)]
     pub direct_per_vertex: bool,
@@ -46,8 +55,23 @@ pub struct RenderArgs {
 }
 
 impl RenderArgs {
-    pub fn settings(&self) -> RenderSettings {
-        RenderSettings {
+    /// The frame's settings; flags that do not apply to the chosen mode are refused
+    /// rather than silently ignored.
+    pub fn settings(&self) -> Result<RenderSettings, AppError> {
+        if self.steps.is_some() && self.mode != Mode::Integrated {
+            return Err(AppError::Input(format!(
+                "--steps applies to --mode integrated only, not {} (remove it, or use --indirect-shadow-maps for accurate)",
+                self.mode.as_str()
+            )));
+        }
+        if self.indirect_shadow_maps.is_some() && self.mode != Mode::Accurate {
+            return Err(AppError::Input(format!(
+                "--indirect-shadow-maps applies to --mode accurate only, not {} (integrated always uses 5 maps)",
+                self.mode.as_str()
+            )));
+        }
+        let defaults = RenderSettings::default();
+        Ok(RenderSettings {
             width: self.width,
             height: self.height,
             sm_ratio: self.sm_ratio,
@@ -55,7 +79,10 @@ impl RenderArgs {
             angle: self.angle,
             vpls_per_ray: self.vpls_per_ray,
             direct_per_vertex: self.direct_per_vertex,
-        }
+            indirect_shadow_maps: self.indirect_shadow_maps.unwrap_or(defaults.indirect_shadow_maps),
+            steps: self.steps.unwrap_or(defaults.steps),
+            seed: self.seed,
+        })
     }
 }
 
@@ -114,7 +141,7 @@ pub struct ValidationReport {
 }
 
 pub fn run(args: &RenderArgs) -> Result<(), AppError> {
-    let settings = args.settings();
+    let settings = args.settings()?;
     settings.validate()?;
     let scene = load_scene(&args.scene)?;
     let out = OutputFile::create(&args.out)?;

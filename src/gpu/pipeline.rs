@@ -24,6 +24,14 @@ impl Binding {
     pub fn sampled(binding: u32, stages: vk::ShaderStageFlags, count: u32) -> Self {
         Binding { binding, ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, stages, count }
     }
+    /// Separate images (`texture2D`): they count against the sampled-image limit only,
+    /// not the much lower sampler limit (32 on lavapipe).
+    pub fn images(binding: u32, stages: vk::ShaderStageFlags, count: u32) -> Self {
+        Binding { binding, ty: vk::DescriptorType::SAMPLED_IMAGE, stages, count }
+    }
+    pub fn sampler(binding: u32, stages: vk::ShaderStageFlags) -> Self {
+        Binding { binding, ty: vk::DescriptorType::SAMPLER, stages, count: 1 }
+    }
 }
 
 /// A descriptor-set layout plus the pipeline layout built on it.
@@ -146,6 +154,27 @@ impl DescriptorSet {
         sampler: vk::Sampler,
         layout: vk::ImageLayout,
     ) {
+        self.write_image_infos(binding, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, views, sampler, layout);
+    }
+
+    /// Writes an array of separate sampled images, all in `layout`.
+    pub fn write_sampled_images(&self, binding: u32, views: &[vk::ImageView], layout: vk::ImageLayout) {
+        self.write_image_infos(binding, vk::DescriptorType::SAMPLED_IMAGE, views, vk::Sampler::null(), layout);
+    }
+
+    pub fn write_sampler(&self, binding: u32, sampler: vk::Sampler) {
+        let no_view = [vk::ImageView::null()];
+        self.write_image_infos(binding, vk::DescriptorType::SAMPLER, &no_view, sampler, vk::ImageLayout::UNDEFINED);
+    }
+
+    fn write_image_infos(
+        &self,
+        binding: u32,
+        ty: vk::DescriptorType,
+        views: &[vk::ImageView],
+        sampler: vk::Sampler,
+        layout: vk::ImageLayout,
+    ) {
         let infos: Vec<_> = views
             .iter()
             .map(|v| vk::DescriptorImageInfo::default().image_view(*v).sampler(sampler).image_layout(layout))
@@ -153,7 +182,7 @@ impl DescriptorSet {
         let write = vk::WriteDescriptorSet::default()
             .dst_set(self.set)
             .dst_binding(binding)
-            .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+            .descriptor_type(ty)
             .image_info(&infos);
         // SAFETY: the set is not in use by a pending command buffer.
         unsafe { self.gpu.device().update_descriptor_sets(&[write], &[]) };

@@ -4,10 +4,12 @@
 //! - [`settings`]: what a frame is asked to do, validated before any Vulkan object;
 //! - [`shadows`]: shadow-map projections and the depth-only pass;
 //! - [`shading`]: the per-vertex VPL gather and the final raster;
+//! - [`visibility`]: which VPLs cast indirect shadows, and the CPU reference of V_ind;
 //! - [`renderer`]: one frame, the passes in order.
 pub mod reference;
 pub mod renderer;
 pub mod settings;
 pub mod shading;
 pub mod shadows;
+pub mod visibility;
 pub mod vpl;

@@ -7,7 +7,9 @@ use super::settings::RenderSettings;
 use super::shading::{
     FrameInputs, FrameSet, FrameUniforms, GatherPass, ShadePass, COLOR_FORMAT, DEPTH_FORMAT,
 };
-use super::shadows::{self, LightProjection, ShadowPass};
+use super::settings::Mode;
+use super::shadows::{self, IndirectShadowMaps, LightProjection, ShadowPass, NORMAL_OFFSET_TEXELS};
+use super::visibility;
 use super::vpl::{Vpl, WaveCache, WaveParams};
 use crate::gpu::image::Sampler;
 use crate::gpu::{
@@ -57,14 +59,23 @@ impl SceneBuffers {
     }
 }
 
+/// What one frame recomputed. The VPLs change when the light moves; the shadow maps and
+/// the per-vertex gather when anything moved; a frame in which nothing moved redoes none
+/// of it and only rasterizes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Recomputed {
+    pub vpls: bool,
+    pub shadow_maps: bool,
+    pub gather: bool,
+}
+
 /// What one frame did and how long each pass took on the GPU.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct FrameReport {
     pub passes: Vec<PassTiming>,
-    /// From the first pass's start to the last pass's end.
+    /// The sum of the passes' GPU times.
     pub gpu_frame_ms: f64,
-    /// Whether the VPLs were recomputed (the light moved or this is the first frame).
-    pub vpls_recomputed: bool,
+    pub recomputed: Recomputed,
 }
 
 impl FrameReport {
@@ -76,6 +87,7 @@ impl FrameReport {
 /// Pass names, as they appear in timings and JSON.
 pub mod pass {
     pub const DIRECT_SHADOW_MAP: &str = "direct_shadow_map";
+    pub const INDIRECT_SHADOW_MAPS: &str = "indirect_shadow_maps";
     pub const GATHER: &str = "gather";
     pub const FINAL: &str = "final";
     pub const READBACK: &str = "readback";
@@ -88,19 +100,24 @@ pub struct Renderer {
     gather: GatherPass,
     frame_set: FrameSet,
     shadow_pass: ShadowPass,
-    /// Referenced by the frame set's descriptor; kept alive with it.
+    /// Referenced by the frame set's descriptors; kept alive with it.
     _shadow_sampler: Sampler,
+    _nearest_sampler: Sampler,
     timestamps: Timestamps,
     frame: Frame,
     readback: Buffer,
     color: Image,
     camera_depth: Image,
     direct_map: Image,
+    indirect: IndirectShadowMaps,
+    visibility: Buffer,
     vpl_buffer: Buffer,
     irradiance: Buffer,
     uniforms: Buffer,
     buffers: SceneBuffers,
     wave: WaveCache,
+    /// The light the shadow maps and the gather were last computed for.
+    computed_for: Option<crate::scene::SpotLight>,
     gpu: Gpu,
     pub scene: Scene,
     pub settings: RenderSettings,
@@ -139,6 +156,8 @@ impl Renderer {
         )?;
         let (sm_w, sm_h) = settings.shadow_map_size();
         let direct_map = shadows::new_shadow_map(gpu, "direct shadow map", sm_w, sm_h)?;
+        let indirect = IndirectShadowMaps::new(gpu, settings.indirect_map_count(), sm_w, sm_h)?;
+        let visibility = small_buffer(gpu, "per-vertex visibility", MemoryKind::PerVertexBuffer, vertex_bytes, vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly)?;
         let (w, h) = (settings.width, settings.height);
         let camera_depth = Image::new(
             gpu,
@@ -171,6 +190,7 @@ impl Renderer {
             MemoryLocation::GpuToCpu,
         )?;
         let shadow_sampler = Sampler::shadow(gpu, gpu.supports_linear_depth_filter(shadows::SHADOW_FORMAT))?;
+        let nearest_sampler = Sampler::nearest(gpu)?;
         let frame_set = FrameSet::new(
             gpu,
             &FrameInputs {
@@ -182,6 +202,10 @@ impl Renderer {
                 vpls: &vpl_buffer,
                 direct_shadow_map: &direct_map,
                 shadow_sampler: shadow_sampler.handle,
+                indirect_info: &indirect.info,
+                indirect_maps: &indirect.maps,
+                nearest_sampler: nearest_sampler.handle,
+                visibility: &visibility,
             },
         )?;
         let d_min = super::reference::default_d_min(&scene.bounds());
@@ -191,17 +215,21 @@ impl Renderer {
             shadow_pass: ShadowPass::new(gpu, &buffers.positions)?,
             frame_set,
             _shadow_sampler: shadow_sampler,
+            _nearest_sampler: nearest_sampler,
             timestamps: Timestamps::new(gpu, 8)?,
             frame: Frame::new(gpu)?,
             readback,
             color,
             camera_depth,
             direct_map,
+            indirect,
+            visibility,
             vpl_buffer,
             irradiance,
             uniforms,
             buffers,
             wave: WaveCache::new(),
+            computed_for: None,
             gpu: gpu.clone(),
             scene,
             settings,
@@ -220,36 +248,34 @@ impl Renderer {
         WaveParams::new(self.settings.angle, self.settings.vpls_per_ray, reach)
     }
 
-    /// The current VPLs (computing them if needed).
-    pub fn vpls(&mut self) -> &[Vpl] {
-        let params = self.wave_params();
-        self.wave.get(&self.scene.light, &params).0
+    /// The VPLs of the last frame (empty before the first).
+    pub fn vpls(&self) -> &[Vpl] {
+        self.wave.vpls()
     }
 
     /// Renders one frame and waits for it; the image is then in the readback buffer.
     pub fn render(&mut self) -> GpuResult<FrameReport> {
         let cmd = self.frame.begin()?;
-        let vpls_recomputed = self.update_inputs();
+        let recomputed = self.update_inputs();
         let gpu = self.gpu.clone();
         let b = &self.buffers;
         self.timestamps.begin_frame(cmd);
-        let view_proj = self.light_projection().view_proj();
-        self.timestamps.scope(cmd, pass::DIRECT_SHADOW_MAP, || {
-            self.shadow_pass.record(cmd, &self.direct_map, view_proj, &b.indices, b.index_count)
-        });
-        if self.settings.mode.has_indirect() {
-            self.timestamps
-                .scope(cmd, pass::GATHER, || self.gather.record(cmd, &self.frame_set, b.vertex_count));
+        if recomputed.shadow_maps {
+            let view_proj = self.light_projection().view_proj();
+            self.timestamps.scope(cmd, pass::DIRECT_SHADOW_MAP, || {
+                self.shadow_pass.record(cmd, &self.direct_map, view_proj, &b.indices, b.index_count)
+            });
+            if !self.indirect.maps.is_empty() {
+                self.timestamps.scope(cmd, pass::INDIRECT_SHADOW_MAPS, || {
+                    self.indirect.record(&self.shadow_pass, cmd, &b.indices, b.index_count)
+                });
+            }
+        }
+        if recomputed.gather {
+            self.timestamps.scope(cmd, pass::GATHER, || self.gather.record(cmd, &self.frame_set, b.vertex_count));
         }
         self.timestamps.scope(cmd, pass::FINAL, || {
-            self.shade.record(
-                cmd,
-                &self.frame_set,
-                &self.color,
-                &self.camera_depth,
-                &b.indices,
-                b.index_count,
-            )
+            self.shade.record(cmd, &self.frame_set, &self.color, &self.camera_depth, &b.indices, b.index_count)
         });
         self.timestamps.scope(cmd, pass::READBACK, || {
             gpu::commands::copy_image_to_buffer(&gpu, cmd, &self.color, &self.readback);
@@ -259,21 +285,46 @@ impl Renderer {
         self.frame.wait()?;
         let passes = self.timestamps.results()?;
         let gpu_frame_ms = passes.iter().map(|p| p.ms).sum();
-        Ok(FrameReport { passes, gpu_frame_ms, vpls_recomputed })
+        Ok(FrameReport { passes, gpu_frame_ms, recomputed })
     }
 
-    /// Writes this frame's uniforms and, if the light moved, the VPLs. Called after the
-    /// frame's fence, so the GPU no longer reads either buffer.
-    fn update_inputs(&mut self) -> bool {
+    /// Forces the next frame to recompute everything (after a change the renderer cannot
+    /// see, such as an edited scene).
+    pub fn invalidate(&mut self) {
+        self.computed_for = None;
+    }
+
+    /// Decides what this frame recomputes, and writes the uniforms, the VPLs and the
+    /// indirect maps' projections it needs. Called after the frame's fence, so the GPU
+    /// no longer reads any of these buffers.
+    fn update_inputs(&mut self) -> Recomputed {
         let params = self.wave_params();
-        let (vpls, recomputed) = self.wave.get(&self.scene.light, &params);
+        let (vpls, vpls_recomputed) = self.wave.get(&self.scene.light, &params);
         let vpl_count = vpls.len() as u32;
-        if recomputed {
+        let moved = self.computed_for != Some(self.scene.light);
+        if vpls_recomputed {
             self.vpl_buffer.write(0, bytemuck::cast_slice(vpls));
+        }
+        if moved {
+            let chosen = self.shadow_casting_vpls(&params);
+            let vpls = self.wave.vpls();
+            self.indirect.aim(vpls, &chosen, &self.scene.bounds());
+            self.computed_for = Some(self.scene.light);
         }
         let uniforms = self.frame_uniforms(vpl_count);
         self.uniforms.write(0, bytemuck::bytes_of(&uniforms));
-        recomputed
+        Recomputed { vpls: vpls_recomputed, shadow_maps: moved, gather: moved && self.settings.mode.has_indirect() }
+    }
+
+    /// The VPLs that get indirect shadow maps in this mode.
+    fn shadow_casting_vpls(&self, params: &WaveParams) -> Vec<usize> {
+        match self.settings.mode {
+            Mode::Accurate => {
+                visibility::accurate_shadow_vpls(self.wave.vpls(), self.settings.indirect_shadow_maps, self.settings.seed)
+            }
+            Mode::Integrated => super::vpl::integrated_shadow_vpls(params).to_vec(),
+            Mode::Direct | Mode::IndirectNoShadows => Vec::new(),
+        }
     }
 
     fn frame_uniforms(&self, vpl_count: u32) -> FrameUniforms {
@@ -282,8 +333,7 @@ impl Renderer {
         let projection = self.light_projection();
         let (sm_w, sm_h) = s.shadow_map_size();
         let (scale, offset) = light.cone_scale_offset();
-        // 1.5 texels at the far plane: enough to clear acne everywhere in the frustum.
-        let normal_offset = 1.5 * projection.texel_footprint(sm_h);
+        let normal_offset = NORMAL_OFFSET_TEXELS * projection.texel_footprint(sm_h);
         FrameUniforms {
             view_proj: self.scene.camera.view_projection(s.width as f32 / s.height as f32).to_cols_array(),
             light_view_proj: projection.view_proj().to_cols_array(),
@@ -294,6 +344,8 @@ impl Renderer {
             shadow: [1.0 / sm_w as f32, 1.0 / sm_h as f32, normal_offset, 0.0],
             counts: [self.buffers.vertex_count, vpl_count, s.mode as u32, s.direct_per_vertex as u32],
             gather: [self.d_min * self.d_min, 0.0, 0.0, 0.0],
+            shadows: [s.mode.visibility_method(), self.indirect.projections.len() as u32, s.steps, 0],
+            indirect_size: [sm_w as f32, sm_h as f32, 0.0, 0.0],
         }
     }
 
@@ -309,6 +361,22 @@ impl Renderer {
         let raw: Vec<[f32; 4]> =
             read_buffer(&self.gpu, &self.irradiance, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
         Ok(raw.iter().map(|v| Vec3::new(v[0], v[1], v[2])).collect())
+    }
+
+    /// The per-vertex (V_ind, number of depth tests) from the last gather.
+    pub fn read_visibility(&self) -> GpuResult<Vec<(f32, u32)>> {
+        let raw: Vec<[f32; 4]> = read_buffer(&self.gpu, &self.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
+        Ok(raw.iter().map(|v| (v[0], v[1] as u32)).collect())
+    }
+
+    /// The indirect shadow maps' depths (as for the direct one), one `Vec` per map.
+    pub fn read_indirect_shadow_maps(&self) -> GpuResult<Vec<Vec<f32>>> {
+        self.indirect.maps.iter().map(|m| read_depth_image(&self.gpu, m)).collect()
+    }
+
+    /// The indirect maps: VPL indices, projections, normal offsets and sizes.
+    pub fn indirect_maps(&self) -> &IndirectShadowMaps {
+        &self.indirect
     }
 
     /// The direct shadow map's depths, row-major from the top-left texel.

@@ -2,7 +2,7 @@
 //! costs nothing and leaks nothing.
 use serde::Serialize;
 
-/// The seed's comparison rows (later issues add the indirect-shadow modes).
+/// The seed's comparison rows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
@@ -10,7 +10,14 @@ pub enum Mode {
     Direct,
     /// Direct plus the per-vertex VPL gather, without indirect shadows (V_ind = 1).
     IndirectNoShadows,
+    /// Indirect shadows from N shadow maps of randomly chosen VPLs (one shadow each).
+    Accurate,
+    /// Indirect shadows from 5 maps of fixed VPLs, stepping between the 10 pairs.
+    Integrated,
 }
+
+/// The modes in the seed's comparison order.
+pub const ALL_MODES: [Mode; 4] = [Mode::Direct, Mode::IndirectNoShadows, Mode::Accurate, Mode::Integrated];
 
 impl Mode {
     pub fn has_indirect(self) -> bool {
@@ -20,9 +27,27 @@ impl Mode {
         match self {
             Mode::Direct => "direct",
             Mode::IndirectNoShadows => "indirect-no-shadows",
+            Mode::Accurate => "accurate",
+            Mode::Integrated => "integrated",
+        }
+    }
+    /// The method number the gather shader switches on (`FrameUniforms.shadows.x`).
+    pub fn visibility_method(self) -> u32 {
+        match self {
+            Mode::Direct | Mode::IndirectNoShadows => 0,
+            Mode::Accurate => 1,
+            Mode::Integrated => 2,
         }
     }
 }
+
+/// Shadow maps the integrated method always uses (DESIGN §3).
+pub const INTEGRATED_MAPS: u32 = 5;
+/// Pairs of integrated maps: C(5, 2).
+pub const INTEGRATED_PAIRS: u32 = 10;
+/// Upper bound of `--indirect-shadow-maps` and `--steps` (the shader's map array size).
+pub const MAX_INDIRECT_MAPS: u32 = 64;
+pub const MAX_STEPS: u32 = 64;
 
 /// Shadow-map size as a multiple of the screen (the seed: 0.5, 1, 2 or 3; default 3).
 pub const SM_RATIOS: [f32; 4] = [0.5, 1.0, 2.0, 3.0];
@@ -41,6 +66,12 @@ pub struct RenderSettings {
     pub vpls_per_ray: u32,
     /// The seed computes all lighting per vertex; by default direct light is per fragment.
     pub direct_per_vertex: bool,
+    /// Accurate: N shadow maps from random VPLs.
+    pub indirect_shadow_maps: u32,
+    /// Integrated: S steps between the projections of each pair.
+    pub steps: u32,
+    /// Seed of the accurate method's VPL choice (reproducible).
+    pub seed: u64,
 }
 
 impl Default for RenderSettings {
@@ -53,6 +84,9 @@ impl Default for RenderSettings {
             angle: 5,
             vpls_per_ray: 5,
             direct_per_vertex: false,
+            indirect_shadow_maps: 20,
+            steps: 2,
+            seed: 1,
         }
     }
 }
@@ -66,6 +100,10 @@ pub enum SettingsError {
     SmRatio(f32),
     #[error("--sm-ratio {ratio} gives a {w}x{h} shadow map, past this device's limit of {limit}: lower --sm-ratio or the resolution")]
     ShadowMapTooLarge { ratio: f32, w: u32, h: u32, limit: u32 },
+    #[error("--indirect-shadow-maps {0} is out of range: use 0..={MAX_INDIRECT_MAPS}")]
+    ShadowMapCount(u32),
+    #[error("--steps {0} is out of range: use 0..={MAX_STEPS}")]
+    Steps(u32),
     #[error("{0}")]
     Wave(#[from] crate::lightwave::vpl::WaveError),
 }
@@ -81,7 +119,36 @@ impl RenderSettings {
             return Err(SettingsError::SmRatio(self.sm_ratio));
         }
         crate::lightwave::vpl::WaveParams::new(self.angle, self.vpls_per_ray, 1.0).validate()?;
+        if self.indirect_shadow_maps > MAX_INDIRECT_MAPS {
+            return Err(SettingsError::ShadowMapCount(self.indirect_shadow_maps));
+        }
+        if self.steps > MAX_STEPS {
+            return Err(SettingsError::Steps(self.steps));
+        }
         Ok(())
+    }
+
+    /// Indirect shadow maps this mode renders (besides the direct one).
+    pub fn indirect_map_count(&self) -> u32 {
+        match self.mode {
+            Mode::Accurate => self.indirect_shadow_maps,
+            Mode::Integrated => INTEGRATED_MAPS,
+            Mode::Direct | Mode::IndirectNoShadows => 0,
+        }
+    }
+
+    /// All shadow maps: the direct one plus the indirect ones (the seed's 21 and 6).
+    pub fn shadow_map_count(&self) -> u32 {
+        1 + self.indirect_map_count()
+    }
+
+    /// Indirect shadows per vertex: N for accurate, (S + 2)·10 for integrated.
+    pub fn num_indirect_shadows(&self) -> u32 {
+        match self.mode {
+            Mode::Accurate => self.indirect_shadow_maps,
+            Mode::Integrated => (self.steps + 2) * INTEGRATED_PAIRS,
+            Mode::Direct | Mode::IndirectNoShadows => 0,
+        }
     }
 
     /// The shadow-map size: `sm_ratio` × the screen, at least 1×1.
@@ -125,6 +192,20 @@ mod tests {
         assert!(bad(|s| s.height = 100_000));
         assert!(bad(|s| s.sm_ratio = 1.5));
         assert!(bad(|s| s.angle = 7));
+        assert!(bad(|s| s.indirect_shadow_maps = 65));
+        assert!(bad(|s| s.steps = 65));
         assert!(!bad(|_| {}));
+    }
+
+    #[test]
+    fn shadow_counts_follow_the_seed() {
+        let with = |mode, steps| RenderSettings { mode, steps, ..Default::default() };
+        assert_eq!(with(Mode::Accurate, 2).shadow_map_count(), 21);
+        assert_eq!(with(Mode::Integrated, 2).shadow_map_count(), 6);
+        for (s, shadows) in [(2, 40), (4, 60), (6, 80), (10, 120)] {
+            assert_eq!(with(Mode::Integrated, s).num_indirect_shadows(), shadows);
+        }
+        assert_eq!(with(Mode::Accurate, 2).num_indirect_shadows(), 20);
+        assert_eq!(with(Mode::IndirectNoShadows, 2).num_indirect_shadows(), 0);
     }
 }

@@ -8,6 +8,7 @@ use crate::gpu::{
     self, vk, Buffer, ComputePipeline, DescriptorSet, Gpu, GpuResult, GraphicsPipeline, GraphicsPipelineDesc,
     Image, SetLayout,
 };
+use super::settings::MAX_INDIRECT_MAPS;
 use bytemuck::{Pod, Zeroable};
 
 /// Threads per workgroup of `gather.comp` (its TILE).
@@ -28,6 +29,8 @@ pub struct FrameUniforms {
     pub shadow: [f32; 4],
     pub counts: [u32; 4],
     pub gather: [f32; 4],
+    pub shadows: [u32; 4],
+    pub indirect_size: [f32; 4],
 }
 
 /// The buffers and images the frame set points at.
@@ -40,6 +43,12 @@ pub struct FrameInputs<'a> {
     pub vpls: &'a Buffer,
     pub direct_shadow_map: &'a Image,
     pub shadow_sampler: vk::Sampler,
+    /// Per indirect map: its view-projection and normal offset.
+    pub indirect_info: &'a Buffer,
+    /// The indirect shadow maps (may be empty).
+    pub indirect_maps: &'a [Image],
+    pub nearest_sampler: vk::Sampler,
+    pub visibility: &'a Buffer,
 }
 
 /// The shared layout and set of both passes.
@@ -60,6 +69,10 @@ impl FrameSet {
             Binding::storage(4, S::VERTEX | S::COMPUTE),
             Binding::storage(5, S::COMPUTE),
             Binding::sampled(6, S::FRAGMENT, 1),
+            Binding::storage(7, S::COMPUTE),
+            Binding::images(8, S::COMPUTE, MAX_INDIRECT_MAPS),
+            Binding::sampler(9, S::COMPUTE),
+            Binding::storage(10, S::COMPUTE),
         ];
         let layout = SetLayout::new(gpu, &bindings, None)?;
         let set = DescriptorSet::new(gpu, &layout)?;
@@ -71,12 +84,17 @@ impl FrameSet {
         {
             set.write_storage(binding as u32 + 1, buffer);
         }
-        set.write_images(
-            6,
-            &[inputs.direct_shadow_map.view],
-            inputs.shadow_sampler,
-            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        );
+        let read_only = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
+        set.write_images(6, &[inputs.direct_shadow_map.view], inputs.shadow_sampler, read_only);
+        set.write_storage(7, inputs.indirect_info);
+        // Every slot of the map array needs a valid image; unused slots repeat the direct
+        // map, which the shader never reads through them.
+        let views: Vec<vk::ImageView> = (0..MAX_INDIRECT_MAPS as usize)
+            .map(|i| inputs.indirect_maps.get(i).unwrap_or(inputs.direct_shadow_map).view)
+            .collect();
+        set.write_sampled_images(8, &views, read_only);
+        set.write_sampler(9, inputs.nearest_sampler);
+        set.write_storage(10, inputs.visibility);
         Ok(FrameSet { set, layout })
     }
 }

@@ -11,6 +11,11 @@ use crate::scene::{vulkan_perspective, Aabb, SpotLight};
 use glam::{Mat4, Vec3, Vec4Swizzles};
 
 pub const SHADOW_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
+/// Vertical field of view of an indirect (VPL) shadow map.
+pub const VPL_FOV_Y: f32 = 120.0 * std::f32::consts::PI / 180.0;
+/// Normal offset in texel footprints at the far plane: enough to clear acne everywhere
+/// in the frustum, small enough not to lift shadows off their casters.
+pub const NORMAL_OFFSET_TEXELS: f32 = 1.5;
 
 /// A perspective frustum from a light position along an axis.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,6 +37,26 @@ impl LightProjection {
     pub fn spot(light: &SpotLight, bounds: &Aabb, aspect: f32) -> LightProjection {
         let fov_y = (2.0 * light.outer_cone + 4f32.to_radians()).min(170f32.to_radians());
         Self::looking(light.position, light.direction, bounds, fov_y, aspect)
+    }
+
+    /// An indirect shadow map's frustum: from the VPL towards the centre of the scene,
+    /// where its receivers are. A VPL emits over the whole sphere (O(χ) = (1 + cos χ)/2)
+    /// and no single frustum covers a sphere, so the map aims at what can receive light:
+    /// from outside the scene's bounding sphere it frames the whole sphere (a VPL behind
+    /// a wall then sees the wall's back and correctly shadows the room); from inside it
+    /// looks 120° wide towards the centre. Receivers outside the frustum count as lit.
+    pub fn vpl(position: Vec3, fallback_axis: Vec3, bounds: &Aabb, aspect: f32) -> LightProjection {
+        let to_center = bounds.center() - position;
+        let distance = to_center.length();
+        let radius = bounds.diagonal() * 0.5;
+        let axis = if distance > 1e-4 * radius { to_center / distance } else { fallback_axis };
+        let fov_y = if distance > radius {
+            // The sphere's angular diameter, with a margin for its silhouette texels.
+            (2.0 * (radius / distance).asin() * 1.05).min(VPL_FOV_Y)
+        } else {
+            VPL_FOV_Y
+        };
+        Self::looking(position, axis, bounds, fov_y, aspect)
     }
 
     /// A frustum from `eye` along `axis` with its depth range fitted to `bounds`.
@@ -161,5 +186,79 @@ impl ShadowPass {
                 new_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             },
         );
+    }
+}
+
+/// `IndirectMap` of visibility.glsl: a map's view-projection and its normal offset.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct IndirectMapInfo {
+    pub view_proj: [f32; 16],
+    pub params: [f32; 4],
+}
+
+/// The indirect shadow maps: one `D32_SFLOAT` image per chosen VPL, with the
+/// projections the shaders read from a small storage buffer.
+pub struct IndirectShadowMaps {
+    pub maps: Vec<Image>,
+    pub info: Buffer,
+    /// The VPLs (indices into the wave) the maps were rendered from.
+    pub vpl_indices: Vec<usize>,
+    pub projections: Vec<LightProjection>,
+}
+
+impl IndirectShadowMaps {
+    pub fn new(gpu: &Gpu, count: u32, width: u32, height: u32) -> GpuResult<IndirectShadowMaps> {
+        let maps = (0..count)
+            .map(|i| new_shadow_map(gpu, &format!("indirect shadow map {i}"), width, height))
+            .collect::<GpuResult<Vec<_>>>()?;
+        let info_bytes = (count.max(1) as usize * std::mem::size_of::<IndirectMapInfo>()) as u64;
+        let info = Buffer::new(gpu, &gpu::BufferDesc {
+            name: "indirect shadow-map projections",
+            kind: MemoryKind::Uniform,
+            size: info_bytes,
+            usage: vk::BufferUsageFlags::STORAGE_BUFFER,
+            location: gpu::MemoryLocation::CpuToGpu,
+        })?;
+        Ok(IndirectShadowMaps { maps, info, vpl_indices: Vec::new(), projections: Vec::new() })
+    }
+
+    /// Points each map at its VPL (`vpl_indices[i]` for map i) and uploads the
+    /// projections. Call only while the GPU is not reading `info` (after the fence).
+    pub fn aim(&mut self, vpls: &[super::vpl::Vpl], vpl_indices: &[usize], bounds: &Aabb) {
+        self.vpl_indices = vpl_indices.iter().copied().take(self.maps.len()).collect();
+        self.projections = self
+            .vpl_indices
+            .iter()
+            .zip(&self.maps)
+            .map(|(&v, map)| {
+                let aspect = map.width as f32 / map.height as f32;
+                LightProjection::vpl(vpls[v].position(), vpls[v].direction(), bounds, aspect)
+            })
+            .collect();
+        let infos: Vec<IndirectMapInfo> = self
+            .projections
+            .iter()
+            .zip(&self.maps)
+            .map(|(p, map)| IndirectMapInfo {
+                view_proj: p.view_proj().to_cols_array(),
+                params: [NORMAL_OFFSET_TEXELS * p.texel_footprint(map.height), 0.0, 0.0, 0.0],
+            })
+            .collect();
+        if !infos.is_empty() {
+            self.info.write(0, bytemuck::cast_slice(&infos));
+        }
+    }
+
+    /// The normal offset map `i` is read with (the same the shader uses).
+    pub fn normal_offset(&self, i: usize) -> f32 {
+        NORMAL_OFFSET_TEXELS * self.projections[i].texel_footprint(self.maps[i].height)
+    }
+
+    /// Records one depth pass per map.
+    pub fn record(&self, pass: &ShadowPass, cmd: vk::CommandBuffer, indices: &Buffer, index_count: u32) {
+        for (map, projection) in self.maps.iter().zip(&self.projections) {
+            pass.record(cmd, map, projection.view_proj(), indices, index_count);
+        }
     }
 }

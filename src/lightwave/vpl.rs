@@ -313,9 +313,18 @@ fn ring_nearest_45(angle_deg: u32) -> u32 {
     (1..=90 / angle_deg).min_by_key(|ring| (ring * angle_deg).abs_diff(45)).unwrap_or(1)
 }
 
-/// The 5 VPLs of the "integrated" indirect shadows (DESIGN §3, *interpretation*): on the
-/// middle shell k = (K+1)/2, the pole ray, then the four rays on the ring nearest 45°
-/// at azimuths 0°, 90°, 180°, 270°. Indices into [`generate_wave`]'s order. Because a
+/// The shell the integrated method's VPLs sit on: the innermost, k = 1.
+///
+/// *Interpretation*, changed from DESIGN §3's "middle shell": the reach R is the distance
+/// to the scene's farthest corner, so from the middle shell outwards most VPLs lie
+/// outside a closed room, where their maps see only the walls' backs and the room goes
+/// uniformly dark. The innermost shell carries the most power (w_1 = 1, w_k = e^{-λ(k-1)})
+/// and sits where the light actually is, so its shadows are the ones that matter.
+pub const INTEGRATED_SHELL: u32 = 1;
+
+/// The 5 VPLs of the "integrated" indirect shadows (DESIGN §3, *interpretation*): on
+/// [`INTEGRATED_SHELL`], the pole ray, then the four rays on the ring nearest 45° at
+/// azimuths 0°, 90°, 180°, 270°. Indices into [`generate_wave`]'s order. Because a
 /// divides 90, those four azimuths are always exact ray azimuths.
 ///
 /// # Panics
@@ -323,7 +332,7 @@ fn ring_nearest_45(angle_deg: u32) -> u32 {
 pub fn integrated_shadow_vpls(params: &WaveParams) -> [usize; 5] {
     assert_valid(params);
     let (a, k_count) = (params.angle_deg, params.vpls_per_ray);
-    let shell = k_count.div_ceil(2); // (K + 1) / 2
+    let shell = INTEGRATED_SHELL;
     let ring = ring_nearest_45(a);
     let side = |phi: u32| vpl_index(ray_index(a, ring, phi / a), shell, k_count);
     [vpl_index(0, shell, k_count), side(0), side(90), side(180), side(270)]
@@ -629,7 +638,7 @@ mod tests {
         let l = light();
         // (a, K, expected ring θ, expected shell)
         for (a, k, theta, shell) in
-            [(5, 5, 45, 3), (10, 5, 40, 3), (30, 2, 30, 1), (45, 1, 45, 1), (90, 6, 90, 3), (2, 4, 44, 2)]
+            [(5, 5, 45, 1), (10, 5, 40, 1), (30, 2, 30, 1), (45, 1, 45, 1), (90, 6, 90, 1), (2, 4, 44, 1)]
         {
             let p = WaveParams::new(a, k, 3.0);
             let (wave, rays) = (generate_wave(&l, &p), rays(&l, a));

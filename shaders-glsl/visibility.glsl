@@ -1,0 +1,92 @@
+// Indirect visibility V_ind per vertex (DESIGN §3), from the indirect shadow maps.
+// The CPU reference (src/lightwave/visibility.rs) follows exactly these rules:
+//  - a vertex is projected from x + n * normal_offset (the map's own offset, see
+//    shadows.rs), so a surface does not shadow itself;
+//  - behind the map's eye (w <= 0) or outside the map, a test counts as lit: the map
+//    knows nothing there;
+//  - a test reads the nearest texel, floor(uv * size), unfiltered, and is lit when the
+//    vertex's depth is <= the stored depth.
+
+#define MAX_INDIRECT_MAPS 64
+
+struct IndirectMap { mat4 view_proj; vec4 params; };  // params.x = normal offset (m)
+layout(std430, set = 0, binding = 7) readonly buffer IndirectMaps { IndirectMap indirect_maps[]; };
+layout(set = 0, binding = 8) uniform texture2D indirect_depth[MAX_INDIRECT_MAPS];
+layout(set = 0, binding = 9) uniform sampler nearest_sampler;
+
+// lavapipe (and other drivers) lack shaderSampledImageArrayDynamicIndexing, so the map
+// array is only ever indexed with constants: a switch over every slot.
+#define FETCH(i) case i: return texelFetch(sampler2D(indirect_depth[i], nearest_sampler), texel, 0).r;
+float fetch_depth(uint map, ivec2 texel) {
+    switch (map) {
+        FETCH(0) FETCH(1) FETCH(2) FETCH(3) FETCH(4) FETCH(5) FETCH(6) FETCH(7)
+        FETCH(8) FETCH(9) FETCH(10) FETCH(11) FETCH(12) FETCH(13) FETCH(14) FETCH(15)
+        FETCH(16) FETCH(17) FETCH(18) FETCH(19) FETCH(20) FETCH(21) FETCH(22) FETCH(23)
+        FETCH(24) FETCH(25) FETCH(26) FETCH(27) FETCH(28) FETCH(29) FETCH(30) FETCH(31)
+        FETCH(32) FETCH(33) FETCH(34) FETCH(35) FETCH(36) FETCH(37) FETCH(38) FETCH(39)
+        FETCH(40) FETCH(41) FETCH(42) FETCH(43) FETCH(44) FETCH(45) FETCH(46) FETCH(47)
+        FETCH(48) FETCH(49) FETCH(50) FETCH(51) FETCH(52) FETCH(53) FETCH(54) FETCH(55)
+        FETCH(56) FETCH(57) FETCH(58) FETCH(59) FETCH(60) FETCH(61) FETCH(62) FETCH(63)
+    }
+    return 1.0;
+}
+
+// Projection of a vertex into map m: xy = texture coordinates, z = depth, w = 1 if in
+// front of the map's eye, else 0.
+vec4 project_into(uint m, vec3 x, vec3 n) {
+    vec4 clip = indirect_maps[m].view_proj * vec4(x + n * indirect_maps[m].params.x, 1.0);
+    if (clip.w <= 0.0) return vec4(0.0);
+    vec3 ndc = clip.xyz / clip.w;
+    return vec4(ndc.xy * 0.5 + 0.5, ndc.z, 1.0);
+}
+
+// One depth test of depth z against map m at uv: 1 lit, 0 shadowed.
+float depth_test(uint m, vec2 uv, float z) {
+    if (uv.x < 0.0 || uv.y < 0.0 || uv.x >= 1.0 || uv.y >= 1.0) return 1.0;
+    ivec2 texel = ivec2(floor(uv * frame.indirect_size.xy));
+    return z <= fetch_depth(m, texel) ? 1.0 : 0.0;
+}
+
+// Accurate: the mean of one test per map.
+vec2 accurate_visibility(vec3 x, vec3 n) {
+    uint maps = frame.shadows.y;
+    float lit = 0.0;
+    for (uint m = 0u; m < maps; ++m) {
+        vec4 p = project_into(m, x, n);
+        lit += p.w > 0.0 ? depth_test(m, p.xy, p.z) : 1.0;
+    }
+    return maps == 0u ? vec2(1.0, 0.0) : vec2(lit / float(maps), float(maps));
+}
+
+// Integrated: for each of the 10 pairs (i, j), S + 2 tests along the segment between the
+// vertex's two projections; the first half reads map i with depth z_i, the second map j
+// with z_j. Interpolating between two maps' coordinates is the seed's way to get more
+// shadows than maps.
+vec2 integrated_visibility(vec3 x, vec3 n) {
+    vec4 p[5];
+    for (uint m = 0u; m < 5u; ++m) p[m] = project_into(m, x, n);
+    uint steps = frame.shadows.z;
+    float lit = 0.0;
+    float tests = 0.0;
+    for (uint i = 0u; i < 5u; ++i) {
+        for (uint j = i + 1u; j < 5u; ++j) {
+            bool both = p[i].w > 0.0 && p[j].w > 0.0;
+            for (uint s = 0u; s <= steps + 1u; ++s) {
+                float t = float(s) / float(steps + 1u);
+                vec2 uv = mix(p[i].xy, p[j].xy, t);
+                bool first = t <= 0.5;
+                float v = first ? depth_test(i, uv, p[i].z) : depth_test(j, uv, p[j].z);
+                lit += both ? v : 1.0;
+                tests += 1.0;
+            }
+        }
+    }
+    return vec2(lit / tests, tests);
+}
+
+// (V_ind, number of tests) for the frame's method.
+vec2 indirect_visibility(vec3 x, vec3 n) {
+    if (frame.shadows.x == VIS_ACCURATE) return accurate_visibility(x, n);
+    if (frame.shadows.x == VIS_INTEGRATED) return integrated_visibility(x, n);
+    return vec2(1.0, 0.0);
+}

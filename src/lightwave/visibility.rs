@@ -1,0 +1,254 @@
+//! Indirect visibility V_ind (DESIGN §3; seed: "Accurate Shadows", "Integrated Shadows").
+//!
+//! Which VPLs cast indirect shadows, and the CPU reference of both estimators. The
+//! reference reads the *same* shadow-map contents the GPU rendered (read back) and
+//! follows the rules of `shaders-glsl/visibility.glsl` to the letter, so the GPU's
+//! per-vertex V_ind can be checked against it exactly, up to the tests that sit within
+//! f32 rounding of a texel edge or of the stored depth ([`Test::Ambiguous`]).
+use super::vpl::Vpl;
+use glam::{Mat4, Vec2, Vec3, Vec4Swizzles};
+
+/// SplitMix64: a fixed, tiny generator, so `--seed` picks the same VPLs on every platform
+/// and with every version of every crate.
+pub struct SplitMix64(pub u64);
+
+impl SplitMix64 {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1), from the top 53 bits.
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The accurate method's VPLs: `n` distinct ones drawn at random (seeded), each draw with
+/// probability proportional to the VPL's power among those not yet drawn.
+///
+/// *Interpretation* of the seed's "randomly chosen VPLs": V_ind multiplies the whole
+/// power-weighted gather, so the VPLs that carry the light should be the ones whose
+/// visibility is sampled; a zero-power VPL (outside the spot's cone) is never chosen.
+/// Fewer candidates than `n` gives all of them.
+pub fn accurate_shadow_vpls(vpls: &[Vpl], n: u32, seed: u64) -> Vec<usize> {
+    let power = |v: &Vpl| v.radiant_intensity().dot(Vec3::new(0.2126, 0.7152, 0.0722)) as f64;
+    let mut candidates: Vec<(usize, f64)> =
+        vpls.iter().enumerate().map(|(i, v)| (i, power(v))).filter(|(_, p)| *p > 0.0).collect();
+    let mut rng = SplitMix64(seed);
+    let mut chosen = Vec::new();
+    while chosen.len() < n as usize && !candidates.is_empty() {
+        let total: f64 = candidates.iter().map(|c| c.1).sum();
+        let mut target = rng.unit() * total;
+        let pick = candidates.iter().position(|c| {
+            target -= c.1;
+            target < 0.0
+        });
+        let (index, _) = candidates.swap_remove(pick.unwrap_or(candidates.len() - 1));
+        chosen.push(index);
+    }
+    chosen
+}
+
+/// One shadow map as the CPU sees it: its projection, normal offset and depths
+/// (row-major from the top-left texel).
+pub struct DepthMap<'a> {
+    pub view_proj: Mat4,
+    pub normal_offset: f32,
+    pub width: u32,
+    pub height: u32,
+    pub depths: &'a [f32],
+}
+
+/// The outcome of one depth test.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Test {
+    Lit,
+    Shadowed,
+    /// Within rounding of a texel edge or of the stored depth: either answer is right.
+    Ambiguous,
+}
+
+/// Margins of ambiguity: a texel edge within 1e-3 texel, a stored depth within 1e-6.
+const TEXEL_MARGIN: f32 = 1e-3;
+const DEPTH_MARGIN: f32 = 1e-6;
+
+/// A vertex's projection into a map: (uv, depth), or `None` behind the map's eye.
+pub fn project(map: &DepthMap, x: Vec3, n: Vec3) -> Option<(Vec2, f32)> {
+    let clip = map.view_proj * (x + n * map.normal_offset).extend(1.0);
+    if clip.w <= 0.0 {
+        return None;
+    }
+    let ndc = clip.xyz() / clip.w;
+    Some((Vec2::new(ndc.x, ndc.y) * 0.5 + 0.5, ndc.z))
+}
+
+/// The nearest-texel depth test of `z` at `uv` (outside the map: lit).
+pub fn depth_test(map: &DepthMap, uv: Vec2, z: f32) -> Test {
+    let size = Vec2::new(map.width as f32, map.height as f32);
+    let texel = uv * size;
+    let outside = |t: Vec2| t.x < 0.0 || t.y < 0.0 || t.x >= size.x || t.y >= size.y;
+    let lo = texel - TEXEL_MARGIN;
+    let hi = texel + TEXEL_MARGIN;
+    // The texel the GPU may pick, allowing for rounding: it must be the same on both sides.
+    if lo.floor() != hi.floor() || outside(lo) != outside(hi) {
+        return Test::Ambiguous;
+    }
+    if outside(texel) {
+        return Test::Lit;
+    }
+    let stored = map.depths[(texel.y as u32 * map.width + texel.x as u32) as usize];
+    if (z - stored).abs() <= DEPTH_MARGIN {
+        Test::Ambiguous
+    } else if z <= stored {
+        Test::Lit
+    } else {
+        Test::Shadowed
+    }
+}
+
+/// The range [min, max] V_ind may take given the ambiguous tests, and the test count.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VisibilityBounds {
+    pub min: f32,
+    pub max: f32,
+    pub tests: u32,
+}
+
+impl VisibilityBounds {
+    fn from_tests(tests: impl IntoIterator<Item = Test>) -> Self {
+        let (mut lit, mut ambiguous, mut count) = (0u32, 0u32, 0u32);
+        for t in tests {
+            count += 1;
+            match t {
+                Test::Lit => lit += 1,
+                Test::Ambiguous => ambiguous += 1,
+                Test::Shadowed => {}
+            }
+        }
+        if count == 0 {
+            return VisibilityBounds { min: 1.0, max: 1.0, tests: 0 };
+        }
+        let n = count as f32;
+        VisibilityBounds { min: lit as f32 / n, max: (lit + ambiguous) as f32 / n, tests: count }
+    }
+
+    pub fn contains(&self, v: f32) -> bool {
+        v >= self.min - 1e-6 && v <= self.max + 1e-6
+    }
+}
+
+/// Accurate: one test per map, V_ind their mean.
+pub fn accurate_visibility(maps: &[DepthMap], x: Vec3, n: Vec3) -> VisibilityBounds {
+    VisibilityBounds::from_tests(maps.iter().map(|m| match project(m, x, n) {
+        Some((uv, z)) => depth_test(m, uv, z),
+        None => Test::Lit,
+    }))
+}
+
+/// Integrated: for each pair (i, j) of the 5 maps, S + 2 tests along the segment between
+/// the vertex's projections into both; the first half (t ≤ ½) tests z_i against map i,
+/// the second z_j against map j. A pair with either projection behind its eye counts
+/// every one of its tests as lit.
+pub fn integrated_visibility(maps: &[DepthMap], steps: u32, x: Vec3, n: Vec3) -> VisibilityBounds {
+    let projections: Vec<Option<(Vec2, f32)>> = maps.iter().map(|m| project(m, x, n)).collect();
+    let mut tests = Vec::new();
+    for i in 0..maps.len() {
+        for j in i + 1..maps.len() {
+            for s in 0..=steps + 1 {
+                let t = s as f32 / (steps + 1) as f32;
+                tests.push(match (projections[i], projections[j]) {
+                    (Some((uv_i, z_i)), Some((uv_j, z_j))) => {
+                        // GLSL's mix(a, b, t) = a·(1 − t) + b·t, computed the same way.
+                        let uv = uv_i * (1.0 - t) + uv_j * t;
+                        if t <= 0.5 {
+                            depth_test(&maps[i], uv, z_i)
+                        } else {
+                            depth_test(&maps[j], uv, z_j)
+                        }
+                    }
+                    _ => Test::Lit,
+                });
+            }
+        }
+    }
+    VisibilityBounds::from_tests(tests)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn vpl(intensity: f32) -> Vpl {
+        Vpl::new(Vec3::ZERO, Vec3::Y, Vec3::splat(intensity), 1, 0)
+    }
+
+    #[test]
+    fn the_seeded_choice_is_reproducible_distinct_and_skips_dark_vpls() {
+        let vpls: Vec<Vpl> = (0..100).map(|i| vpl(if i % 2 == 0 { 1.0 } else { 0.0 })).collect();
+        let a = accurate_shadow_vpls(&vpls, 20, 7);
+        assert_eq!(a, accurate_shadow_vpls(&vpls, 20, 7));
+        assert_ne!(a, accurate_shadow_vpls(&vpls, 20, 8));
+        let mut sorted = a.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), 20);
+        assert!(a.iter().all(|i| i % 2 == 0), "only lit VPLs");
+        assert_eq!(accurate_shadow_vpls(&vpls, 64, 1).len(), 50, "all 50 candidates");
+    }
+
+    #[test]
+    fn brighter_vpls_are_chosen_more_often() {
+        // VPL 0 carries 9× the power of each of the other 9: over many seeds it is the
+        // first pick about half the time (9 / 18), the others about 1/18 each.
+        let vpls: Vec<Vpl> = (0..10).map(|i| vpl(if i == 0 { 9.0 } else { 1.0 })).collect();
+        let trials = 4000;
+        let firsts = (0..trials).filter(|&s| accurate_shadow_vpls(&vpls, 1, s)[0] == 0).count();
+        let share = firsts as f64 / trials as f64;
+        assert!((share - 0.5).abs() < 0.04, "VPL 0 first in {share} of draws");
+    }
+
+    /// A 4×4 map looking down -Z from z = 1 with an orthographic-like identity projection.
+    fn flat_map(depths: &[f32]) -> DepthMap<'_> {
+        DepthMap { view_proj: Mat4::IDENTITY, normal_offset: 0.0, width: 4, height: 4, depths }
+    }
+
+    #[test]
+    fn a_depth_test_is_lit_in_front_of_the_stored_depth_and_outside_the_map() {
+        let depths = [0.5f32; 16];
+        let map = flat_map(&depths);
+        assert_eq!(depth_test(&map, Vec2::new(0.3, 0.3), 0.4), Test::Lit);
+        assert_eq!(depth_test(&map, Vec2::new(0.3, 0.3), 0.6), Test::Shadowed);
+        assert_eq!(depth_test(&map, Vec2::new(1.3, 0.3), 0.9), Test::Lit);
+        assert_eq!(depth_test(&map, Vec2::new(0.5, 0.3), 0.6), Test::Ambiguous, "on a texel edge");
+        assert_eq!(depth_test(&map, Vec2::new(0.3, 0.3), 0.5), Test::Ambiguous, "on the stored depth");
+    }
+
+    #[test]
+    fn integrated_counts_s_plus_2_tests_per_pair() {
+        let depths = [1.0f32; 16];
+        let maps: Vec<DepthMap> = (0..5).map(|_| flat_map(&depths)).collect();
+        for s in [0, 2, 10] {
+            let v = integrated_visibility(&maps, s, Vec3::new(0.1, 0.2, 0.3), Vec3::Z);
+            assert_eq!(v.tests, (s + 2) * 10);
+            assert_eq!((v.min, v.max), (1.0, 1.0));
+        }
+    }
+
+    #[test]
+    fn integrated_uses_map_i_for_the_first_half_and_map_j_for_the_second() {
+        // Map 0 shadows everything, the others nothing: pairs (0, j) are half shadowed with
+        // an even number of tests, the other 6 pairs fully lit.
+        let dark = [0.0f32; 16];
+        let open = [1.0f32; 16];
+        let maps: Vec<DepthMap> =
+            (0..5).map(|i| flat_map(if i == 0 { &dark } else { &open })).collect();
+        let v = integrated_visibility(&maps, 2, Vec3::new(0.1, 0.2, 0.3), Vec3::Z);
+        // 4 tests per pair: pairs (0, j) have 2 shadowed each, 4 × 2 = 8 of 40.
+        assert_eq!(v.min, 32.0 / 40.0);
+        assert_eq!(v.max, v.min);
+    }
+}
