@@ -3,6 +3,8 @@
 //! Exit codes: 0 success, 2 bad input (flags, sizes, paths; clap's own usage errors are
 //! 2 as well), 1 anything else (no Vulkan device, a driver failure).
 pub mod bench_gather;
+pub mod compare;
+pub mod font;
 pub mod render;
 
 use clap::{Parser, Subcommand};

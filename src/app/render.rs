@@ -1,6 +1,6 @@
 //! `lightwave render`: one headless frame to a PNG, with an optional JSON report.
 use super::AppError;
-use crate::gpu::{Gpu, GpuOptions, LedgerReport, PassTiming};
+use crate::gpu::{Gpu, GpuOptions, LedgerReport, MemoryKind, PassTiming};
 use crate::lightwave::renderer::{FrameReport, Renderer};
 use crate::lightwave::settings::{Mode, RenderSettings};
 use crate::scene::{self, Scene};
@@ -52,6 +52,10 @@ pub struct RenderArgs {
     /// Print a JSON report on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Render the seed's "Image Comparison" instead: direct, indirect without shadows,
+    /// accurate (20 maps) and integrated (2 steps) of one view, as a labelled 2×2 grid.
+    #[arg(long)]
+    pub compare: bool,
 }
 
 impl RenderArgs {
@@ -109,7 +113,13 @@ pub struct RenderReport {
     pub vpl_count: usize,
     pub angle: u32,
     pub vpls_per_ray: u32,
-    pub shadow_map: ShadowMapReport,
+    /// Indirect shadow maps rendered (N for accurate, 5 for integrated, else 0).
+    pub indirect_shadow_maps: u32,
+    /// Indirect shadows per vertex: N for accurate, (S + 2)·10 for integrated, else 0.
+    pub num_indirect_shadows: u32,
+    pub steps: Option<u32>,
+    pub seed: Option<u64>,
+    pub shadow_maps: ShadowMapReport,
     pub allocations: Vec<AllocationRow>,
     pub total_bytes: u64,
     pub gpu_ms: Vec<PassTiming>,
@@ -122,7 +132,10 @@ pub struct RenderReport {
 pub struct ShadowMapReport {
     pub width: u32,
     pub height: u32,
+    /// The direct map plus the indirect ones.
     pub count: u32,
+    /// The driver's bytes for all of them (dedicated allocations, from the ledger).
+    pub bytes: u64,
 }
 
 #[derive(Serialize)]
@@ -133,11 +146,63 @@ pub struct AllocationRow {
     pub bytes: u64,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone, Copy)]
 pub struct ValidationReport {
     pub enabled: bool,
     pub errors: u32,
     pub warnings: u32,
+}
+
+impl RenderReport {
+    pub fn new(
+        scene: &str,
+        settings: &RenderSettings,
+        frame: &RenderedFrame,
+        validation: ValidationReport,
+        output: &Path,
+    ) -> Self {
+        let ledger = &frame.ledger;
+        let map_bytes =
+            ledger.allocations.iter().filter(|a| a.kind == MemoryKind::ShadowMap).map(|a| a.bytes).sum();
+        let (w, h) = settings.shadow_map_size();
+        RenderReport {
+            scene: scene.to_owned(),
+            vertices: frame.vertices,
+            triangles: frame.triangles,
+            width: settings.width,
+            height: settings.height,
+            mode: settings.mode,
+            device: frame.device.clone(),
+            vpl_count: if settings.mode.has_indirect() { frame.vpl_count } else { 0 },
+            angle: settings.angle,
+            vpls_per_ray: settings.vpls_per_ray,
+            indirect_shadow_maps: settings.indirect_map_count(),
+            num_indirect_shadows: settings.num_indirect_shadows(),
+            steps: (settings.mode == Mode::Integrated).then_some(settings.steps),
+            seed: (settings.mode == Mode::Accurate).then_some(settings.seed),
+            shadow_maps: ShadowMapReport {
+                width: w,
+                height: h,
+                count: settings.shadow_map_count(),
+                bytes: map_bytes,
+            },
+            allocations: ledger
+                .allocations
+                .iter()
+                .map(|a| AllocationRow {
+                    name: a.name.clone(),
+                    kind: a.kind,
+                    detail: a.detail.clone(),
+                    bytes: a.bytes,
+                })
+                .collect(),
+            total_bytes: ledger.total_bytes,
+            gpu_ms: frame.report.passes.clone(),
+            gpu_frame_ms: frame.report.gpu_frame_ms,
+            validation,
+            output: output.display().to_string(),
+        }
+    }
 }
 
 pub fn run(args: &RenderArgs) -> Result<(), AppError> {
@@ -147,65 +212,49 @@ pub fn run(args: &RenderArgs) -> Result<(), AppError> {
     let out = OutputFile::create(&args.out)?;
     let options =
         GpuOptions { validate: args.validate, device_name: args.device.clone(), ..Default::default() };
-    let result = render_frame(&options, scene, settings);
-    let (frame, validation_counts) = match result {
+    let all = if args.compare { super::compare::grid_settings(&settings) } else { vec![settings.clone()] };
+    let rendered = render_frames(&options, &scene, &all);
+    let (frames, (errors, warnings)) = match rendered {
         Ok(ok) => ok,
         Err(e) => {
             out.discard();
             return Err(e);
         }
     };
-    out.write_png(&frame.image)?;
-    let report = RenderReport {
-        scene: args.scene.clone(),
-        vertices: frame.vertices,
-        triangles: frame.triangles,
-        width: args.width,
-        height: args.height,
-        mode: args.mode,
-        device: frame.device,
-        vpl_count: if args.mode.has_indirect() { frame.vpl_count } else { 0 },
-        angle: args.angle,
-        vpls_per_ray: args.vpls_per_ray,
-        shadow_map: ShadowMapReport { width: frame.shadow_map.0, height: frame.shadow_map.1, count: 1 },
-        allocations: frame
-            .ledger
-            .allocations
+    let image = if args.compare { super::compare::grid_image(&frames) } else { frames[0].image.clone() };
+    out.write_png(&image)?;
+    let validation = ValidationReport { enabled: args.validate, errors, warnings };
+    if args.compare {
+        let reports: Vec<RenderReport> = frames
             .iter()
-            .map(|a| AllocationRow {
-                name: a.name.clone(),
-                kind: a.kind,
-                detail: a.detail.clone(),
-                bytes: a.bytes,
-            })
-            .collect(),
-        total_bytes: frame.ledger.total_bytes,
-        gpu_ms: frame.report.passes.clone(),
-        gpu_frame_ms: frame.report.gpu_frame_ms,
-        validation: ValidationReport {
-            enabled: args.validate,
-            errors: validation_counts.0,
-            warnings: validation_counts.1,
-        },
-        output: args.out.display().to_string(),
-    };
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report).map_err(|e| AppError::Runtime(e.to_string()))?);
+            .map(|f| RenderReport::new(&args.scene, &f.settings, f, validation, &args.out))
+            .collect();
+        emit(args.json, &reports, |rs| rs.iter().for_each(print_summary))?;
     } else {
-        print_summary(&report);
+        let report = RenderReport::new(&args.scene, &settings, &frames[0], validation, &args.out);
+        emit(args.json, &report, |_| print_summary(&report))?;
     }
-    if report.validation.errors > 0 {
+    if errors > 0 {
         return Err(AppError::Runtime(format!(
-            "{} validation error(s); rerun with RUST_LOG=warn to see them",
-            report.validation.errors
+            "{errors} validation error(s); rerun with RUST_LOG=warn to see them"
         )));
+    }
+    Ok(())
+}
+
+/// Prints `value` as JSON, or the human summary.
+fn emit<T: Serialize>(json: bool, value: &T, human: impl FnOnce(&T)) -> Result<(), AppError> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(value).map_err(|e| AppError::Runtime(e.to_string()))?);
+    } else {
+        human(value);
     }
     Ok(())
 }
 
 fn print_summary(r: &RenderReport) {
     println!(
-        "{} ({} vertices, {} triangles), {}x{}, mode {}, {} VPLs, on {}",
+        "{} ({} vertices, {} triangles), {}x{}, mode {}, {} VPLs, {} indirect shadows, on {}",
         r.scene,
         r.vertices,
         r.triangles,
@@ -213,59 +262,65 @@ fn print_summary(r: &RenderReport) {
         r.height,
         r.mode.as_str(),
         r.vpl_count,
+        r.num_indirect_shadows,
         r.device
     );
     for p in &r.gpu_ms {
-        println!("  {:<18} {:>9.3} ms", p.pass, p.ms);
+        println!("  {:<22} {:>9.3} ms", p.pass, p.ms);
     }
+    let mib = |b: u64| b as f64 / (1u64 << 20) as f64;
     println!(
-        "  memory: {:.2} MiB in {} allocations",
-        r.total_bytes as f64 / (1 << 20) as f64,
-        r.allocations.len()
+        "  memory: {:.2} MiB in {} allocations ({} shadow maps: {:.2} MiB)",
+        mib(r.total_bytes),
+        r.allocations.len(),
+        r.shadow_maps.count,
+        mib(r.shadow_maps.bytes)
     );
     println!("wrote {}", r.output);
 }
 
 /// What a headless frame produced, read back before the device was destroyed.
 pub struct RenderedFrame {
+    pub settings: RenderSettings,
     pub image: image::RgbaImage,
     pub report: FrameReport,
     pub ledger: LedgerReport,
     pub vertices: usize,
     pub triangles: usize,
     pub vpl_count: usize,
-    pub shadow_map: (u32, u32),
     pub device: String,
 }
 
-/// Opens the device, renders one frame, tears everything down, and returns the frame with
-/// the validation counts taken *after* teardown (so leaks would count as errors).
-pub fn render_frame(
+/// Opens the device, renders one frame per settings (one renderer at a time, so memory
+/// peaks at the largest), tears everything down, and returns the frames with the
+/// validation (errors, warnings) taken *after* teardown, so leaks would count as errors.
+pub fn render_frames(
     options: &GpuOptions,
-    scene: Scene,
-    settings: RenderSettings,
-) -> Result<(RenderedFrame, (u32, u32)), AppError> {
+    scene: &Scene,
+    all: &[RenderSettings],
+) -> Result<(Vec<RenderedFrame>, (u32, u32)), AppError> {
     let gpu = Gpu::new(options)?;
     let counts = gpu.validation();
-    let frame = (|| -> Result<RenderedFrame, AppError> {
-        settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
-        let (vertices, triangles) = (scene.mesh.vertex_count(), scene.mesh.triangle_count());
-        let mut renderer = Renderer::new(&gpu, scene, settings.clone())?;
-        let report = renderer.render()?;
-        let ledger = gpu.ledger();
-        Ok(RenderedFrame {
-            image: renderer.read_color(),
-            report,
-            ledger,
-            vertices,
-            triangles,
-            vpl_count: renderer.vpls().len(),
-            shadow_map: settings.shadow_map_size(),
-            device: gpu.name(),
-        })
-    })();
+    let frames: Result<Vec<RenderedFrame>, AppError> =
+        all.iter().map(|s| render_one(&gpu, scene, s)).collect();
     drop(gpu);
-    Ok((frame?, (counts.errors(), counts.warnings())))
+    Ok((frames?, (counts.errors(), counts.warnings())))
+}
+
+fn render_one(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) -> Result<RenderedFrame, AppError> {
+    settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
+    let mut renderer = Renderer::new(gpu, scene.clone(), settings.clone())?;
+    let report = renderer.render()?;
+    Ok(RenderedFrame {
+        settings: settings.clone(),
+        image: renderer.read_color(),
+        report,
+        ledger: gpu.ledger(),
+        vertices: scene.mesh.vertex_count(),
+        triangles: scene.mesh.triangle_count(),
+        vpl_count: renderer.vpls().len(),
+        device: gpu.name(),
+    })
 }
 
 /// The output file, created before any rendering so an unwritable path fails at once;

@@ -159,12 +159,24 @@ impl DescriptorSet {
 
     /// Writes an array of separate sampled images, all in `layout`.
     pub fn write_sampled_images(&self, binding: u32, views: &[vk::ImageView], layout: vk::ImageLayout) {
-        self.write_image_infos(binding, vk::DescriptorType::SAMPLED_IMAGE, views, vk::Sampler::null(), layout);
+        self.write_image_infos(
+            binding,
+            vk::DescriptorType::SAMPLED_IMAGE,
+            views,
+            vk::Sampler::null(),
+            layout,
+        );
     }
 
     pub fn write_sampler(&self, binding: u32, sampler: vk::Sampler) {
         let no_view = [vk::ImageView::null()];
-        self.write_image_infos(binding, vk::DescriptorType::SAMPLER, &no_view, sampler, vk::ImageLayout::UNDEFINED);
+        self.write_image_infos(
+            binding,
+            vk::DescriptorType::SAMPLER,
+            &no_view,
+            sampler,
+            vk::ImageLayout::UNDEFINED,
+        );
     }
 
     fn write_image_infos(

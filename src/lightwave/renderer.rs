@@ -3,11 +3,11 @@
 //! Frame = direct shadow map → VPL gather (if the mode has indirect light) → final
 //! raster → readback. The VPLs are recomputed on the CPU only when the light moved
 //! (seed: "CPU Responsibilities"), then uploaded.
+use super::settings::Mode;
 use super::settings::RenderSettings;
 use super::shading::{
     FrameInputs, FrameSet, FrameUniforms, GatherPass, ShadePass, COLOR_FORMAT, DEPTH_FORMAT,
 };
-use super::settings::Mode;
 use super::shadows::{self, IndirectShadowMaps, LightProjection, ShadowPass, NORMAL_OFFSET_TEXELS};
 use super::visibility;
 use super::vpl::{Vpl, WaveCache, WaveParams};
@@ -157,7 +157,14 @@ impl Renderer {
         let (sm_w, sm_h) = settings.shadow_map_size();
         let direct_map = shadows::new_shadow_map(gpu, "direct shadow map", sm_w, sm_h)?;
         let indirect = IndirectShadowMaps::new(gpu, settings.indirect_map_count(), sm_w, sm_h)?;
-        let visibility = small_buffer(gpu, "per-vertex visibility", MemoryKind::PerVertexBuffer, vertex_bytes, vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly)?;
+        let visibility = small_buffer(
+            gpu,
+            "per-vertex visibility",
+            MemoryKind::PerVertexBuffer,
+            vertex_bytes,
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
         let (w, h) = (settings.width, settings.height);
         let camera_depth = Image::new(
             gpu,
@@ -272,10 +279,18 @@ impl Renderer {
             }
         }
         if recomputed.gather {
-            self.timestamps.scope(cmd, pass::GATHER, || self.gather.record(cmd, &self.frame_set, b.vertex_count));
+            self.timestamps
+                .scope(cmd, pass::GATHER, || self.gather.record(cmd, &self.frame_set, b.vertex_count));
         }
         self.timestamps.scope(cmd, pass::FINAL, || {
-            self.shade.record(cmd, &self.frame_set, &self.color, &self.camera_depth, &b.indices, b.index_count)
+            self.shade.record(
+                cmd,
+                &self.frame_set,
+                &self.color,
+                &self.camera_depth,
+                &b.indices,
+                b.index_count,
+            )
         });
         self.timestamps.scope(cmd, pass::READBACK, || {
             gpu::commands::copy_image_to_buffer(&gpu, cmd, &self.color, &self.readback);
@@ -313,15 +328,21 @@ impl Renderer {
         }
         let uniforms = self.frame_uniforms(vpl_count);
         self.uniforms.write(0, bytemuck::bytes_of(&uniforms));
-        Recomputed { vpls: vpls_recomputed, shadow_maps: moved, gather: moved && self.settings.mode.has_indirect() }
+        Recomputed {
+            vpls: vpls_recomputed,
+            shadow_maps: moved,
+            gather: moved && self.settings.mode.has_indirect(),
+        }
     }
 
     /// The VPLs that get indirect shadow maps in this mode.
     fn shadow_casting_vpls(&self, params: &WaveParams) -> Vec<usize> {
         match self.settings.mode {
-            Mode::Accurate => {
-                visibility::accurate_shadow_vpls(self.wave.vpls(), self.settings.indirect_shadow_maps, self.settings.seed)
-            }
+            Mode::Accurate => visibility::accurate_shadow_vpls(
+                self.wave.vpls(),
+                self.settings.indirect_shadow_maps,
+                self.settings.seed,
+            ),
             Mode::Integrated => super::vpl::integrated_shadow_vpls(params).to_vec(),
             Mode::Direct | Mode::IndirectNoShadows => Vec::new(),
         }
@@ -365,7 +386,8 @@ impl Renderer {
 
     /// The per-vertex (V_ind, number of depth tests) from the last gather.
     pub fn read_visibility(&self) -> GpuResult<Vec<(f32, u32)>> {
-        let raw: Vec<[f32; 4]> = read_buffer(&self.gpu, &self.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
+        let raw: Vec<[f32; 4]> =
+            read_buffer(&self.gpu, &self.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
         Ok(raw.iter().map(|v| (v[0], v[1] as u32)).collect())
     }
 

@@ -3,12 +3,12 @@
 //! Both passes share one descriptor set, the "frame set" declared in
 //! `shaders-glsl/common.glsl`: the frame uniforms, the scene's structure-of-arrays
 //! buffers, the per-vertex irradiance, the VPLs and the direct shadow map.
+use super::settings::MAX_INDIRECT_MAPS;
 use crate::gpu::pipeline::Binding;
 use crate::gpu::{
     self, vk, Buffer, ComputePipeline, DescriptorSet, Gpu, GpuResult, GraphicsPipeline, GraphicsPipelineDesc,
     Image, SetLayout,
 };
-use super::settings::MAX_INDIRECT_MAPS;
 use bytemuck::{Pod, Zeroable};
 
 /// Threads per workgroup of `gather.comp` (its TILE).

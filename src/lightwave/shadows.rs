@@ -213,13 +213,16 @@ impl IndirectShadowMaps {
             .map(|i| new_shadow_map(gpu, &format!("indirect shadow map {i}"), width, height))
             .collect::<GpuResult<Vec<_>>>()?;
         let info_bytes = (count.max(1) as usize * std::mem::size_of::<IndirectMapInfo>()) as u64;
-        let info = Buffer::new(gpu, &gpu::BufferDesc {
-            name: "indirect shadow-map projections",
-            kind: MemoryKind::Uniform,
-            size: info_bytes,
-            usage: vk::BufferUsageFlags::STORAGE_BUFFER,
-            location: gpu::MemoryLocation::CpuToGpu,
-        })?;
+        let info = Buffer::new(
+            gpu,
+            &gpu::BufferDesc {
+                name: "indirect shadow-map projections",
+                kind: MemoryKind::Uniform,
+                size: info_bytes,
+                usage: vk::BufferUsageFlags::STORAGE_BUFFER,
+                location: gpu::MemoryLocation::CpuToGpu,
+            },
+        )?;
         Ok(IndirectShadowMaps { maps, info, vpl_indices: Vec::new(), projections: Vec::new() })
     }
 

@@ -244,8 +244,7 @@ mod tests {
         // an even number of tests, the other 6 pairs fully lit.
         let dark = [0.0f32; 16];
         let open = [1.0f32; 16];
-        let maps: Vec<DepthMap> =
-            (0..5).map(|i| flat_map(if i == 0 { &dark } else { &open })).collect();
+        let maps: Vec<DepthMap> = (0..5).map(|i| flat_map(if i == 0 { &dark } else { &open })).collect();
         let v = integrated_visibility(&maps, 2, Vec3::new(0.1, 0.2, 0.3), Vec3::Z);
         // 4 tests per pair: pairs (0, j) have 2 shadowed each, 4 × 2 = 8 of 40.
         assert_eq!(v.min, 32.0 / 40.0);
