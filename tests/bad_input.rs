@@ -92,7 +92,8 @@ fn a_good_render_reports_zero_validation_errors_in_json() {
     let json: serde_json::Value = serde_json::from_str(&stdout).expect("stdout is one JSON object");
     assert_eq!(json["validation"]["enabled"], true);
     assert_eq!(json["validation"]["errors"], 0);
-    assert_eq!(json["shadow_map"]["width"], 288);
+    assert_eq!(json["shadow_maps"]["width"], 288);
+    assert_eq!(json["shadow_maps"]["count"], 1);
     assert_eq!(json["vertices"], 6520);
     let total: u64 =
         json["allocations"].as_array().unwrap().iter().map(|a| a["bytes"].as_u64().unwrap()).sum();

@@ -40,7 +40,7 @@ fn object_of_triangle(scene: &Scene, t: usize) -> &str {
 }
 
 /// What the camera ray through pixel (x, y) hits first: the object and the point.
-fn pixel_hit(scene: &Scene, settings: &RenderSettings, (x, y): (u32, u32)) -> Option<(&str, Vec3)> {
+fn pixel_hit<'a>(scene: &'a Scene, settings: &RenderSettings, (x, y): (u32, u32)) -> Option<(&'a str, Vec3)> {
     let (origin, dir) = pixel_ray(scene, settings, x, y);
     let hit = raycast::cast(&scene.mesh, origin, dir, 100.0)?;
     Some((object_of_triangle(scene, hit.triangle), origin + dir * hit.t))

@@ -5,6 +5,7 @@
 pub mod bench_gather;
 pub mod compare;
 pub mod font;
+pub mod memory;
 pub mod render;
 
 use clap::{Parser, Subcommand};
@@ -24,6 +25,11 @@ pub struct Cli {
 pub enum Command {
     /// Render one frame headless and write a PNG.
     Render(render::RenderArgs),
+    /// Memory of a configuration: the ledger's allocations beside the seed's analysis, and
+    /// budget planning.
+    Memory(memory::MemoryArgs),
+    /// Write a built-in scene as glTF 2.0 (`.gltf` + `.bin`) into a folder.
+    ExportScene(ExportArgs),
     /// Benchmarks (`bench gather`: GPU gather against the rayon CPU reference).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -79,6 +85,24 @@ impl From<crate::lightwave::settings::SettingsError> for AppError {
 pub fn run(cli: Cli) -> Result<(), AppError> {
     match cli.command {
         Command::Render(args) => render::run(&args),
+        Command::Memory(args) => memory::run(&args),
+        Command::ExportScene(args) => export_scene(&args),
         Command::Bench(BenchCommand::Gather(args)) => bench_gather::run(&args),
     }
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ExportArgs {
+    /// Built-in scene to write (cornell or cornell-dense).
+    pub scene: String,
+    /// Folder to write into (created if missing).
+    pub dir: std::path::PathBuf,
+}
+
+fn export_scene(args: &ExportArgs) -> Result<(), AppError> {
+    let written = crate::scene::export::export_builtin(&args.scene, &args.dir).map_err(AppError::Input)?;
+    for path in written {
+        println!("wrote {}", path.display());
+    }
+    Ok(())
 }

@@ -10,9 +10,12 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct RenderArgs {
-    /// Built-in scene: cornell (6.5k vertices) or cornell-dense (65k vertices).
-    #[arg(long, default_value = "cornell")]
-    pub scene: String,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Refuse a configuration that needs more device memory than this (e.g. 256MiB,
+    /// 512MB, 1GiB, or bytes; MiB = 1024² bytes, MB = 1000² bytes).
+    #[arg(long)]
+    pub budget: Option<String>,
     #[arg(long, default_value_t = 1280)]
     pub width: u32,
     #[arg(long, default_value_t = 720)]
@@ -90,14 +93,57 @@ impl RenderArgs {
     }
 }
 
-/// Looks up a built-in scene, or says which exist.
+/// The scene flags every command shares.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SceneArgs {
+    /// A built-in scene (cornell: 6.5k vertices; cornell-dense: 65k) or a .gltf/.glb file.
+    #[arg(long, default_value = "cornell")]
+    pub scene: String,
+    /// glTF: subdivide triangles until no edge is longer than this (metres); default from
+    /// the scene's size.
+    #[arg(long)]
+    pub max_edge: Option<f32>,
+    /// glTF: keep the file's triangles as they are.
+    #[arg(long)]
+    pub no_refine: bool,
+}
+
+/// A loaded scene and, for glTF files, what loading did.
+pub struct LoadedScene {
+    pub scene: Scene,
+    pub gltf: Option<scene::gltf::LoadReport>,
+}
+
+/// A built-in scene or a glTF file (with default loading options), by name.
 pub fn load_scene(name: &str) -> Result<Scene, AppError> {
-    scene::builtin(name).ok_or_else(|| {
-        AppError::Input(format!(
-            "unknown --scene '{name}': built-in scenes are {}",
-            scene::BUILTIN_SCENES.join(", ")
-        ))
-    })
+    let args = SceneArgs { scene: name.to_owned(), max_edge: None, no_refine: false };
+    load_scene_args(&args).map(|loaded| loaded.scene)
+}
+
+/// A built-in scene by name, or a glTF file by path; unknown names list what exists.
+pub fn load_scene_args(args: &SceneArgs) -> Result<LoadedScene, AppError> {
+    let name = &args.scene;
+    if let Some(scene) = scene::builtin(name) {
+        return Ok(LoadedScene { scene, gltf: None });
+    }
+    let lower = name.to_ascii_lowercase();
+    if lower.ends_with(".gltf") || lower.ends_with(".glb") {
+        let options = scene::gltf::LoadOptions { max_edge: args.max_edge, no_refine: args.no_refine };
+        let (scene, report) = scene::gltf::load(Path::new(name), &options).map_err(AppError::Input)?;
+        for warning in &report.warnings {
+            log::warn!("{warning}");
+        }
+        return Ok(LoadedScene { scene, gltf: Some(report) });
+    }
+    Err(AppError::Input(format!(
+        "unknown --scene '{name}': use a built-in scene ({}) or a .gltf/.glb file",
+        scene::BUILTIN_SCENES.join(", ")
+    )))
+}
+
+/// Parses `--budget`, if given.
+pub fn parse_budget(budget: &Option<String>) -> Result<Option<u64>, AppError> {
+    budget.as_deref().map(crate::lightwave::budget::parse_size).transpose().map_err(AppError::Input)
 }
 
 /// The JSON report of `render --json` (documented in the README).
@@ -126,6 +172,8 @@ pub struct RenderReport {
     pub gpu_frame_ms: f64,
     pub validation: ValidationReport,
     pub output: String,
+    /// For glTF scenes: counts before and after refinement, and the warnings.
+    pub gltf: Option<scene::gltf::LoadReport>,
 }
 
 #[derive(Serialize)]
@@ -201,6 +249,7 @@ impl RenderReport {
             gpu_frame_ms: frame.report.gpu_frame_ms,
             validation,
             output: output.display().to_string(),
+            gltf: None,
         }
     }
 }
@@ -208,10 +257,16 @@ impl RenderReport {
 pub fn run(args: &RenderArgs) -> Result<(), AppError> {
     let settings = args.settings()?;
     settings.validate()?;
-    let scene = load_scene(&args.scene)?;
+    let budget = parse_budget(&args.budget)?;
+    let loaded = load_scene_args(&args.scene)?;
+    let scene = loaded.scene;
     let out = OutputFile::create(&args.out)?;
-    let options =
-        GpuOptions { validate: args.validate, device_name: args.device.clone(), ..Default::default() };
+    let options = GpuOptions {
+        validate: args.validate,
+        device_name: args.device.clone(),
+        budget,
+        ..Default::default()
+    };
     let all = if args.compare { super::compare::grid_settings(&settings) } else { vec![settings.clone()] };
     let rendered = render_frames(&options, &scene, &all);
     let (frames, (errors, warnings)) = match rendered {
@@ -227,11 +282,12 @@ pub fn run(args: &RenderArgs) -> Result<(), AppError> {
     if args.compare {
         let reports: Vec<RenderReport> = frames
             .iter()
-            .map(|f| RenderReport::new(&args.scene, &f.settings, f, validation, &args.out))
+            .map(|f| RenderReport::new(&args.scene.scene, &f.settings, f, validation, &args.out))
             .collect();
         emit(args.json, &reports, |rs| rs.iter().for_each(print_summary))?;
     } else {
-        let report = RenderReport::new(&args.scene, &settings, &frames[0], validation, &args.out);
+        let mut report = RenderReport::new(&args.scene.scene, &settings, &frames[0], validation, &args.out);
+        report.gltf = loaded.gltf;
         emit(args.json, &report, |_| print_summary(&report))?;
     }
     if errors > 0 {
@@ -309,6 +365,11 @@ pub fn render_frames(
 
 fn render_one(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) -> Result<RenderedFrame, AppError> {
     settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
+    // Refuse before anything large exists: the budget check asks the driver for the
+    // images' requirements without allocating them.
+    if let Some(budget) = gpu.ledger().budget_bytes {
+        crate::lightwave::budget::check(gpu, scene, settings, budget).map_err(AppError::Input)?;
+    }
     let mut renderer = Renderer::new(gpu, scene.clone(), settings.clone())?;
     let report = renderer.render()?;
     Ok(RenderedFrame {

@@ -2,10 +2,12 @@
 //! - [`vpl`]: the wave of virtual point lights (pure math);
 //! - [`reference`]: the CPU reference of the per-vertex math (the tests' oracle);
 //! - [`settings`]: what a frame is asked to do, validated before any Vulkan object;
+//! - [`budget`]: the memory a configuration needs, checked before it is allocated;
 //! - [`shadows`]: shadow-map projections and the depth-only pass;
 //! - [`shading`]: the per-vertex VPL gather and the final raster;
 //! - [`visibility`]: which VPLs cast indirect shadows, and the CPU reference of V_ind;
 //! - [`renderer`]: one frame, the passes in order.
+pub mod budget;
 pub mod reference;
 pub mod renderer;
 pub mod settings;

@@ -203,12 +203,18 @@ fn build_mesh(layout: &[(&'static str, Vec<Face>)], h: f32) -> (Mesh, Vec<Object
     let mut mesh = Mesh::default();
     let mut objects = Vec::with_capacity(layout.len());
     for (name, faces) in layout {
-        let first_triangle = mesh.triangle_count();
+        let (first_triangle, first_vertex) = (mesh.triangle_count(), mesh.vertex_count());
         for face in faces {
             push_face(&mut mesh, face, h);
         }
-        let triangle_count = mesh.triangle_count() - first_triangle;
-        objects.push(Object { name: (*name).to_string(), first_triangle, triangle_count });
+        objects.push(Object {
+            name: (*name).to_string(),
+            first_triangle,
+            triangle_count: mesh.triangle_count() - first_triangle,
+            first_vertex,
+            vertex_count: mesh.vertex_count() - first_vertex,
+            transform: glam::Mat4::IDENTITY,
+        });
     }
     (mesh, objects)
 }
@@ -244,7 +250,14 @@ pub fn cornell(density: Density) -> Scene {
     let layout = layout();
     let h = cell_size(&layout, density);
     let (mesh, objects) = build_mesh(&layout, h);
-    Scene { name: density.scene_name().to_string(), mesh, objects, light: light(), camera: camera() }
+    Scene {
+        name: density.scene_name().to_string(),
+        mesh,
+        objects,
+        light: light(),
+        camera: camera(),
+        textures: Vec::new(),
+    }
 }
 
 #[cfg(test)]

@@ -7,9 +7,11 @@
 //! Conventions: right-handed, +Y up, metres. Angles are radians.
 
 pub mod cornell;
+pub mod export;
+pub mod gltf;
 pub mod raycast;
 
-use glam::{Mat4, Vec3};
+use glam::{Mat4, Vec2, Vec3};
 
 /// Axis-aligned bounding box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,9 +62,26 @@ impl Aabb {
 pub struct Mesh {
     pub positions: Vec<Vec3>,
     pub normals: Vec<Vec3>,
-    /// Linear RGB diffuse reflectance in [0, 1].
+    /// Linear RGB diffuse reflectance in [0, 1] (multiplied by the texture, if any).
     pub albedo: Vec<Vec3>,
     pub indices: Vec<u32>,
+    /// Texture coordinates: empty, or one per vertex.
+    pub uvs: Vec<Vec2>,
+    /// Base-colour texture per vertex: empty, or one per vertex, an index into
+    /// `Scene::textures` or [`NO_TEXTURE`].
+    pub texture: Vec<u32>,
+}
+
+/// `Mesh::texture` of a vertex without a texture.
+pub const NO_TEXTURE: u32 = u32::MAX;
+
+/// A decoded base-colour texture: RGBA8, sRGB-encoded, row-major from the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Texture {
+    pub name: String,
+    pub width: u32,
+    pub height: u32,
+    pub rgba: Vec<u8>,
 }
 
 impl Mesh {
@@ -145,13 +164,19 @@ pub fn vulkan_perspective(fov_y: f32, aspect: f32, near: f32, far: f32) -> Mat4 
     p
 }
 
-/// A named, contiguous range of triangles (for tests and, later, moving objects).
+/// A named object: a contiguous range of triangles and of the vertices they use.
+/// `Mesh::positions` are world space at rest; `transform` moves the object from there
+/// (identity at rest), which is how objects move between frames.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Object {
     pub name: String,
     /// Range into `Mesh::indices / 3`.
     pub first_triangle: usize,
     pub triangle_count: usize,
+    /// Range into the vertex arrays; the object's triangles use only these vertices.
+    pub first_vertex: usize,
+    pub vertex_count: usize,
+    pub transform: Mat4,
 }
 
 /// Everything a frame needs to know about the world.
@@ -162,9 +187,31 @@ pub struct Scene {
     pub objects: Vec<Object>,
     pub light: SpotLight,
     pub camera: Camera,
+    pub textures: Vec<Texture>,
 }
 
 impl Scene {
+    /// World positions with every object's transform applied (rest pose: the mesh's).
+    pub fn world_positions(&self) -> Vec<Vec3> {
+        let mut out = self.mesh.positions.clone();
+        for o in self.objects.iter().filter(|o| o.transform != Mat4::IDENTITY) {
+            for p in &mut out[o.first_vertex..o.first_vertex + o.vertex_count] {
+                *p = o.transform.transform_point3(*p);
+            }
+        }
+        out
+    }
+    /// World normals with every object's transform applied.
+    pub fn world_normals(&self) -> Vec<Vec3> {
+        let mut out = self.mesh.normals.clone();
+        for o in self.objects.iter().filter(|o| o.transform != Mat4::IDENTITY) {
+            let m = o.transform.inverse().transpose();
+            for n in &mut out[o.first_vertex..o.first_vertex + o.vertex_count] {
+                *n = m.transform_vector3(*n).normalize();
+            }
+        }
+        out
+    }
     pub fn bounds(&self) -> Aabb {
         self.mesh.bounds()
     }
