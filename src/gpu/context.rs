@@ -45,6 +45,19 @@ pub(crate) struct GpuInner {
     pub memory: RefCell<MemoryManager>,
     pub validation: Arc<ValidationCounts>,
     pub upload_pool: vk::CommandPool,
+    /// `VK_EXT_memory_budget` was enabled.
+    pub memory_budget: bool,
+}
+
+/// One memory heap of the device.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct HeapInfo {
+    pub index: u32,
+    pub size: u64,
+    pub device_local: bool,
+    /// From `VK_EXT_memory_budget`, where the device has it.
+    pub budget: Option<u64>,
+    pub usage: Option<u64>,
 }
 
 impl Gpu {
@@ -61,7 +74,8 @@ impl Gpu {
             partial.debug = Some(create_messenger(&entry, &partial.instance, &validation)?);
         }
         let (physical, queue_family) = pick_device(&partial.instance, options.device_name.as_deref())?;
-        let device = create_device(&partial.instance, physical, queue_family)?;
+        let surface = !options.extra_instance_extensions.is_empty();
+        let (device, memory_budget) = create_device(&partial.instance, physical, queue_family, surface)?;
         // SAFETY: the device was created with one queue in `queue_family`.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
         let pool_info = vk::CommandPoolCreateInfo::default()
@@ -93,6 +107,7 @@ impl Gpu {
             memory,
             validation,
             upload_pool,
+            memory_budget,
         })))
     }
 
@@ -124,6 +139,34 @@ impl Gpu {
         // SAFETY: valid device.
         unsafe { self.0.device.device_wait_idle() }.map_err(|e| GpuError::vk("vkDeviceWaitIdle", e))
     }
+    /// Whether `VK_EXT_memory_budget` is enabled (lavapipe does not have it).
+    pub fn memory_budget_supported(&self) -> bool {
+        self.0.memory_budget
+    }
+
+    /// The device's memory heaps, with the driver's budget and usage where
+    /// `VK_EXT_memory_budget` exists (else `None`: no figure is better than a guess).
+    pub fn memory_heaps(&self) -> Vec<HeapInfo> {
+        let mut budget = vk::PhysicalDeviceMemoryBudgetPropertiesEXT::default();
+        let mut props2 = vk::PhysicalDeviceMemoryProperties2::default();
+        if self.0.memory_budget {
+            props2 = props2.push_next(&mut budget);
+        }
+        // SAFETY: plain query; the chained struct is only present with the extension.
+        unsafe { self.0.instance.get_physical_device_memory_properties2(self.0.physical, &mut props2) };
+        let props = props2.memory_properties;
+        let has = self.0.memory_budget;
+        (0..props.memory_heap_count as usize)
+            .map(|i| HeapInfo {
+                index: i as u32,
+                size: props.memory_heaps[i].size,
+                device_local: props.memory_heaps[i].flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL),
+                budget: has.then(|| budget.heap_budget[i]),
+                usage: has.then(|| budget.heap_usage[i]),
+            })
+            .collect()
+    }
+
     /// Whether a depth format can be sampled with linear filtering (for hardware PCF).
     pub fn supports_linear_depth_filter(&self, format: vk::Format) -> bool {
         // SAFETY: plain query.
@@ -303,7 +346,8 @@ fn create_device(
     instance: &ash::Instance,
     pd: vk::PhysicalDevice,
     family: u32,
-) -> Result<ash::Device, GpuError> {
+    surface: bool,
+) -> Result<(ash::Device, bool), GpuError> {
     let priorities = [1.0f32];
     let queues =
         [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
@@ -311,25 +355,25 @@ fn create_device(
     // access masks per barrier) are the two 1.3 features the passes are written against.
     let mut v13 =
         vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(true).synchronization2(true);
-    let extensions: Vec<*const c_char> = device_extensions(instance, pd);
+    let names = device_extensions(instance, pd, surface);
+    let memory_budget = names.contains(&ash::ext::memory_budget::NAME);
+    let extensions: Vec<*const c_char> = names.iter().map(|n| n.as_ptr()).collect();
     let info = vk::DeviceCreateInfo::default()
         .queue_create_infos(&queues)
         .enabled_extension_names(&extensions)
         .push_next(&mut v13);
     // SAFETY: every pointer in `info` outlives this call.
-    unsafe { instance.create_device(pd, &info, None) }.map_err(|e| GpuError::vk("vkCreateDevice", e))
+    let device =
+        unsafe { instance.create_device(pd, &info, None) }.map_err(|e| GpuError::vk("vkCreateDevice", e))?;
+    Ok((device, memory_budget))
 }
 
-/// Optional device extensions that are enabled where present.
-fn device_extensions(instance: &ash::Instance, pd: vk::PhysicalDevice) -> Vec<*const c_char> {
+/// Optional device extensions that are enabled where present; the swapchain only for a
+/// window (it needs the instance's surface extensions).
+fn device_extensions(instance: &ash::Instance, pd: vk::PhysicalDevice, surface: bool) -> Vec<&'static CStr> {
     // SAFETY: plain enumeration.
     let available = unsafe { instance.enumerate_device_extension_properties(pd) }.unwrap_or_default();
     let has = |name: &CStr| available.iter().any(|e| e.extension_name_as_c_str() == Ok(name));
-    let mut out = Vec::new();
-    for name in [ash::ext::memory_budget::NAME] {
-        if has(name) {
-            out.push(name.as_ptr());
-        }
-    }
-    out
+    let wanted = [(ash::ext::memory_budget::NAME, true), (ash::khr::swapchain::NAME, surface)];
+    wanted.into_iter().filter(|(n, want)| *want && has(n)).map(|(n, _)| n).collect()
 }

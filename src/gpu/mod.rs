@@ -19,7 +19,7 @@ pub mod timestamps;
 pub use ash::vk;
 pub use buffer::{Buffer, BufferDesc};
 pub use commands::{Frame, ImageBarrier};
-pub use context::{Gpu, GpuOptions};
+pub use context::{Gpu, GpuOptions, HeapInfo};
 pub use debug::ValidationCounts;
 pub use image::{Image, ImageDesc};
 pub use memory::{LedgerEntry, LedgerReport, MemoryKind, MemoryLocation};

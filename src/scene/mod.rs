@@ -10,6 +10,7 @@ pub mod cornell;
 pub mod export;
 pub mod gltf;
 pub mod raycast;
+pub mod refine;
 
 use glam::{Mat4, Vec2, Vec3};
 

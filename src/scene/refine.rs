@@ -1,0 +1,1 @@
+//! Subdivision of coarse meshes (being written).
