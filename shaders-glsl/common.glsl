@@ -31,6 +31,21 @@ layout(std430, set = 0, binding = 1) readonly buffer Positions { vec4 positions[
 layout(std430, set = 0, binding = 2) readonly buffer Normals { vec4 normals[]; };
 layout(std430, set = 0, binding = 3) readonly buffer Albedo { vec4 albedo[]; };
 
+// Objects move by their transform (rest pose = identity): positions and normals stay as
+// uploaded, and a vertex finds its object's matrix through its object index. Moving an
+// object rewrites one mat4, not the scene.
+layout(std430, set = 0, binding = 11) readonly buffer ObjectOfVertex { uint object_of_vertex[]; };
+layout(std430, set = 0, binding = 12) readonly buffer ObjectTransforms { mat4 object_transforms[]; };
+
+vec3 world_position(uint v) {
+    return (object_transforms[object_of_vertex[v]] * vec4(positions[v].xyz, 1.0)).xyz;
+}
+
+// Transforms are rigid or uniformly scaled, so mat3(M) keeps normals perpendicular.
+vec3 world_normal(uint v) {
+    return normalize(mat3(object_transforms[object_of_vertex[v]]) * normals[v].xyz);
+}
+
 // KHR_lights_punctual spot falloff: linear ramp in cos(theta), squared.
 float spot_falloff(vec3 to_point) {
     float t = clamp(dot(frame.light_direction.xyz, to_point) * frame.cone.x + frame.cone.y, 0.0, 1.0);

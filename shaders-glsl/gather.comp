@@ -37,8 +37,8 @@ void main() {
     uint vertex_count = frame.counts.x;
     uint vpl_count = frame.counts.y;
     bool in_range = v < vertex_count;
-    vec3 x = in_range ? positions[v].xyz : vec3(0.0);
-    vec3 n = in_range ? normals[v].xyz : vec3(0.0);
+    vec3 x = in_range ? world_position(v) : vec3(0.0);
+    vec3 n = in_range ? world_normal(v) : vec3(0.0);
     float d_min2 = frame.gather.x;
 
     vec3 sum = vec3(0.0);

@@ -5,22 +5,28 @@
 #include "common.glsl"
 
 layout(std430, set = 0, binding = 4) readonly buffer Irradiance { vec4 irradiance[]; };
+// xy = uv, z = texture index (or -1), w = unused.
+layout(std430, set = 0, binding = 13) readonly buffer Texcoords { vec4 texcoords[]; };
 
-layout(location = 0) out vec3 world_position;
-layout(location = 1) out vec3 world_normal;
+layout(location = 0) out vec3 world_pos;
+layout(location = 1) out vec3 world_nrm;
 layout(location = 2) out vec3 surface_albedo;
 layout(location = 3) out vec3 indirect;
 layout(location = 4) out vec3 direct_per_vertex;
+layout(location = 5) out vec2 uv;
+layout(location = 6) flat out int texture_index;
 
 void main() {
     uint v = gl_VertexIndex;
-    vec3 p = positions[v].xyz;
-    vec3 n = normals[v].xyz;
-    world_position = p;
-    world_normal = n;
+    vec3 p = world_position(v);
+    vec3 n = world_normal(v);
+    world_pos = p;
+    world_nrm = n;
     surface_albedo = albedo[v].rgb;
     indirect = frame.counts.z == MODE_DIRECT ? vec3(0.0) : irradiance[v].rgb;
     // The seed's per-vertex direct light (unshadowed), used only with counts.w == 1.
     direct_per_vertex = frame.counts.w == 1u ? direct_irradiance(p, n) : vec3(0.0);
+    uv = texcoords[v].xy;
+    texture_index = int(texcoords[v].z);
     gl_Position = frame.view_proj * vec4(p, 1.0);
 }

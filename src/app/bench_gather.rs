@@ -1,9 +1,10 @@
 //! `lightwave bench gather`: VPL×vertex evaluations per second of the per-vertex gather,
 //! the GPU compute shader against the rayon CPU reference, side by side in one run.
 //!
-//! * GPU: the GPU timestamps around the "gather" pass of [`Renderer::render`]. Every
-//!   frame recomputes the gather, so each render is one sample; the frame's other passes
-//!   (shadow map, raster, readback) are not counted. The frame is kept small (160×90,
+//! * GPU: the GPU timestamps around the "gather" pass of [`Renderer::render`]. A frame
+//!   recomputes the gather only when something moved, so each sample calls
+//!   [`Renderer::invalidate`] first; the frame's other passes (shadow map, raster,
+//!   readback) are not counted. The frame is kept small (160×90,
 //!   shadow map 1×) because its size does not change the per-vertex work.
 //! * CPU: [`reference::gather_cpu`] (rayon over vertices, f64 sums) on the same
 //!   positions, normals, VPLs and d_min, timed by the wall clock.
@@ -118,7 +119,7 @@ pub fn compare(gpu: &[Vec3], cpu: &[Vec3]) -> Agreement {
         for ch in 0..3 {
             let (g, c) = (f64::from(g[ch]), f64::from(c[ch]));
             let err = (g - c).abs();
-            if !(err <= REL_TOLERANCE * c.abs() + floor) {
+            if err.is_nan() || err > REL_TOLERANCE * c.abs() + floor {
                 a.failures += 1;
                 a.first_failure.get_or_insert(v);
             }
@@ -265,10 +266,16 @@ fn bench_scene(
     runs: u32,
 ) -> Result<SceneResult, AppError> {
     let mut renderer = Renderer::new(gpu, scene, settings.clone())?;
-    // GPU: the warm-up frame also computes and uploads the VPLs; later frames only redo
-    // the gather (and the rest of the frame, which is not counted).
+    // GPU: the warm-up frame also computes and uploads the VPLs. A frame recomputes the
+    // gather only when something moved, so each sample first invalidates the renderer's
+    // results (the VPLs stay cached: the light did not move). The other passes the frame
+    // then redoes (shadow map, raster, readback) are not counted.
     let gather_ms = |renderer: &mut Renderer| -> Result<f64, AppError> {
+        renderer.invalidate();
         let report = renderer.render()?;
+        if !report.recomputed.gather {
+            return Err(AppError::Runtime("the frame skipped the gather after invalidate()".into()));
+        }
         report.pass_ms(pass::GATHER).ok_or_else(|| {
             AppError::Runtime(
                 "no GPU timestamp for the gather pass: this device's queue cannot time (timestampValidBits = 0)"

@@ -294,3 +294,20 @@ pub fn copy_buffer(gpu: &Gpu, cmd: vk::CommandBuffer, src: &Buffer, dst: &Buffer
     // SAFETY: recording state; both buffers outlive the submission.
     unsafe { gpu.device().cmd_copy_buffer(cmd, src.handle, dst.handle, &[region]) };
 }
+
+/// Records a copy of a tightly packed buffer into a whole image in TRANSFER_DST_OPTIMAL.
+pub fn copy_buffer_to_image(gpu: &Gpu, cmd: vk::CommandBuffer, buffer: &Buffer, image: &Image) {
+    let region = vk::BufferImageCopy::default()
+        .image_subresource(vk::ImageSubresourceLayers::default().aspect_mask(image.aspect).layer_count(1))
+        .image_extent(vk::Extent3D { width: image.width, height: image.height, depth: 1 });
+    // SAFETY: the caller transitioned the image and sized the buffer (`packed_bytes`).
+    unsafe {
+        gpu.device().cmd_copy_buffer_to_image(
+            cmd,
+            buffer.handle,
+            image.handle,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            &[region],
+        )
+    };
+}

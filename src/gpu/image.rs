@@ -174,6 +174,17 @@ impl Sampler {
         Self::create(gpu, &info)
     }
 
+    /// Bilinear, clamped: for the texture atlas, whose padding makes clamping safe.
+    pub fn linear_clamp(gpu: &Gpu) -> GpuResult<Sampler> {
+        let info = vk::SamplerCreateInfo::default()
+            .mag_filter(vk::Filter::LINEAR)
+            .min_filter(vk::Filter::LINEAR)
+            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .max_lod(0.0);
+        Self::create(gpu, &info)
+    }
+
     /// Nearest-texel, unfiltered reads of raw depth (for per-vertex tests in compute).
     pub fn nearest(gpu: &Gpu) -> GpuResult<Sampler> {
         let info = vk::SamplerCreateInfo::default()

@@ -5,7 +5,8 @@
 //! - [`buffer`], [`image`]: resources that free themselves (RAII, device outlives them);
 //! - [`commands`]: command buffers, one-shot submits, barriers, readback;
 //! - [`pipeline`]: shader modules, descriptor sets, graphics and compute pipelines;
-//! - [`timestamps`]: GPU timestamp queries per pass.
+//! - [`timestamps`]: GPU timestamp queries per pass;
+//! - [`readback`]: one-shot readbacks and uploads outside the frame loop.
 pub mod buffer;
 pub mod commands;
 pub mod context;
@@ -13,6 +14,7 @@ pub mod debug;
 pub mod image;
 pub mod memory;
 pub mod pipeline;
+pub mod readback;
 pub mod shaders;
 pub mod timestamps;
 

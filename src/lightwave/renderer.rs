@@ -1,67 +1,47 @@
-//! One frame of LightWave, headless: the passes in order, their barriers and timings.
+//! LightWave frames: the passes in order, their barriers, timings and dirty tracking.
 //!
-//! Frame = direct shadow map → VPL gather (if the mode has indirect light) → final
-//! raster → readback. The VPLs are recomputed on the CPU only when the light moved
-//! (seed: "CPU Responsibilities"), then uploaded.
-use super::settings::Mode;
-use super::settings::RenderSettings;
-use super::shading::{
-    FrameInputs, FrameSet, FrameUniforms, GatherPass, ShadePass, COLOR_FORMAT, DEPTH_FORMAT,
-};
+//! A frame = direct shadow map → indirect shadow maps → per-vertex gather → final raster
+//! → readback. What moved decides what runs (seed: "CPU Responsibilities"):
+//! - the VPLs are recomputed on the CPU only when the light moved;
+//! - the shadow maps and the gather only when the light or an object moved;
+//! - a frame in which nothing moved only rasterizes.
+//!
+//! Two frames can be in flight. Each frame slot owns what the CPU rewrites every frame
+//! (uniforms, VPLs, map projections, object transforms, command buffer, fence, query
+//! pool); the GPU-side results (maps, per-vertex buffers, targets) are shared, and the
+//! passes' barriers order the second frame's writes after the first frame's reads (on
+//! one queue, barriers cover everything submitted earlier).
+use super::scene_gpu::{SceneBuffers, TextureAtlas};
+use super::settings::{Mode, RenderSettings};
+use super::shading::{self, FrameInputs, FrameUniforms, GatherPass, ShadePass, COLOR_FORMAT, DEPTH_FORMAT};
 use super::shadows::{self, IndirectShadowMaps, LightProjection, ShadowPass, NORMAL_OFFSET_TEXELS};
 use super::visibility;
 use super::vpl::{Vpl, WaveCache, WaveParams};
 use crate::gpu::image::Sampler;
+use crate::gpu::readback::{read_buffer, read_depth_image};
 use crate::gpu::{
-    self, vk, Buffer, BufferDesc, Frame, Gpu, GpuResult, Image, ImageDesc, MemoryKind, MemoryLocation,
-    PassTiming, Timestamps,
+    self, vk, Buffer, BufferDesc, DescriptorSet, Frame, Gpu, GpuResult, Image, ImageDesc, MemoryKind,
+    MemoryLocation, PassTiming, SetLayout, Timestamps,
 };
-use crate::scene::Scene;
-use glam::Vec3;
+use crate::scene::{Aabb, Scene, SpotLight};
+use glam::{Mat4, Vec3};
+use std::time::Instant;
 
-/// The scene's geometry on the GPU, structure of arrays (one `vec4` per vertex each).
-pub struct SceneBuffers {
-    pub positions: Buffer,
-    pub normals: Buffer,
-    pub albedo: Buffer,
-    pub indices: Buffer,
-    pub index_count: u32,
-    pub vertex_count: u32,
+/// Frames the CPU may record ahead of the GPU.
+pub const FRAMES_IN_FLIGHT: usize = 2;
+
+/// Pass names, as they appear in timings and JSON.
+pub mod pass {
+    pub const DIRECT_SHADOW_MAP: &str = "direct_shadow_map";
+    pub const INDIRECT_SHADOW_MAPS: &str = "indirect_shadow_maps";
+    pub const GATHER: &str = "gather";
+    pub const FINAL: &str = "final";
+    pub const READBACK: &str = "readback";
+    /// In recording order.
+    pub const ALL: [&str; 5] = [DIRECT_SHADOW_MAP, INDIRECT_SHADOW_MAPS, GATHER, FINAL, READBACK];
 }
 
-impl SceneBuffers {
-    pub fn upload(gpu: &Gpu, scene: &Scene) -> GpuResult<SceneBuffers> {
-        let mesh = &scene.mesh;
-        let vec4s = |v: &[Vec3]| -> Vec<[f32; 4]> { v.iter().map(|p| p.extend(0.0).to_array()).collect() };
-        let storage = |name: &str, data: &[u8], usage: vk::BufferUsageFlags| {
-            let desc = BufferDesc {
-                name,
-                kind: MemoryKind::SceneBuffer,
-                size: data.len() as u64,
-                usage,
-                location: MemoryLocation::GpuOnly,
-            };
-            Buffer::with_data(gpu, &desc, data)
-        };
-        let ssbo = vk::BufferUsageFlags::STORAGE_BUFFER;
-        Ok(SceneBuffers {
-            positions: storage("scene positions", bytemuck::cast_slice(&vec4s(&mesh.positions)), ssbo)?,
-            normals: storage("scene normals", bytemuck::cast_slice(&vec4s(&mesh.normals)), ssbo)?,
-            albedo: storage("scene albedo", bytemuck::cast_slice(&vec4s(&mesh.albedo)), ssbo)?,
-            indices: storage(
-                "scene indices",
-                bytemuck::cast_slice(&mesh.indices),
-                vk::BufferUsageFlags::INDEX_BUFFER,
-            )?,
-            index_count: mesh.indices.len() as u32,
-            vertex_count: mesh.vertex_count() as u32,
-        })
-    }
-}
-
-/// What one frame recomputed. The VPLs change when the light moves; the shadow maps and
-/// the per-vertex gather when anything moved; a frame in which nothing moved redoes none
-/// of it and only rasterizes.
+/// What one frame recomputed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Recomputed {
     pub vpls: bool,
@@ -69,12 +49,16 @@ pub struct Recomputed {
     pub gather: bool,
 }
 
-/// What one frame did and how long each pass took on the GPU.
+/// What one frame did and how long it took.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct FrameReport {
+    /// The frame's number, from 0.
+    pub frame: u64,
     pub passes: Vec<PassTiming>,
     /// The sum of the passes' GPU times.
     pub gpu_frame_ms: f64,
+    /// CPU time to update the inputs, record and submit the frame.
+    pub cpu_ms: f64,
     pub recomputed: Recomputed,
 }
 
@@ -84,40 +68,64 @@ impl FrameReport {
     }
 }
 
-/// Pass names, as they appear in timings and JSON.
-pub mod pass {
-    pub const DIRECT_SHADOW_MAP: &str = "direct_shadow_map";
-    pub const INDIRECT_SHADOW_MAPS: &str = "indirect_shadow_maps";
-    pub const GATHER: &str = "gather";
-    pub const FINAL: &str = "final";
-    pub const READBACK: &str = "readback";
+/// Where everything was when the maps and the gather were last computed.
+#[derive(Clone, PartialEq)]
+struct Pose {
+    light: SpotLight,
+    transforms: Vec<Mat4>,
 }
 
-/// The resources and passes of a headless frame. Fields drop top to bottom; the device
-/// handle inside each outlives them all.
-pub struct Renderer {
-    shade: ShadePass,
-    gather: GatherPass,
-    frame_set: FrameSet,
-    shadow_pass: ShadowPass,
-    /// Referenced by the frame set's descriptors; kept alive with it.
-    _shadow_sampler: Sampler,
-    _nearest_sampler: Sampler,
-    timestamps: Timestamps,
+struct Submitted {
+    frame: u64,
+    cpu_ms: f64,
+    recomputed: Recomputed,
+}
+
+/// What one frame in flight owns. `frame` is first so dropping a slot waits for its
+/// fence before anything it used is destroyed.
+struct FrameSlot {
     frame: Frame,
+    frame_set: DescriptorSet,
+    shadow_set: DescriptorSet,
+    timestamps: Timestamps,
+    uniforms: Buffer,
+    vpls: Buffer,
+    indirect_info: Buffer,
+    transforms: Buffer,
+    /// The wave generation `vpls` holds (0: none yet).
+    vpl_generation: u64,
+    submitted: Option<Submitted>,
+}
+
+/// The shared images and per-vertex buffers of a renderer.
+struct Targets {
     readback: Buffer,
     color: Image,
     camera_depth: Image,
     direct_map: Image,
     indirect: IndirectShadowMaps,
     visibility: Buffer,
-    vpl_buffer: Buffer,
     irradiance: Buffer,
-    uniforms: Buffer,
+}
+
+/// The resources and passes of LightWave frames. Fields drop top to bottom: the slots
+/// (waiting on their fences) first; the device handle inside each outlives them all.
+pub struct Renderer {
+    slots: Vec<FrameSlot>,
+    shade: ShadePass,
+    gather: GatherPass,
+    shadow_pass: ShadowPass,
+    frame_layout: SetLayout,
+    _shadow_sampler: Sampler,
+    _nearest_sampler: Sampler,
+    targets: Targets,
+    /// Referenced by the frame sets; kept alive with them.
+    _atlas: TextureAtlas,
     buffers: SceneBuffers,
     wave: WaveCache,
-    /// The light the shadow maps and the gather were last computed for.
-    computed_for: Option<crate::scene::SpotLight>,
+    computed_for: Option<Pose>,
+    next_slot: usize,
+    frames_submitted: u64,
     gpu: Gpu,
     pub scene: Scene,
     pub settings: RenderSettings,
@@ -127,116 +135,41 @@ pub struct Renderer {
 impl Renderer {
     pub fn new(gpu: &Gpu, scene: Scene, settings: RenderSettings) -> GpuResult<Renderer> {
         let buffers = SceneBuffers::upload(gpu, &scene)?;
-        let vertex_bytes = buffers.vertex_count as u64 * 16;
-        let uniforms = small_buffer(
-            gpu,
-            "frame uniforms",
-            MemoryKind::Uniform,
-            std::mem::size_of::<FrameUniforms>() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            MemoryLocation::CpuToGpu,
-        )?;
-        let irradiance = small_buffer(
-            gpu,
-            "per-vertex irradiance",
-            MemoryKind::PerVertexBuffer,
-            vertex_bytes,
-            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::GpuOnly,
-        )?;
-        let vpl_count = super::vpl::vpl_count(settings.angle, settings.vpls_per_ray) as u64;
-        let vpl_bytes = vpl_count * std::mem::size_of::<Vpl>() as u64;
-        let vpl_buffer = small_buffer(
-            gpu,
-            "VPLs",
-            MemoryKind::VplBuffer,
-            vpl_bytes,
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-            MemoryLocation::CpuToGpu,
-        )?;
-        let (sm_w, sm_h) = settings.shadow_map_size();
-        let direct_map = shadows::new_shadow_map(gpu, "direct shadow map", sm_w, sm_h)?;
-        let indirect = IndirectShadowMaps::new(gpu, settings.indirect_map_count(), sm_w, sm_h)?;
-        let visibility = small_buffer(
-            gpu,
-            "per-vertex visibility",
-            MemoryKind::PerVertexBuffer,
-            vertex_bytes,
-            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::GpuOnly,
-        )?;
-        let (w, h) = (settings.width, settings.height);
-        let camera_depth = Image::new(
-            gpu,
-            &ImageDesc {
-                name: "camera depth",
-                kind: MemoryKind::RenderTarget,
-                width: w,
-                height: h,
-                format: DEPTH_FORMAT,
-                usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
-            },
-        )?;
-        let color = Image::new(
-            gpu,
-            &ImageDesc {
-                name: "colour target",
-                kind: MemoryKind::RenderTarget,
-                width: w,
-                height: h,
-                format: COLOR_FORMAT,
-                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
-            },
-        )?;
-        let readback = small_buffer(
-            gpu,
-            "colour readback",
-            MemoryKind::Staging,
-            color.packed_bytes(),
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
-        )?;
+        let atlas = TextureAtlas::upload(gpu, &scene.textures)?;
+        let targets = Targets::new(gpu, &settings, buffers.vertex_count)?;
         let shadow_sampler = Sampler::shadow(gpu, gpu.supports_linear_depth_filter(shadows::SHADOW_FORMAT))?;
         let nearest_sampler = Sampler::nearest(gpu)?;
-        let frame_set = FrameSet::new(
-            gpu,
-            &FrameInputs {
-                uniforms: &uniforms,
-                positions: &buffers.positions,
-                normals: &buffers.normals,
-                albedo: &buffers.albedo,
-                irradiance: &irradiance,
-                vpls: &vpl_buffer,
-                direct_shadow_map: &direct_map,
-                shadow_sampler: shadow_sampler.handle,
-                indirect_info: &indirect.info,
-                indirect_maps: &indirect.maps,
-                nearest_sampler: nearest_sampler.handle,
-                visibility: &visibility,
-            },
-        )?;
+        let frame_layout = shading::frame_layout(gpu)?;
+        let shadow_pass = ShadowPass::new(gpu)?;
+        let samplers = (shadow_sampler.handle, nearest_sampler.handle);
+        let slot_context = SlotContext {
+            layout: &frame_layout,
+            shadow_pass: &shadow_pass,
+            buffers: &buffers,
+            atlas: &atlas,
+            targets: &targets,
+            samplers,
+        };
+        let vpl_count = super::vpl::vpl_count(settings.angle, settings.vpls_per_ray);
+        let slots = (0..FRAMES_IN_FLIGHT)
+            .map(|_| FrameSlot::new(gpu, &slot_context, vpl_count))
+            .collect::<GpuResult<Vec<_>>>()?;
         let d_min = super::reference::default_d_min(&scene.bounds());
         Ok(Renderer {
-            shade: ShadePass::new(gpu, &frame_set)?,
-            gather: GatherPass::new(gpu, &frame_set)?,
-            shadow_pass: ShadowPass::new(gpu, &buffers.positions)?,
-            frame_set,
+            slots,
+            shade: ShadePass::new(gpu, &frame_layout)?,
+            gather: GatherPass::new(gpu, &frame_layout)?,
+            shadow_pass,
+            frame_layout,
             _shadow_sampler: shadow_sampler,
             _nearest_sampler: nearest_sampler,
-            timestamps: Timestamps::new(gpu, 8)?,
-            frame: Frame::new(gpu)?,
-            readback,
-            color,
-            camera_depth,
-            direct_map,
-            indirect,
-            visibility,
-            vpl_buffer,
-            irradiance,
-            uniforms,
+            targets,
+            _atlas: atlas,
             buffers,
             wave: WaveCache::new(),
             computed_for: None,
+            next_slot: 0,
+            frames_submitted: 0,
             gpu: gpu.clone(),
             scene,
             settings,
@@ -244,10 +177,18 @@ impl Renderer {
         })
     }
 
+    /// The scene's bounds with every object where it is now.
+    pub fn world_bounds(&self) -> Aabb {
+        if self.scene.objects.iter().all(|o| o.transform == Mat4::IDENTITY) {
+            return self.scene.bounds();
+        }
+        Aabb::from_points(self.scene.world_positions())
+    }
+
     /// The spot's shadow-map frustum for the current light.
     pub fn light_projection(&self) -> LightProjection {
         let (w, h) = self.settings.shadow_map_size();
-        LightProjection::spot(&self.scene.light, &self.scene.bounds(), w as f32 / h as f32)
+        LightProjection::spot(&self.scene.light, &self.world_bounds(), w as f32 / h as f32)
     }
 
     pub fn wave_params(&self) -> WaveParams {
@@ -260,74 +201,87 @@ impl Renderer {
         self.wave.vpls()
     }
 
-    /// Renders one frame and waits for it; the image is then in the readback buffer.
+    /// Renders one frame and waits for it; the picture is then in the readback buffer.
     pub fn render(&mut self) -> GpuResult<FrameReport> {
-        let cmd = self.frame.begin()?;
-        let recomputed = self.update_inputs();
-        let gpu = self.gpu.clone();
-        let b = &self.buffers;
-        self.timestamps.begin_frame(cmd);
-        if recomputed.shadow_maps {
-            let view_proj = self.light_projection().view_proj();
-            self.timestamps.scope(cmd, pass::DIRECT_SHADOW_MAP, || {
-                self.shadow_pass.record(cmd, &self.direct_map, view_proj, &b.indices, b.index_count)
-            });
-            if !self.indirect.maps.is_empty() {
-                self.timestamps.scope(cmd, pass::INDIRECT_SHADOW_MAPS, || {
-                    self.indirect.record(&self.shadow_pass, cmd, &b.indices, b.index_count)
-                });
-            }
-        }
-        if recomputed.gather {
-            self.timestamps
-                .scope(cmd, pass::GATHER, || self.gather.record(cmd, &self.frame_set, b.vertex_count));
-        }
-        self.timestamps.scope(cmd, pass::FINAL, || {
-            self.shade.record(
-                cmd,
-                &self.frame_set,
-                &self.color,
-                &self.camera_depth,
-                &b.indices,
-                b.index_count,
-            )
-        });
-        self.timestamps.scope(cmd, pass::READBACK, || {
-            gpu::commands::copy_image_to_buffer(&gpu, cmd, &self.color, &self.readback);
-            gpu::commands::transfer_to_host_barrier(&gpu, cmd);
-        });
-        self.frame.submit(&[], &[])?;
-        self.frame.wait()?;
-        let passes = self.timestamps.results()?;
-        let gpu_frame_ms = passes.iter().map(|p| p.ms).sum();
-        Ok(FrameReport { passes, gpu_frame_ms, recomputed })
+        self.submit()?;
+        let mut reports = self.finish()?;
+        Ok(reports.pop().expect("the frame just submitted"))
     }
 
-    /// Forces the next frame to recompute everything (after a change the renderer cannot
-    /// see, such as an edited scene).
+    /// Records and submits the next frame without waiting for it. Returns the report of
+    /// the frame that used this slot before (its fence is waited first, which with two
+    /// slots is the frame before last, normally done already: no stall).
+    pub fn submit(&mut self) -> GpuResult<Option<FrameReport>> {
+        let index = self.next_slot;
+        self.next_slot = (index + 1) % self.slots.len();
+        let earlier = self.collect(index)?;
+        let started = Instant::now();
+        let cmd = self.slots[index].frame.begin()?;
+        let recomputed = self.update_inputs(index);
+        self.record(index, cmd, recomputed);
+        self.slots[index].frame.submit(&[], &[])?;
+        let frame = self.frames_submitted;
+        self.frames_submitted += 1;
+        let cpu_ms = started.elapsed().as_secs_f64() * 1e3;
+        self.slots[index].submitted = Some(Submitted { frame, cpu_ms, recomputed });
+        Ok(earlier)
+    }
+
+    /// Waits for every frame in flight and returns their reports, oldest first.
+    pub fn finish(&mut self) -> GpuResult<Vec<FrameReport>> {
+        let mut reports = Vec::new();
+        for index in 0..self.slots.len() {
+            if let Some(r) = self.collect(index)? {
+                reports.push(r);
+            }
+        }
+        reports.sort_by_key(|r| r.frame);
+        Ok(reports)
+    }
+
+    /// Waits for slot `index`'s frame, if one is pending, and reads its timestamps.
+    fn collect(&mut self, index: usize) -> GpuResult<Option<FrameReport>> {
+        let slot = &mut self.slots[index];
+        let Some(done) = slot.submitted.take() else { return Ok(None) };
+        slot.frame.wait()?;
+        let passes = slot.timestamps.results()?;
+        let gpu_frame_ms = passes.iter().map(|p| p.ms).sum();
+        Ok(Some(FrameReport {
+            frame: done.frame,
+            passes,
+            gpu_frame_ms,
+            cpu_ms: done.cpu_ms,
+            recomputed: done.recomputed,
+        }))
+    }
+
+    /// Forces the next frame to recompute everything.
     pub fn invalidate(&mut self) {
         self.computed_for = None;
     }
 
-    /// Decides what this frame recomputes, and writes the uniforms, the VPLs and the
-    /// indirect maps' projections it needs. Called after the frame's fence, so the GPU
-    /// no longer reads any of these buffers.
-    fn update_inputs(&mut self) -> Recomputed {
+    /// Decides what this frame recomputes and writes the slot's inputs. Runs after the
+    /// slot's fence, so the GPU no longer reads any of them.
+    fn update_inputs(&mut self, index: usize) -> Recomputed {
         let params = self.wave_params();
-        let (vpls, vpls_recomputed) = self.wave.get(&self.scene.light, &params);
-        let vpl_count = vpls.len() as u32;
-        let moved = self.computed_for != Some(self.scene.light);
-        if vpls_recomputed {
-            self.vpl_buffer.write(0, bytemuck::cast_slice(vpls));
-        }
+        let vpls_recomputed = self.wave.get(&self.scene.light, &params).1;
+        let pose = Pose { light: self.scene.light, transforms: self.object_transforms() };
+        let moved = self.computed_for.as_ref() != Some(&pose);
+        let slot = &mut self.slots[index];
+        slot.transforms.write(0, bytemuck::cast_slice(&pose.transforms));
         if moved {
-            let chosen = self.shadow_casting_vpls(&params);
-            let vpls = self.wave.vpls();
-            self.indirect.aim(vpls, &chosen, &self.scene.bounds());
-            self.computed_for = Some(self.scene.light);
+            if slot.vpl_generation != self.wave.generation {
+                slot.vpl_buffer_write(self.wave.vpls(), self.wave.generation);
+            }
+            let chosen = shadow_casting_vpls(&self.settings, self.wave.vpls(), &params);
+            let infos = self.targets.indirect.aim(self.wave.vpls(), &chosen, &self.world_bounds());
+            if !infos.is_empty() {
+                self.slots[index].indirect_info.write(0, bytemuck::cast_slice(&infos));
+            }
+            self.computed_for = Some(pose);
         }
-        let uniforms = self.frame_uniforms(vpl_count);
-        self.uniforms.write(0, bytemuck::bytes_of(&uniforms));
+        let uniforms = self.frame_uniforms(self.wave.vpls().len() as u32);
+        self.slots[index].uniforms.write(0, bytemuck::bytes_of(&uniforms));
         Recomputed {
             vpls: vpls_recomputed,
             shadow_maps: moved,
@@ -335,17 +289,61 @@ impl Renderer {
         }
     }
 
-    /// The VPLs that get indirect shadow maps in this mode.
-    fn shadow_casting_vpls(&self, params: &WaveParams) -> Vec<usize> {
-        match self.settings.mode {
-            Mode::Accurate => visibility::accurate_shadow_vpls(
-                self.wave.vpls(),
-                self.settings.indirect_shadow_maps,
-                self.settings.seed,
-            ),
-            Mode::Integrated => super::vpl::integrated_shadow_vpls(params).to_vec(),
-            Mode::Direct | Mode::IndirectNoShadows => Vec::new(),
+    /// One transform per object (at least one: a scene without objects has an identity).
+    fn object_transforms(&self) -> Vec<Mat4> {
+        let mut t: Vec<Mat4> = self.scene.objects.iter().map(|o| o.transform).collect();
+        if t.is_empty() {
+            t.push(Mat4::IDENTITY);
         }
+        t
+    }
+
+    /// Records the frame's passes into `cmd`, each between two timestamps.
+    fn record(&mut self, index: usize, cmd: vk::CommandBuffer, recomputed: Recomputed) {
+        let view_proj = self.light_projection_for(&self.targets.direct_map).view_proj();
+        let slot = &mut self.slots[index];
+        let (b, t) = (&self.buffers, &self.targets);
+        let stamps = &mut slot.timestamps;
+        stamps.begin_frame(cmd);
+        if recomputed.shadow_maps {
+            stamps.scope(cmd, pass::DIRECT_SHADOW_MAP, || {
+                self.shadow_pass.record(
+                    cmd,
+                    &slot.shadow_set,
+                    &t.direct_map,
+                    view_proj,
+                    &b.indices,
+                    b.index_count,
+                )
+            });
+            if !t.indirect.maps.is_empty() {
+                stamps.scope(cmd, pass::INDIRECT_SHADOW_MAPS, || {
+                    t.indirect.record(&self.shadow_pass, &slot.shadow_set, cmd, &b.indices, b.index_count)
+                });
+            }
+        }
+        if recomputed.gather {
+            let layout = &self.frame_layout;
+            stamps.scope(cmd, pass::GATHER, || {
+                self.gather.record(cmd, layout, &slot.frame_set, b.vertex_count)
+            });
+        }
+        stamps.scope(cmd, pass::FINAL, || {
+            let set = (&self.frame_layout, &slot.frame_set);
+            self.shade.record(cmd, set, &t.color, &t.camera_depth, &b.indices, b.index_count)
+        });
+        let gpu = &self.gpu;
+        stamps.scope(cmd, pass::READBACK, || {
+            // The previous frame's copy into the same buffer must land first (WAW).
+            let transfer = (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE);
+            gpu::commands::memory_barrier(gpu, cmd, transfer, transfer);
+            gpu::commands::copy_image_to_buffer(gpu, cmd, &t.color, &t.readback);
+            gpu::commands::transfer_to_host_barrier(gpu, cmd);
+        });
+    }
+
+    fn light_projection_for(&self, map: &Image) -> LightProjection {
+        LightProjection::spot(&self.scene.light, &self.world_bounds(), map.width as f32 / map.height as f32)
     }
 
     fn frame_uniforms(&self, vpl_count: u32) -> FrameUniforms {
@@ -365,45 +363,46 @@ impl Renderer {
             shadow: [1.0 / sm_w as f32, 1.0 / sm_h as f32, normal_offset, 0.0],
             counts: [self.buffers.vertex_count, vpl_count, s.mode as u32, s.direct_per_vertex as u32],
             gather: [self.d_min * self.d_min, 0.0, 0.0, 0.0],
-            shadows: [s.mode.visibility_method(), self.indirect.projections.len() as u32, s.steps, 0],
+            shadows: [s.mode.visibility_method(), self.targets.indirect.projections.len() as u32, s.steps, 0],
             indirect_size: [sm_w as f32, sm_h as f32, 0.0, 0.0],
         }
     }
 
-    /// The last frame's picture, as 8-bit sRGB.
+    /// The picture of the last frame that finished, as 8-bit sRGB. Call after
+    /// [`render`](Self::render) or [`finish`](Self::finish).
     pub fn read_color(&self) -> image::RgbaImage {
-        let bytes = self.readback.read_bytes();
+        let bytes = self.targets.readback.read_bytes();
         image::RgbaImage::from_raw(self.settings.width, self.settings.height, bytes)
             .expect("readback holds w*h*4 bytes")
     }
 
-    /// The per-vertex indirect irradiance from the last frame's gather (rgb).
+    /// The per-vertex indirect irradiance from the last gather (rgb, V_ind applied).
     pub fn read_irradiance(&self) -> GpuResult<Vec<Vec3>> {
         let raw: Vec<[f32; 4]> =
-            read_buffer(&self.gpu, &self.irradiance, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
+            read_buffer(&self.gpu, &self.targets.irradiance, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
         Ok(raw.iter().map(|v| Vec3::new(v[0], v[1], v[2])).collect())
     }
 
     /// The per-vertex (V_ind, number of depth tests) from the last gather.
     pub fn read_visibility(&self) -> GpuResult<Vec<(f32, u32)>> {
         let raw: Vec<[f32; 4]> =
-            read_buffer(&self.gpu, &self.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
+            read_buffer(&self.gpu, &self.targets.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
         Ok(raw.iter().map(|v| (v[0], v[1] as u32)).collect())
     }
 
     /// The indirect shadow maps' depths (as for the direct one), one `Vec` per map.
     pub fn read_indirect_shadow_maps(&self) -> GpuResult<Vec<Vec<f32>>> {
-        self.indirect.maps.iter().map(|m| read_depth_image(&self.gpu, m)).collect()
+        self.targets.indirect.maps.iter().map(|m| read_depth_image(&self.gpu, m)).collect()
     }
 
     /// The indirect maps: VPL indices, projections, normal offsets and sizes.
     pub fn indirect_maps(&self) -> &IndirectShadowMaps {
-        &self.indirect
+        &self.targets.indirect
     }
 
     /// The direct shadow map's depths, row-major from the top-left texel.
     pub fn read_direct_shadow_map(&self) -> GpuResult<Vec<f32>> {
-        read_depth_image(&self.gpu, &self.direct_map)
+        read_depth_image(&self.gpu, &self.targets.direct_map)
     }
 
     pub fn gpu(&self) -> &Gpu {
@@ -411,7 +410,18 @@ impl Renderer {
     }
 }
 
-fn small_buffer(
+/// The VPLs that get indirect shadow maps in this mode.
+fn shadow_casting_vpls(settings: &RenderSettings, vpls: &[Vpl], params: &WaveParams) -> Vec<usize> {
+    match settings.mode {
+        Mode::Accurate => {
+            visibility::accurate_shadow_vpls(vpls, settings.indirect_shadow_maps, settings.seed)
+        }
+        Mode::Integrated => super::vpl::integrated_shadow_vpls(params).to_vec(),
+        Mode::Direct | Mode::IndirectNoShadows => Vec::new(),
+    }
+}
+
+fn buffer(
     gpu: &Gpu,
     name: &str,
     kind: MemoryKind,
@@ -422,69 +432,141 @@ fn small_buffer(
     Buffer::new(gpu, &BufferDesc { name, kind, size, usage, location })
 }
 
-/// Copies a device buffer into a host-visible one and reads it (a one-shot stall, for
-/// tests and reports, never in the frame loop).
-pub fn read_buffer<T: bytemuck::Pod>(
-    gpu: &Gpu,
-    buffer: &Buffer,
-    written_by: vk::PipelineStageFlags2,
-) -> GpuResult<Vec<T>> {
-    let staging = small_buffer(
-        gpu,
-        "readback staging",
-        MemoryKind::Staging,
-        buffer.size,
-        vk::BufferUsageFlags::TRANSFER_DST,
-        MemoryLocation::GpuToCpu,
-    )?;
-    gpu::commands::one_shot(gpu, |cmd| {
-        gpu::commands::memory_barrier(
-            gpu,
-            cmd,
-            (written_by, vk::AccessFlags2::SHADER_STORAGE_WRITE),
-            (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_READ),
-        );
-        gpu::commands::copy_buffer(gpu, cmd, buffer, &staging);
-        gpu::commands::transfer_to_host_barrier(gpu, cmd);
-    })?;
-    Ok(staging.read())
+impl Targets {
+    fn new(gpu: &Gpu, settings: &RenderSettings, vertex_count: u32) -> GpuResult<Targets> {
+        let per_vertex = vertex_count as u64 * 16;
+        let readable = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
+        let (sm_w, sm_h) = settings.shadow_map_size();
+        let (w, h) = (settings.width, settings.height);
+        let target = |name, format, usage| {
+            Image::new(
+                gpu,
+                &ImageDesc { name, kind: MemoryKind::RenderTarget, width: w, height: h, format, usage },
+            )
+        };
+        let color = target(
+            "colour target",
+            COLOR_FORMAT,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
+        )?;
+        Ok(Targets {
+            readback: buffer(
+                gpu,
+                "colour readback",
+                MemoryKind::Staging,
+                color.packed_bytes(),
+                vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuToCpu,
+            )?,
+            camera_depth: target(
+                "camera depth",
+                DEPTH_FORMAT,
+                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+            )?,
+            color,
+            direct_map: shadows::new_shadow_map(gpu, "direct shadow map", sm_w, sm_h)?,
+            indirect: IndirectShadowMaps::new(gpu, settings.indirect_map_count(), sm_w, sm_h)?,
+            visibility: buffer(
+                gpu,
+                "per-vertex visibility",
+                MemoryKind::PerVertexBuffer,
+                per_vertex,
+                readable,
+                MemoryLocation::GpuOnly,
+            )?,
+            irradiance: buffer(
+                gpu,
+                "per-vertex irradiance",
+                MemoryKind::PerVertexBuffer,
+                per_vertex,
+                readable,
+                MemoryLocation::GpuOnly,
+            )?,
+        })
+    }
 }
 
-/// Reads a depth image that is in SHADER_READ_ONLY_OPTIMAL, and puts it back there.
-pub fn read_depth_image(gpu: &Gpu, image: &Image) -> GpuResult<Vec<f32>> {
-    let staging = small_buffer(
-        gpu,
-        "depth readback",
-        MemoryKind::Staging,
-        image.packed_bytes(),
-        vk::BufferUsageFlags::TRANSFER_DST,
-        MemoryLocation::GpuToCpu,
-    )?;
-    gpu::commands::one_shot(gpu, |cmd| {
-        let to_transfer = gpu::ImageBarrier {
-            src_stage: vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
-            src_access: vk::AccessFlags2::NONE,
-            dst_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
-            dst_access: vk::AccessFlags2::TRANSFER_READ,
-            old_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            new_layout: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-        };
-        gpu::commands::image_barrier(gpu, cmd, image, to_transfer);
-        gpu::commands::copy_image_to_buffer(gpu, cmd, image, &staging);
-        gpu::commands::image_barrier(
+/// What a frame slot's descriptor sets point at, besides its own buffers.
+struct SlotContext<'a> {
+    layout: &'a SetLayout,
+    shadow_pass: &'a ShadowPass,
+    buffers: &'a SceneBuffers,
+    atlas: &'a TextureAtlas,
+    targets: &'a Targets,
+    samplers: (vk::Sampler, vk::Sampler),
+}
+
+impl FrameSlot {
+    fn new(gpu: &Gpu, c: &SlotContext, vpl_count: usize) -> GpuResult<FrameSlot> {
+        let host = MemoryLocation::CpuToGpu;
+        let ssbo = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let uniforms = buffer(
             gpu,
-            cmd,
-            image,
-            gpu::ImageBarrier {
-                src_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
-                src_access: vk::AccessFlags2::NONE,
-                dst_stage: vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
-                dst_access: vk::AccessFlags2::SHADER_SAMPLED_READ,
-                old_layout: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                new_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            },
-        );
-        gpu::commands::transfer_to_host_barrier(gpu, cmd);
-    })?;
-    Ok(staging.read())
+            "frame uniforms",
+            MemoryKind::Uniform,
+            std::mem::size_of::<FrameUniforms>() as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            host,
+        )?;
+        let vpls = buffer(
+            gpu,
+            "VPLs",
+            MemoryKind::VplBuffer,
+            (vpl_count * std::mem::size_of::<Vpl>()) as u64,
+            ssbo,
+            host,
+        )?;
+        let indirect_info = buffer(
+            gpu,
+            "indirect shadow-map projections",
+            MemoryKind::Uniform,
+            c.targets.indirect.info_bytes(),
+            ssbo,
+            host,
+        )?;
+        let transforms = buffer(
+            gpu,
+            "object transforms",
+            MemoryKind::SceneBuffer,
+            c.buffers.object_count as u64 * 64,
+            ssbo,
+            host,
+        )?;
+        let t = c.targets;
+        let inputs = FrameInputs {
+            uniforms: &uniforms,
+            scene: c.buffers,
+            irradiance: &t.irradiance,
+            vpls: &vpls,
+            direct_shadow_map: &t.direct_map,
+            shadow_sampler: c.samplers.0,
+            indirect_info: &indirect_info,
+            indirect_maps: &t.indirect.maps,
+            nearest_sampler: c.samplers.1,
+            visibility: &t.visibility,
+            transforms: &transforms,
+            atlas: c.atlas,
+        };
+        Ok(FrameSlot {
+            frame_set: shading::frame_set(gpu, c.layout, &inputs)?,
+            shadow_set: c.shadow_pass.new_set(
+                &c.buffers.positions,
+                &c.buffers.object_of_vertex,
+                &transforms,
+            )?,
+            frame: Frame::new(gpu)?,
+            timestamps: Timestamps::new(gpu, pass::ALL.len() as u32)?,
+            uniforms,
+            vpls,
+            indirect_info,
+            transforms,
+            vpl_generation: 0,
+            submitted: None,
+        })
+    }
+
+    fn vpl_buffer_write(&mut self, vpls: &[Vpl], generation: u64) {
+        self.vpls.write(0, bytemuck::cast_slice(vpls));
+        self.vpl_generation = generation;
+    }
 }

@@ -3,6 +3,7 @@
 //! Both passes share one descriptor set, the "frame set" declared in
 //! `shaders-glsl/common.glsl`: the frame uniforms, the scene's structure-of-arrays
 //! buffers, the per-vertex irradiance, the VPLs and the direct shadow map.
+use super::scene_gpu::{SceneBuffers, TextureAtlas};
 use super::settings::MAX_INDIRECT_MAPS;
 use crate::gpu::pipeline::Binding;
 use crate::gpu::{
@@ -33,12 +34,12 @@ pub struct FrameUniforms {
     pub indirect_size: [f32; 4],
 }
 
-/// The buffers and images the frame set points at.
+/// The buffers and images a frame set points at. A frame slot owns `uniforms`, `vpls`,
+/// `indirect_info` and `transforms` (the CPU rewrites them while the other slot is in
+/// flight); the rest is shared.
 pub struct FrameInputs<'a> {
     pub uniforms: &'a Buffer,
-    pub positions: &'a Buffer,
-    pub normals: &'a Buffer,
-    pub albedo: &'a Buffer,
+    pub scene: &'a SceneBuffers,
     pub irradiance: &'a Buffer,
     pub vpls: &'a Buffer,
     pub direct_shadow_map: &'a Image,
@@ -49,54 +50,67 @@ pub struct FrameInputs<'a> {
     pub indirect_maps: &'a [Image],
     pub nearest_sampler: vk::Sampler,
     pub visibility: &'a Buffer,
+    pub transforms: &'a Buffer,
+    pub atlas: &'a TextureAtlas,
 }
 
-/// The shared layout and set of both passes.
-pub struct FrameSet {
-    pub set: DescriptorSet,
-    pub layout: SetLayout,
+/// The layout of the frame set (common.glsl's bindings), shared by both passes.
+pub fn frame_layout(gpu: &Gpu) -> GpuResult<SetLayout> {
+    use vk::ShaderStageFlags as S;
+    let (all, vc) = (S::VERTEX | S::FRAGMENT | S::COMPUTE, S::VERTEX | S::COMPUTE);
+    let bindings = [
+        Binding::uniform(0, all),
+        Binding::storage(1, vc),
+        Binding::storage(2, vc),
+        Binding::storage(3, vc),
+        Binding::storage(4, vc),
+        Binding::storage(5, S::COMPUTE),
+        Binding::sampled(6, S::FRAGMENT, 1),
+        Binding::storage(7, S::COMPUTE),
+        Binding::images(8, S::COMPUTE, MAX_INDIRECT_MAPS),
+        Binding::sampler(9, S::COMPUTE),
+        Binding::storage(10, S::COMPUTE),
+        Binding::storage(11, vc),
+        Binding::storage(12, vc),
+        Binding::storage(13, S::VERTEX),
+        Binding::storage(14, S::FRAGMENT),
+        Binding::sampled(15, S::FRAGMENT, 1),
+    ];
+    SetLayout::new(gpu, &bindings, None)
 }
 
-impl FrameSet {
-    pub fn new(gpu: &Gpu, inputs: &FrameInputs) -> GpuResult<FrameSet> {
-        use vk::ShaderStageFlags as S;
-        let all = S::VERTEX | S::FRAGMENT | S::COMPUTE;
-        let bindings = [
-            Binding::uniform(0, all),
-            Binding::storage(1, S::VERTEX | S::COMPUTE),
-            Binding::storage(2, S::VERTEX | S::COMPUTE),
-            Binding::storage(3, S::VERTEX | S::COMPUTE),
-            Binding::storage(4, S::VERTEX | S::COMPUTE),
-            Binding::storage(5, S::COMPUTE),
-            Binding::sampled(6, S::FRAGMENT, 1),
-            Binding::storage(7, S::COMPUTE),
-            Binding::images(8, S::COMPUTE, MAX_INDIRECT_MAPS),
-            Binding::sampler(9, S::COMPUTE),
-            Binding::storage(10, S::COMPUTE),
-        ];
-        let layout = SetLayout::new(gpu, &bindings, None)?;
-        let set = DescriptorSet::new(gpu, &layout)?;
-        set.write_uniform(0, inputs.uniforms);
-        for (binding, buffer) in
-            [inputs.positions, inputs.normals, inputs.albedo, inputs.irradiance, inputs.vpls]
-                .into_iter()
-                .enumerate()
-        {
-            set.write_storage(binding as u32 + 1, buffer);
-        }
-        let read_only = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
-        set.write_images(6, &[inputs.direct_shadow_map.view], inputs.shadow_sampler, read_only);
-        set.write_storage(7, inputs.indirect_info);
-        // Every slot of the map array needs a valid image; unused slots repeat the direct
-        // map, which the shader never reads through them.
-        let views: Vec<vk::ImageView> = (0..MAX_INDIRECT_MAPS as usize)
-            .map(|i| inputs.indirect_maps.get(i).unwrap_or(inputs.direct_shadow_map).view)
-            .collect();
-        set.write_sampled_images(8, &views, read_only);
-        set.write_sampler(9, inputs.nearest_sampler);
-        set.write_storage(10, inputs.visibility);
-        Ok(FrameSet { set, layout })
+/// One frame slot's descriptor set on [`frame_layout`].
+pub fn frame_set(gpu: &Gpu, layout: &SetLayout, inputs: &FrameInputs) -> GpuResult<DescriptorSet> {
+    let set = DescriptorSet::new(gpu, layout)?;
+    let scene = inputs.scene;
+    set.write_uniform(0, inputs.uniforms);
+    let storage = [
+        (1, &scene.positions),
+        (2, &scene.normals),
+        (3, &scene.albedo),
+        (4, inputs.irradiance),
+        (5, inputs.vpls),
+        (7, inputs.indirect_info),
+        (10, inputs.visibility),
+        (11, &scene.object_of_vertex),
+        (12, inputs.transforms),
+        (13, &scene.texcoords),
+        (14, &inputs.atlas.rects),
+    ];
+    for (binding, buffer) in storage {
+        set.write_storage(binding, buffer);
     }
+    let read_only = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
+    set.write_images(6, &[inputs.direct_shadow_map.view], inputs.shadow_sampler, read_only);
+    // Every slot of the map array needs a valid image; unused slots repeat the direct
+    // map, which the shader never reads through them.
+    let views: Vec<vk::ImageView> = (0..MAX_INDIRECT_MAPS as usize)
+        .map(|i| inputs.indirect_maps.get(i).unwrap_or(inputs.direct_shadow_map).view)
+        .collect();
+    set.write_sampled_images(8, &views, read_only);
+    set.write_sampler(9, inputs.nearest_sampler);
+    set.write_images(15, &[inputs.atlas.image.view], inputs.atlas.sampler.handle, read_only);
+    Ok(set)
 }
 
 /// The per-vertex gather: one thread per vertex, VPLs tiled through shared memory.
@@ -106,13 +120,13 @@ pub struct GatherPass {
 }
 
 impl GatherPass {
-    pub fn new(gpu: &Gpu, frame_set: &FrameSet) -> GpuResult<GatherPass> {
-        let pipeline = ComputePipeline::new(gpu, gpu::shaders::GATHER_COMP, &frame_set.layout)?;
+    pub fn new(gpu: &Gpu, layout: &SetLayout) -> GpuResult<GatherPass> {
+        let pipeline = ComputePipeline::new(gpu, gpu::shaders::GATHER_COMP, layout)?;
         Ok(GatherPass { gpu: gpu.clone(), pipeline })
     }
 
     /// Records the gather and makes its output visible to the raster's vertex stage.
-    pub fn record(&self, cmd: vk::CommandBuffer, frame_set: &FrameSet, vertex_count: u32) {
+    pub fn record(&self, cmd: vk::CommandBuffer, layout: &SetLayout, set: &DescriptorSet, vertex_count: u32) {
         let gpu = &self.gpu;
         // Last frame's vertex shader read the irradiance this pass overwrites (WAR).
         gpu::commands::memory_barrier(
@@ -122,7 +136,7 @@ impl GatherPass {
             (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::NONE),
         );
         self.pipeline.bind(cmd);
-        frame_set.set.bind(cmd, vk::PipelineBindPoint::COMPUTE, &frame_set.layout);
+        set.bind(cmd, vk::PipelineBindPoint::COMPUTE, layout);
         gpu::commands::dispatch(gpu, cmd, vertex_count.div_ceil(GATHER_GROUP));
         gpu::commands::memory_barrier(
             gpu,
@@ -140,7 +154,7 @@ pub struct ShadePass {
 }
 
 impl ShadePass {
-    pub fn new(gpu: &Gpu, frame_set: &FrameSet) -> GpuResult<ShadePass> {
+    pub fn new(gpu: &Gpu, layout: &SetLayout) -> GpuResult<ShadePass> {
         // No culling: the camera looks into an open box whose walls are single-sided.
         let desc = GraphicsPipelineDesc {
             vertex: gpu::shaders::SHADE_VERT,
@@ -149,7 +163,7 @@ impl ShadePass {
             depth_format: DEPTH_FORMAT,
             cull: vk::CullModeFlags::NONE,
         };
-        let pipeline = GraphicsPipeline::new(gpu, &desc, &frame_set.layout)?;
+        let pipeline = GraphicsPipeline::new(gpu, &desc, layout)?;
         Ok(ShadePass { gpu: gpu.clone(), pipeline })
     }
 
@@ -158,7 +172,7 @@ impl ShadePass {
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
-        frame_set: &FrameSet,
+        (layout, set): (&SetLayout, &DescriptorSet),
         color: &Image,
         depth: &Image,
         indices: &Buffer,
@@ -197,7 +211,7 @@ impl ShadePass {
         );
         gpu::commands::begin_rendering(gpu, cmd, Some((color, [0.0, 0.0, 0.0, 1.0])), depth);
         self.pipeline.bind(cmd);
-        frame_set.set.bind(cmd, vk::PipelineBindPoint::GRAPHICS, &frame_set.layout);
+        set.bind(cmd, vk::PipelineBindPoint::GRAPHICS, layout);
         gpu::commands::draw_indexed(gpu, cmd, indices, index_count);
         gpu::commands::end_rendering(gpu, cmd);
         gpu::commands::image_barrier(

@@ -112,18 +112,19 @@ pub fn shadow_map_desc(name: &str, width: u32, height: u32) -> ImageDesc<'_> {
     }
 }
 
-/// The depth-only pipeline and its descriptor set (the positions buffer).
+/// The depth-only pipeline. Its descriptor sets ([`ShadowPass::new_set`]) point at the
+/// positions, the vertices' objects and a frame's object transforms.
 pub struct ShadowPass {
     gpu: Gpu,
     pipeline: GraphicsPipeline,
-    set: gpu::DescriptorSet,
     layout: SetLayout,
 }
 
 impl ShadowPass {
-    pub fn new(gpu: &Gpu, positions: &Buffer) -> GpuResult<ShadowPass> {
-        let bindings = [gpu::pipeline::Binding::storage(0, vk::ShaderStageFlags::VERTEX)];
-        let layout = SetLayout::new(gpu, &bindings, Some((vk::ShaderStageFlags::VERTEX, 64)))?;
+    pub fn new(gpu: &Gpu) -> GpuResult<ShadowPass> {
+        let vertex = vk::ShaderStageFlags::VERTEX;
+        let bindings = [0, 1, 2].map(|b| gpu::pipeline::Binding::storage(b, vertex));
+        let layout = SetLayout::new(gpu, &bindings, Some((vertex, 64)))?;
         // No culling: the room's walls are single-sided, yet they must cast shadows seen
         // from either side.
         let desc = GraphicsPipelineDesc {
@@ -134,9 +135,21 @@ impl ShadowPass {
             cull: vk::CullModeFlags::NONE,
         };
         let pipeline = GraphicsPipeline::new(gpu, &desc, &layout)?;
-        let set = gpu::DescriptorSet::new(gpu, &layout)?;
-        set.write_storage(0, positions);
-        Ok(ShadowPass { gpu: gpu.clone(), pipeline, set, layout })
+        Ok(ShadowPass { gpu: gpu.clone(), pipeline, layout })
+    }
+
+    /// A descriptor set for one frame slot.
+    pub fn new_set(
+        &self,
+        positions: &Buffer,
+        object_of_vertex: &Buffer,
+        transforms: &Buffer,
+    ) -> GpuResult<gpu::DescriptorSet> {
+        let set = gpu::DescriptorSet::new(&self.gpu, &self.layout)?;
+        for (binding, buffer) in [positions, object_of_vertex, transforms].into_iter().enumerate() {
+            set.write_storage(binding as u32, buffer);
+        }
+        Ok(set)
     }
 
     /// Records the depth render of the scene into `map`, leaving it ready for sampling by
@@ -144,14 +157,15 @@ impl ShadowPass {
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
+        set: &gpu::DescriptorSet,
         map: &Image,
         view_proj: Mat4,
         indices: &Buffer,
         index_count: u32,
     ) {
         let gpu = &self.gpu;
-        // The previous contents are not needed (UNDEFINED); the wait is for last frame's
-        // readers of the map before it is overwritten.
+        // The previous contents are not needed (UNDEFINED); the wait is for earlier
+        // frames' readers of the map (in submission order) before it is overwritten.
         gpu::commands::image_barrier(
             gpu,
             cmd,
@@ -169,7 +183,7 @@ impl ShadowPass {
         );
         gpu::commands::begin_rendering(gpu, cmd, None, map);
         self.pipeline.bind(cmd);
-        self.set.bind(cmd, vk::PipelineBindPoint::GRAPHICS, &self.layout);
+        set.bind(cmd, vk::PipelineBindPoint::GRAPHICS, &self.layout);
         self.layout.push(cmd, bytemuck::bytes_of(&view_proj.to_cols_array()));
         gpu::commands::draw_indexed(gpu, cmd, indices, index_count);
         gpu::commands::end_rendering(gpu, cmd);
@@ -197,11 +211,10 @@ pub struct IndirectMapInfo {
     pub params: [f32; 4],
 }
 
-/// The indirect shadow maps: one `D32_SFLOAT` image per chosen VPL, with the
-/// projections the shaders read from a small storage buffer.
+/// The indirect shadow maps: one `D32_SFLOAT` image per chosen VPL, and where each
+/// looks from.
 pub struct IndirectShadowMaps {
     pub maps: Vec<Image>,
-    pub info: Buffer,
     /// The VPLs (indices into the wave) the maps were rendered from.
     pub vpl_indices: Vec<usize>,
     pub projections: Vec<LightProjection>,
@@ -212,23 +225,22 @@ impl IndirectShadowMaps {
         let maps = (0..count)
             .map(|i| new_shadow_map(gpu, &format!("indirect shadow map {i}"), width, height))
             .collect::<GpuResult<Vec<_>>>()?;
-        let info_bytes = (count.max(1) as usize * std::mem::size_of::<IndirectMapInfo>()) as u64;
-        let info = Buffer::new(
-            gpu,
-            &gpu::BufferDesc {
-                name: "indirect shadow-map projections",
-                kind: MemoryKind::Uniform,
-                size: info_bytes,
-                usage: vk::BufferUsageFlags::STORAGE_BUFFER,
-                location: gpu::MemoryLocation::CpuToGpu,
-            },
-        )?;
-        Ok(IndirectShadowMaps { maps, info, vpl_indices: Vec::new(), projections: Vec::new() })
+        Ok(IndirectShadowMaps { maps, vpl_indices: Vec::new(), projections: Vec::new() })
     }
 
-    /// Points each map at its VPL (`vpl_indices[i]` for map i) and uploads the
-    /// projections. Call only while the GPU is not reading `info` (after the fence).
-    pub fn aim(&mut self, vpls: &[super::vpl::Vpl], vpl_indices: &[usize], bounds: &Aabb) {
+    /// Bytes of the projections buffer the shaders read (never empty).
+    pub fn info_bytes(&self) -> u64 {
+        (self.maps.len().max(1) * std::mem::size_of::<IndirectMapInfo>()) as u64
+    }
+
+    /// Points each map at its VPL (`vpl_indices[i]` for map i) and returns what the
+    /// shaders need of each: its view-projection and normal offset.
+    pub fn aim(
+        &mut self,
+        vpls: &[super::vpl::Vpl],
+        vpl_indices: &[usize],
+        bounds: &Aabb,
+    ) -> Vec<IndirectMapInfo> {
         self.vpl_indices = vpl_indices.iter().copied().take(self.maps.len()).collect();
         self.projections = self
             .vpl_indices
@@ -239,18 +251,12 @@ impl IndirectShadowMaps {
                 LightProjection::vpl(vpls[v].position(), vpls[v].direction(), bounds, aspect)
             })
             .collect();
-        let infos: Vec<IndirectMapInfo> = self
-            .projections
-            .iter()
-            .zip(&self.maps)
-            .map(|(p, map)| IndirectMapInfo {
-                view_proj: p.view_proj().to_cols_array(),
-                params: [NORMAL_OFFSET_TEXELS * p.texel_footprint(map.height), 0.0, 0.0, 0.0],
+        (0..self.projections.len())
+            .map(|i| IndirectMapInfo {
+                view_proj: self.projections[i].view_proj().to_cols_array(),
+                params: [self.normal_offset(i), 0.0, 0.0, 0.0],
             })
-            .collect();
-        if !infos.is_empty() {
-            self.info.write(0, bytemuck::cast_slice(&infos));
-        }
+            .collect()
     }
 
     /// The normal offset map `i` is read with (the same the shader uses).
@@ -259,9 +265,16 @@ impl IndirectShadowMaps {
     }
 
     /// Records one depth pass per map.
-    pub fn record(&self, pass: &ShadowPass, cmd: vk::CommandBuffer, indices: &Buffer, index_count: u32) {
+    pub fn record(
+        &self,
+        pass: &ShadowPass,
+        set: &gpu::DescriptorSet,
+        cmd: vk::CommandBuffer,
+        indices: &Buffer,
+        index_count: u32,
+    ) {
         for (map, projection) in self.maps.iter().zip(&self.projections) {
-            pass.record(cmd, map, projection.view_proj(), indices, index_count);
+            pass.record(cmd, set, map, projection.view_proj(), indices, index_count);
         }
     }
 }

@@ -1,0 +1,126 @@
+//! One-shot readbacks and uploads outside the frame loop (tests, reports, scene upload):
+//! each stalls the CPU on purpose, so none of them belongs in a frame.
+use super::{commands, Buffer, BufferDesc, Gpu, GpuResult, Image, ImageBarrier, MemoryKind, MemoryLocation};
+use ash::vk;
+
+fn staging(
+    gpu: &Gpu,
+    name: &str,
+    size: u64,
+    usage: vk::BufferUsageFlags,
+    location: MemoryLocation,
+) -> GpuResult<Buffer> {
+    Buffer::new(gpu, &BufferDesc { name, kind: MemoryKind::Staging, size, usage, location })
+}
+
+/// Copies a device buffer last written by `written_by` shaders into a host-visible one
+/// and reads it.
+pub fn read_buffer<T: bytemuck::Pod>(
+    gpu: &Gpu,
+    buffer: &Buffer,
+    written_by: vk::PipelineStageFlags2,
+) -> GpuResult<Vec<T>> {
+    let host = staging(
+        gpu,
+        "readback staging",
+        buffer.size,
+        vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuToCpu,
+    )?;
+    commands::one_shot(gpu, |cmd| {
+        commands::memory_barrier(
+            gpu,
+            cmd,
+            (written_by, vk::AccessFlags2::SHADER_STORAGE_WRITE),
+            (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_READ),
+        );
+        commands::copy_buffer(gpu, cmd, buffer, &host);
+        commands::transfer_to_host_barrier(gpu, cmd);
+    })?;
+    Ok(host.read())
+}
+
+/// Reads a depth image that is in SHADER_READ_ONLY_OPTIMAL, and puts it back there.
+pub fn read_depth_image(gpu: &Gpu, image: &Image) -> GpuResult<Vec<f32>> {
+    let host = staging(
+        gpu,
+        "depth readback",
+        image.packed_bytes(),
+        vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuToCpu,
+    )?;
+    let shaders = vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER;
+    commands::one_shot(gpu, |cmd| {
+        commands::image_barrier(
+            gpu,
+            cmd,
+            image,
+            ImageBarrier {
+                src_stage: shaders,
+                src_access: vk::AccessFlags2::NONE,
+                dst_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
+                dst_access: vk::AccessFlags2::TRANSFER_READ,
+                old_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                new_layout: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            },
+        );
+        commands::copy_image_to_buffer(gpu, cmd, image, &host);
+        commands::image_barrier(
+            gpu,
+            cmd,
+            image,
+            ImageBarrier {
+                src_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
+                src_access: vk::AccessFlags2::NONE,
+                dst_stage: shaders,
+                dst_access: vk::AccessFlags2::SHADER_SAMPLED_READ,
+                old_layout: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                new_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            },
+        );
+        commands::transfer_to_host_barrier(gpu, cmd);
+    })?;
+    Ok(host.read())
+}
+
+/// Fills a freshly created image (UNDEFINED) with tightly packed texels and leaves it in
+/// SHADER_READ_ONLY_OPTIMAL for fragment shaders.
+pub fn upload_image(gpu: &Gpu, image: &Image, texels: &[u8]) -> GpuResult<()> {
+    let host = staging(
+        gpu,
+        "image upload",
+        texels.len() as u64,
+        vk::BufferUsageFlags::TRANSFER_SRC,
+        MemoryLocation::CpuToGpu,
+    )?;
+    host.write(0, texels);
+    commands::one_shot(gpu, |cmd| {
+        commands::image_barrier(
+            gpu,
+            cmd,
+            image,
+            ImageBarrier {
+                src_stage: vk::PipelineStageFlags2::NONE,
+                src_access: vk::AccessFlags2::NONE,
+                dst_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
+                dst_access: vk::AccessFlags2::TRANSFER_WRITE,
+                old_layout: vk::ImageLayout::UNDEFINED,
+                new_layout: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            },
+        );
+        commands::copy_buffer_to_image(gpu, cmd, &host, image);
+        commands::image_barrier(
+            gpu,
+            cmd,
+            image,
+            ImageBarrier {
+                src_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
+                src_access: vk::AccessFlags2::TRANSFER_WRITE,
+                dst_stage: vk::PipelineStageFlags2::FRAGMENT_SHADER,
+                dst_access: vk::AccessFlags2::SHADER_SAMPLED_READ,
+                old_layout: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                new_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            },
+        );
+    })
+}
