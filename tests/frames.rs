@@ -1,0 +1,109 @@
+//! Frames in flight and dirty tracking: what each frame recomputes, that a static frame
+//! leaves the maps untouched, that moving things changes them, all under validation
+//! (core + synchronization: two frames in flight share the maps and per-vertex buffers).
+mod common;
+
+use common::with_renderer;
+use glam::{Mat4, Vec3};
+use lightwave::lightwave::renderer::{pass, Recomputed};
+use lightwave::lightwave::settings::{Mode, RenderSettings};
+use lightwave::scene::builtin;
+
+fn small(mode: Mode) -> RenderSettings {
+    RenderSettings {
+        width: 160,
+        height: 90,
+        sm_ratio: 1.0,
+        mode,
+        indirect_shadow_maps: 4,
+        angle: 30,
+        ..Default::default()
+    }
+}
+
+const EVERYTHING: Recomputed = Recomputed { vpls: true, shadow_maps: true, gather: true };
+const NOTHING: Recomputed = Recomputed { vpls: false, shadow_maps: false, gather: false };
+
+#[test]
+fn a_moving_light_recomputes_everything_every_frame_with_two_frames_in_flight() {
+    let reports = with_renderer(builtin("cornell").unwrap(), small(Mode::Accurate), |r| {
+        let mut reports = Vec::new();
+        for i in 0..6 {
+            r.scene.light.position.x = -0.3 + 0.1 * i as f32;
+            reports.extend(r.submit().unwrap());
+        }
+        reports.extend(r.finish().unwrap());
+        reports
+    });
+    assert_eq!(reports.iter().map(|r| r.frame).collect::<Vec<_>>(), (0..6).collect::<Vec<_>>());
+    for r in &reports {
+        assert_eq!(r.recomputed, EVERYTHING, "frame {}", r.frame);
+        for p in pass::ALL {
+            assert!(r.pass_ms(p).is_some_and(|ms| ms >= 0.0), "frame {}: pass {p} timed", r.frame);
+        }
+        let sum: f64 = r.passes.iter().map(|p| p.ms).sum();
+        assert!((sum - r.gpu_frame_ms).abs() < 1e-9 && r.cpu_ms > 0.0);
+    }
+}
+
+#[test]
+fn a_static_frame_recomputes_nothing_and_leaves_the_maps_untouched() {
+    with_renderer(builtin("cornell").unwrap(), small(Mode::Integrated), |r| {
+        let first = r.render().unwrap();
+        assert_eq!(first.recomputed, EVERYTHING);
+        let maps_before = (r.read_direct_shadow_map().unwrap(), r.read_indirect_shadow_maps().unwrap());
+        let image_before = r.read_color();
+        let second = r.render().unwrap();
+        assert_eq!(second.recomputed, NOTHING);
+        // Only the raster and the readback ran: no shadow-map or gather timestamps at all.
+        let ran: Vec<&str> = second.passes.iter().map(|p| p.pass.as_str()).collect();
+        assert_eq!(ran, [pass::FINAL, pass::READBACK]);
+        assert_eq!((r.read_direct_shadow_map().unwrap(), r.read_indirect_shadow_maps().unwrap()), maps_before);
+        assert_eq!(r.read_color(), image_before, "the same inputs give the same picture");
+    });
+}
+
+#[test]
+fn moving_the_light_changes_the_maps_and_moving_an_object_keeps_the_vpls() {
+    with_renderer(builtin("cornell").unwrap(), small(Mode::Accurate), |r| {
+        r.render().unwrap();
+        let direct_before = r.read_direct_shadow_map().unwrap();
+        r.scene.light.position += Vec3::new(0.2, 0.0, 0.1);
+        let moved = r.render().unwrap();
+        assert_eq!(moved.recomputed, EVERYTHING);
+        assert_ne!(r.read_direct_shadow_map().unwrap(), direct_before, "the direct map follows the light");
+        // An object moves: the same VPLs, but new maps and a new gather.
+        let tall = r.scene.objects.iter().position(|o| o.name == "tall-box").unwrap();
+        let maps_before = r.read_indirect_shadow_maps().unwrap();
+        r.scene.objects[tall].transform = Mat4::from_translation(Vec3::new(0.3, 0.0, 0.2));
+        let slid = r.render().unwrap();
+        assert_eq!(slid.recomputed, Recomputed { vpls: false, shadow_maps: true, gather: true });
+        assert_ne!(r.read_indirect_shadow_maps().unwrap(), maps_before, "the maps see the box elsewhere");
+    });
+}
+
+#[test]
+fn a_moved_object_is_drawn_where_its_transform_puts_it() {
+    // The GPU applies the transform: a box raised by 0.5 m shows its top 0.5 m higher in
+    // the direct shadow map's depth, straight below the light.
+    let scene = builtin("cornell").unwrap();
+    let short = scene.objects.iter().position(|o| o.name == "short-box").unwrap();
+    let (depth_rest, depth_raised, projection) = with_renderer(scene, small(Mode::Direct), |r| {
+        r.render().unwrap();
+        let rest = r.read_direct_shadow_map().unwrap();
+        r.scene.objects[short].transform = Mat4::from_translation(Vec3::Y * 0.5);
+        r.render().unwrap();
+        (rest, r.read_direct_shadow_map().unwrap(), r.light_projection())
+    });
+    // The short box's top centre, at rest and raised (its footprint centre is ~(0.35, 0.3)).
+    let top = Vec3::new(0.35, 0.6, 0.3);
+    let (w, h) = small(Mode::Direct).shadow_map_size();
+    let sample = |depths: &[f32], p: Vec3| {
+        let uvz = projection.project(p);
+        depths[((uvz.y * h as f32) as u32 * w + (uvz.x * w as f32) as u32) as usize]
+    };
+    let rest = projection.linear_depth(sample(&depth_rest, top));
+    let raised = projection.linear_depth(sample(&depth_raised, top + Vec3::Y * 0.5));
+    // Depth along the axis (straight down) shrinks by the lift, within a texel's slope.
+    assert!((rest - raised - 0.5).abs() < 0.02, "rest {rest}, raised {raised}");
+}
