@@ -2,8 +2,9 @@
 // The CPU reference (src/lightwave/visibility.rs) follows exactly these rules:
 //  - a vertex is projected from x + n * normal_offset (the map's own offset, see
 //    shadows.rs), so a surface does not shadow itself;
-//  - behind the map's eye (w <= 0) or outside the map, a test counts as lit: the map
-//    knows nothing there;
+//  - behind the map's eye (w <= 0) or outside the map, a test has no answer: the map
+//    knows nothing there, so it is left out of the mean (counting it as lit would
+//    brighten every receiver behind a VPL's frustum);
 //  - a test reads the nearest texel, floor(uv * size), unfiltered, and is lit when the
 //    vertex's depth is <= the stored depth.
 
@@ -40,22 +41,28 @@ vec4 project_into(uint m, vec3 x, vec3 n) {
     return vec4(ndc.xy * 0.5 + 0.5, ndc.z, 1.0);
 }
 
-// One depth test of depth z against map m at uv: 1 lit, 0 shadowed.
-float depth_test(uint m, vec2 uv, float z) {
-    if (uv.x < 0.0 || uv.y < 0.0 || uv.x >= 1.0 || uv.y >= 1.0) return 1.0;
+// One depth test of depth z against map m at uv: (lit, answered), each 0 or 1.
+vec2 depth_test(uint m, vec2 uv, float z) {
+    if (uv.x < 0.0 || uv.y < 0.0 || uv.x >= 1.0 || uv.y >= 1.0) return vec2(0.0);
     ivec2 texel = ivec2(floor(uv * frame.indirect_size.xy));
-    return z <= fetch_depth(m, texel) ? 1.0 : 0.0;
+    return vec2(z <= fetch_depth(m, texel) ? 1.0 : 0.0, 1.0);
 }
 
-// Accurate: the mean of one test per map.
+// The mean of the answered tests, 1 when none answered; and how many tests were made.
+vec2 mean_of_answered(vec2 lit_answered, float tests) {
+    float v = lit_answered.y > 0.0 ? lit_answered.x / lit_answered.y : 1.0;
+    return vec2(v, tests);
+}
+
+// Accurate: one test per map.
 vec2 accurate_visibility(vec3 x, vec3 n) {
     uint maps = frame.shadows.y;
-    float lit = 0.0;
+    vec2 sum = vec2(0.0);
     for (uint m = 0u; m < maps; ++m) {
         vec4 p = project_into(m, x, n);
-        lit += p.w > 0.0 ? depth_test(m, p.xy, p.z) : 1.0;
+        if (p.w > 0.0) sum += depth_test(m, p.xy, p.z);
     }
-    return maps == 0u ? vec2(1.0, 0.0) : vec2(lit / float(maps), float(maps));
+    return mean_of_answered(sum, float(maps));
 }
 
 // Integrated: for each of the 10 pairs (i, j), S + 2 tests along the segment between the
@@ -66,22 +73,23 @@ vec2 integrated_visibility(vec3 x, vec3 n) {
     vec4 p[5];
     for (uint m = 0u; m < 5u; ++m) p[m] = project_into(m, x, n);
     uint steps = frame.shadows.z;
-    float lit = 0.0;
+    vec2 sum = vec2(0.0);
     float tests = 0.0;
     for (uint i = 0u; i < 5u; ++i) {
         for (uint j = i + 1u; j < 5u; ++j) {
+            // A pair with a projection behind its eye has no segment to step along.
             bool both = p[i].w > 0.0 && p[j].w > 0.0;
             for (uint s = 0u; s <= steps + 1u; ++s) {
                 float t = float(s) / float(steps + 1u);
                 vec2 uv = mix(p[i].xy, p[j].xy, t);
                 bool first = t <= 0.5;
-                float v = first ? depth_test(i, uv, p[i].z) : depth_test(j, uv, p[j].z);
-                lit += both ? v : 1.0;
+                vec2 v = first ? depth_test(i, uv, p[i].z) : depth_test(j, uv, p[j].z);
+                sum += both ? v : vec2(0.0);
                 tests += 1.0;
             }
         }
     }
-    return vec2(lit / tests, tests);
+    return mean_of_answered(sum, tests);
 }
 
 // (V_ind, number of tests) for the frame's method.

@@ -58,7 +58,10 @@ fn a_static_frame_recomputes_nothing_and_leaves_the_maps_untouched() {
         // Only the raster and the readback ran: no shadow-map or gather timestamps at all.
         let ran: Vec<&str> = second.passes.iter().map(|p| p.pass.as_str()).collect();
         assert_eq!(ran, [pass::FINAL, pass::READBACK]);
-        assert_eq!((r.read_direct_shadow_map().unwrap(), r.read_indirect_shadow_maps().unwrap()), maps_before);
+        assert_eq!(
+            (r.read_direct_shadow_map().unwrap(), r.read_indirect_shadow_maps().unwrap()),
+            maps_before
+        );
         assert_eq!(r.read_color(), image_before, "the same inputs give the same picture");
     });
 }

@@ -116,8 +116,8 @@ fn gpu_matches_cpu(angle: u32, vpls_per_ray: u32, expected_vpls: usize) -> f64 {
         for ch in 0..3 {
             let (g, c) = (f64::from(g[ch]), f64::from(c[ch]));
             let err = (g - c).abs();
-            // Written so that a NaN from the GPU fails too.
-            if !(err <= REL_TOLERANCE * c.abs() + floor) {
+            // A NaN from the GPU fails too (an infinity fails the comparison itself).
+            if err.is_nan() || err > REL_TOLERANCE * c.abs() + floor {
                 failures += 1;
                 first_failure.get_or_insert((v, ch, g, c));
             }
@@ -151,7 +151,9 @@ fn gather_matches_reference_angle_30_k_5() {
 
 #[test]
 fn gather_matches_reference_angle_90_k_1() {
-    // The coarsest wave: the pole and four rays on the rim, one shell.
+    // The coarsest wave: the pole and four rays on the rim, one shell. The rim rays (90°
+    // off the axis) lie outside the spot's 60° cone and carry no power, so this checks one
+    // VPL's term exactly, and that four zero-power VPLs add nothing.
     gpu_matches_cpu(90, 1, 5);
 }
 
@@ -165,8 +167,8 @@ fn gather_matches_reference_angle_5_k_6() {
 // What the gathered light does to the picture (320×180).
 // ---------------------------------------------------------------------------------------
 
-/// A pixel is "black" below this mean 8-bit value (the sRGB encoding maps any radiance
-/// above ~0.0006 to at least 1, so black really means no light).
+/// A pixel is "black" below this mean 8-bit value (the sRGB encoding rounds any linear
+/// radiance above ~0.00015 up to at least 1, so black really means no light).
 const BLACK: f32 = 1.0;
 
 /// Pixels whose whole 3×3 block shows `object` at points that satisfy `keep`, one per

@@ -39,24 +39,28 @@ impl LightProjection {
         Self::looking(light.position, light.direction, bounds, fov_y, aspect)
     }
 
-    /// An indirect shadow map's frustum: from the VPL towards the centre of the scene,
-    /// where its receivers are. A VPL emits over the whole sphere (O(χ) = (1 + cos χ)/2)
-    /// and no single frustum covers a sphere, so the map aims at what can receive light:
-    /// from outside the scene's bounding sphere it frames the whole sphere (a VPL behind
-    /// a wall then sees the wall's back and correctly shadows the room); from inside it
-    /// looks 120° wide towards the centre. Receivers outside the frustum count as lit.
-    pub fn vpl(position: Vec3, fallback_axis: Vec3, bounds: &Aabb, aspect: f32) -> LightProjection {
+    /// An indirect shadow map's frustum. A VPL emits over the whole sphere
+    /// (O(χ) = (1 + cos χ)/2) and no single frustum covers a sphere, so the map looks
+    /// where the VPL's light goes:
+    /// - inside the scene's bounds, along the VPL's own direction ω, 120° wide: the
+    ///   forward cone where O ≥ 0.75, which gets most of its light;
+    /// - outside them, at the scene, framing its bounding sphere (capped at 120°): such a
+    ///   VPL lights the scene from outside, and behind a wall its map sees the wall's
+    ///   back and so correctly shadows the room.
+    ///
+    /// Receivers outside the frustum count as lit.
+    pub fn vpl(position: Vec3, direction: Vec3, bounds: &Aabb, aspect: f32) -> LightProjection {
+        let inside = position.cmpge(bounds.min).all() && position.cmple(bounds.max).all();
         let to_center = bounds.center() - position;
-        let distance = to_center.length();
-        let radius = bounds.diagonal() * 0.5;
-        let axis = if distance > 1e-4 * radius { to_center / distance } else { fallback_axis };
-        let fov_y = if distance > radius {
-            // The sphere's angular diameter, with a margin for its silhouette texels.
-            (2.0 * (radius / distance).asin() * 1.05).min(VPL_FOV_Y)
-        } else {
-            VPL_FOV_Y
-        };
-        Self::looking(position, axis, bounds, fov_y, aspect)
+        let (distance, radius) = (to_center.length(), bounds.diagonal() * 0.5);
+        if inside || distance < 1e-6 {
+            return Self::looking(position, direction, bounds, VPL_FOV_Y, aspect);
+        }
+        // The sphere's angular diameter (with a margin for its silhouette texels), or
+        // the widest frustum when the VPL is within the sphere but outside the box.
+        let fov_y = if distance > radius { 2.0 * (radius / distance).asin() * 1.05 } else { VPL_FOV_Y };
+        let fov_y = fov_y.min(VPL_FOV_Y);
+        Self::looking(position, to_center / distance, bounds, fov_y, aspect)
     }
 
     /// A frustum from `eye` along `axis` with its depth range fitted to `bounds`.

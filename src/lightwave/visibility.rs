@@ -68,7 +68,11 @@ pub struct DepthMap<'a> {
 pub enum Test {
     Lit,
     Shadowed,
-    /// Within rounding of a texel edge or of the stored depth: either answer is right.
+    /// Outside the map or behind its eye: the map has no answer, and the test is left
+    /// out of the mean (counting it as lit would brighten every receiver behind a VPL's
+    /// frustum).
+    Unanswered,
+    /// Within rounding of a texel edge or of the stored depth: any answer is right.
     Ambiguous,
 }
 
@@ -86,7 +90,7 @@ pub fn project(map: &DepthMap, x: Vec3, n: Vec3) -> Option<(Vec2, f32)> {
     Some((Vec2::new(ndc.x, ndc.y) * 0.5 + 0.5, ndc.z))
 }
 
-/// The nearest-texel depth test of `z` at `uv` (outside the map: lit).
+/// The nearest-texel depth test of `z` at `uv` (outside the map: no answer).
 pub fn depth_test(map: &DepthMap, uv: Vec2, z: f32) -> Test {
     let size = Vec2::new(map.width as f32, map.height as f32);
     let texel = uv * size;
@@ -98,7 +102,7 @@ pub fn depth_test(map: &DepthMap, uv: Vec2, z: f32) -> Test {
         return Test::Ambiguous;
     }
     if outside(texel) {
-        return Test::Lit;
+        return Test::Unanswered;
     }
     let stored = map.depths[(texel.y as u32 * map.width + texel.x as u32) as usize];
     if (z - stored).abs() <= DEPTH_MARGIN {
@@ -119,21 +123,28 @@ pub struct VisibilityBounds {
 }
 
 impl VisibilityBounds {
+    /// V_ind = lit / answered (1 with no answer). An ambiguous test may be lit, shadowed
+    /// or unanswered, so V_ind lies between its extremes over those choices.
     fn from_tests(tests: impl IntoIterator<Item = Test>) -> Self {
-        let (mut lit, mut ambiguous, mut count) = (0u32, 0u32, 0u32);
+        let (mut lit, mut answered, mut ambiguous, mut count) = (0u32, 0u32, 0u32, 0u32);
         for t in tests {
             count += 1;
             match t {
-                Test::Lit => lit += 1,
+                Test::Lit => (lit, answered) = (lit + 1, answered + 1),
+                Test::Shadowed => answered += 1,
                 Test::Ambiguous => ambiguous += 1,
-                Test::Shadowed => {}
+                Test::Unanswered => {}
             }
         }
-        if count == 0 {
-            return VisibilityBounds { min: 1.0, max: 1.0, tests: 0 };
-        }
-        let n = count as f32;
-        VisibilityBounds { min: lit as f32 / n, max: (lit + ambiguous) as f32 / n, tests: count }
+        let mean = |lit: u32, answered: u32| if answered == 0 { 1.0 } else { lit as f32 / answered as f32 };
+        // The extremes: every ambiguous test shadowed, lit, or left out.
+        let candidates = [
+            mean(lit, answered + ambiguous),
+            mean(lit + ambiguous, answered + ambiguous),
+            mean(lit, answered),
+        ];
+        let (min, max) = candidates.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        VisibilityBounds { min, max, tests: count }
     }
 
     pub fn contains(&self, v: f32) -> bool {
@@ -145,14 +156,14 @@ impl VisibilityBounds {
 pub fn accurate_visibility(maps: &[DepthMap], x: Vec3, n: Vec3) -> VisibilityBounds {
     VisibilityBounds::from_tests(maps.iter().map(|m| match project(m, x, n) {
         Some((uv, z)) => depth_test(m, uv, z),
-        None => Test::Lit,
+        None => Test::Unanswered,
     }))
 }
 
 /// Integrated: for each pair (i, j) of the 5 maps, S + 2 tests along the segment between
 /// the vertex's projections into both; the first half (t ≤ ½) tests z_i against map i,
-/// the second z_j against map j. A pair with either projection behind its eye counts
-/// every one of its tests as lit.
+/// the second z_j against map j. A pair with either projection behind its eye has no
+/// segment: its tests go unanswered.
 pub fn integrated_visibility(maps: &[DepthMap], steps: u32, x: Vec3, n: Vec3) -> VisibilityBounds {
     let projections: Vec<Option<(Vec2, f32)>> = maps.iter().map(|m| project(m, x, n)).collect();
     let mut tests = Vec::new();
@@ -170,7 +181,7 @@ pub fn integrated_visibility(maps: &[DepthMap], steps: u32, x: Vec3, n: Vec3) ->
                             depth_test(&maps[j], uv, z_j)
                         }
                     }
-                    _ => Test::Lit,
+                    _ => Test::Unanswered,
                 });
             }
         }
@@ -217,12 +228,12 @@ mod tests {
     }
 
     #[test]
-    fn a_depth_test_is_lit_in_front_of_the_stored_depth_and_outside_the_map() {
+    fn a_depth_test_is_lit_in_front_of_the_stored_depth_and_unanswered_outside_the_map() {
         let depths = [0.5f32; 16];
         let map = flat_map(&depths);
         assert_eq!(depth_test(&map, Vec2::new(0.3, 0.3), 0.4), Test::Lit);
         assert_eq!(depth_test(&map, Vec2::new(0.3, 0.3), 0.6), Test::Shadowed);
-        assert_eq!(depth_test(&map, Vec2::new(1.3, 0.3), 0.9), Test::Lit);
+        assert_eq!(depth_test(&map, Vec2::new(1.3, 0.3), 0.9), Test::Unanswered);
         assert_eq!(depth_test(&map, Vec2::new(0.5, 0.3), 0.6), Test::Ambiguous, "on a texel edge");
         assert_eq!(depth_test(&map, Vec2::new(0.3, 0.3), 0.5), Test::Ambiguous, "on the stored depth");
     }
@@ -249,5 +260,20 @@ mod tests {
         // 4 tests per pair: pairs (0, j) have 2 shadowed each, 4 × 2 = 8 of 40.
         assert_eq!(v.min, 32.0 / 40.0);
         assert_eq!(v.max, v.min);
+    }
+}
+
+#[cfg(test)]
+mod mean_tests {
+    use super::*;
+
+    #[test]
+    fn unanswered_tests_are_left_out_of_the_mean() {
+        let v = VisibilityBounds::from_tests([Test::Shadowed, Test::Unanswered, Test::Unanswered, Test::Lit]);
+        assert_eq!((v.min, v.max, v.tests), (0.5, 0.5, 4));
+        let none = VisibilityBounds::from_tests([Test::Unanswered, Test::Unanswered]);
+        assert_eq!((none.min, none.max), (1.0, 1.0), "no answer: fully visible");
+        let amb = VisibilityBounds::from_tests([Test::Lit, Test::Ambiguous]);
+        assert_eq!((amb.min, amb.max), (0.5, 1.0));
     }
 }

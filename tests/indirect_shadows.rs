@@ -1,0 +1,264 @@
+//! Indirect shadows: the GPU's per-vertex V_ind against the CPU reference of both
+//! estimators on the *same* shadow maps (read back), the test counts, and geometry.
+mod common;
+
+use common::with_renderer;
+use glam::Vec3;
+use lightwave::lightwave::renderer::Renderer;
+use lightwave::lightwave::settings::{Mode, RenderSettings};
+use lightwave::lightwave::visibility::{
+    accurate_visibility, integrated_visibility, DepthMap, VisibilityBounds,
+};
+use lightwave::scene::{builtin, raycast};
+
+fn small(mode: Mode, maps: u32, steps: u32) -> RenderSettings {
+    // 240×135 maps: small enough for lavapipe, large enough to resolve the boxes' shadows.
+    RenderSettings {
+        width: 240,
+        height: 135,
+        sm_ratio: 1.0,
+        mode,
+        indirect_shadow_maps: maps,
+        steps,
+        ..Default::default()
+    }
+}
+
+/// GPU V_ind per vertex and the CPU's bounds for each, from the maps the GPU rendered.
+fn gpu_and_cpu(r: &mut Renderer) -> (Vec<(f32, u32)>, Vec<VisibilityBounds>) {
+    r.render().unwrap();
+    let gpu = r.read_visibility().unwrap();
+    let depths = r.read_indirect_shadow_maps().unwrap();
+    let ind = r.indirect_maps();
+    let maps: Vec<DepthMap> = depths
+        .iter()
+        .enumerate()
+        .map(|(i, d)| DepthMap {
+            view_proj: ind.projections[i].view_proj(),
+            normal_offset: ind.normal_offset(i),
+            width: ind.maps[i].width,
+            height: ind.maps[i].height,
+            depths: d,
+        })
+        .collect();
+    let (positions, normals) = (r.scene.world_positions(), r.scene.world_normals());
+    let steps = r.settings.steps;
+    let cpu = positions
+        .iter()
+        .zip(&normals)
+        .map(|(&x, &n)| match r.settings.mode {
+            Mode::Accurate => accurate_visibility(&maps, x, n),
+            _ => integrated_visibility(&maps, steps, x, n),
+        })
+        .collect();
+    (gpu, cpu)
+}
+
+fn check_against_reference(mode: Mode, maps: u32, steps: u32, expected_tests: u32) {
+    let (gpu, cpu) = with_renderer(builtin("cornell").unwrap(), small(mode, maps, steps), gpu_and_cpu);
+    let mut ambiguous_tests = 0.0;
+    for (v, ((g, tests), c)) in gpu.iter().zip(&cpu).enumerate() {
+        assert_eq!(*tests, expected_tests, "vertex {v}: number of depth tests");
+        assert_eq!(c.tests, expected_tests);
+        // Exact, except for tests within f32 rounding of a texel edge or of the stored
+        // depth, where either answer is right: the CPU gives the range they allow.
+        assert!(
+            c.contains(*g),
+            "{mode:?} maps {maps} steps {steps}: vertex {v} GPU {g}, CPU [{}, {}]",
+            c.min,
+            c.max
+        );
+        ambiguous_tests += (c.max - c.min) * c.tests as f32;
+    }
+    // The check above is only as sharp as the ambiguous tests are few.
+    let all_tests = (gpu.len() as u32 * expected_tests) as f32;
+    // Tests on the very surface a map sees (a wall edge-on to it, where the normal offset
+    // changes no depth) are ambiguous by nature; they stay a small minority.
+    assert!(ambiguous_tests < 0.05 * all_tests, "{ambiguous_tests} of {all_tests} tests were ambiguous");
+    assert!(gpu.iter().any(|g| g.0 < 1.0), "some vertex is in an indirect shadow");
+}
+
+#[test]
+fn accurate_matches_the_cpu_reference_for_1_5_and_20_maps() {
+    for n in [1, 5, 20] {
+        check_against_reference(Mode::Accurate, n, 0, n);
+    }
+}
+
+#[test]
+fn integrated_matches_the_cpu_reference_for_0_2_and_10_steps() {
+    for s in [0, 2, 10] {
+        check_against_reference(Mode::Integrated, 0, s, (s + 2) * 10);
+    }
+}
+
+#[test]
+fn v_ind_estimates_the_fraction_of_covering_vpls_that_see_a_receiver() {
+    // Ground truth by ray casting: for each floor vertex, the fraction f of the casting
+    // VPLs whose map covers it (by projection alone) that it really sees. V_ind is the
+    // maps' estimate of exactly that, so it must follow f: receivers hidden from every
+    // caster (the boxes' bases) get 0, the most open ones about their f, and the error
+    // is small on average; shadow-map resolution keeps it from being exact at edges.
+    let scene = builtin("cornell").unwrap();
+    // Maps of 720×405: a texel (and so the normal offset) stays near a centimetre here.
+    let settings = RenderSettings { sm_ratio: 3.0, ..small(Mode::Accurate, 20, 0) };
+    let (gpu, casters, projections, positions) = with_renderer(scene.clone(), settings, |r| {
+        r.render().unwrap();
+        let ind = r.indirect_maps();
+        let casters: Vec<Vec3> = ind.vpl_indices.iter().map(|&i| r.vpls()[i].position()).collect();
+        (r.read_visibility().unwrap(), casters, ind.projections.clone(), r.scene.world_positions())
+    });
+    let covers = |i: usize, p: Vec3| {
+        let clip = projections[i].view_proj() * p.extend(1.0);
+        let uv = projections[i].project(p);
+        clip.w > 0.0 && (0.0..1.0).contains(&uv.x) && (0.0..1.0).contains(&uv.y)
+    };
+    let seen_by = |p: Vec3| -> Vec<bool> {
+        (0..casters.len())
+            .map(|i| covers(i, p) && !raycast::occluded(&scene.mesh, p, casters[i], 2e-3))
+            .collect()
+    };
+    // Away from the walls and from shadow edges (the same casters see the points 6 cm
+    // around), a map texel's answer is the answer for the vertex itself.
+    let stable = |p: Vec3| {
+        let here = seen_by(p);
+        let around = [Vec3::X, -Vec3::X, Vec3::Z, -Vec3::Z].map(|d| seen_by(p + d * 0.06));
+        p.x.abs() < 0.9 && p.z.abs() < 0.9 && around.iter().all(|a| *a == here)
+    };
+    let mut floor = common::object_vertices(&scene, "floor");
+    floor.dedup_by_key(|v| positions[*v as usize].to_array().map(f32::to_bits)); // quads repeat corners
+    let pairs: Vec<(f32, f32)> = floor
+        .iter()
+        .filter_map(|&v| {
+            let p = positions[v as usize] + Vec3::Y * 2e-3;
+            let covering = (0..casters.len()).filter(|&i| covers(i, p)).count();
+            let seen = seen_by(p).iter().filter(|&&s| s).count();
+            (covering > 0 && stable(p)).then(|| (seen as f32 / covering as f32, gpu[v as usize].0))
+        })
+        .collect();
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
+    let hidden: Vec<f32> = pairs.iter().filter(|p| p.0 == 0.0).map(|p| p.1).collect();
+    // The most open receivers still miss the casters behind the walls (outside the
+    // room, every map of theirs covers the whole room, and the walls block them).
+    let f_max = pairs.iter().map(|p| p.0).fold(0.0, f32::max);
+    let open: Vec<f32> = pairs.iter().filter(|p| p.0 >= f_max - 1e-6).map(|p| p.1).collect();
+    let error = mean(&pairs.iter().map(|p| (p.1 - p.0).abs()).collect::<Vec<_>>());
+    assert!(
+        f_max > 0.5 && hidden.len() >= 5 && open.len() >= 5,
+        "{} hidden, {} open: the scene must discriminate",
+        hidden.len(),
+        open.len()
+    );
+    assert!(mean(&hidden) < 0.1, "hidden receivers: mean V_ind {}", mean(&hidden));
+    assert!((mean(&open) - f_max).abs() < 0.1, "open receivers: f {f_max}, mean V_ind {}", mean(&open));
+    assert!(error < 0.1, "mean |V_ind - f| = {error} over {} floor vertices", pairs.len());
+}
+
+#[test]
+fn without_indirect_shadows_every_vertex_is_fully_visible() {
+    let gpu = with_renderer(builtin("cornell").unwrap(), small(Mode::IndirectNoShadows, 0, 0), |r| {
+        r.render().unwrap();
+        r.read_visibility().unwrap()
+    });
+    assert!(gpu.iter().all(|&(v, tests)| v == 1.0 && tests == 0));
+}
+
+fn lightwave(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_lightwave")).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+#[test]
+fn json_reports_120_shadows_for_10_steps_and_21_maps_for_accurate() {
+    let out = std::env::temp_dir().join(format!("lw-shadows-{}.png", std::process::id()));
+    let o = out.display().to_string();
+    let small = ["--width", "64", "--height", "36", "--validate", "--json", "--out", &o];
+    let (code, stdout, stderr) =
+        lightwave(&[&["render", "--mode", "integrated", "--steps", "10"], &small[..]].concat());
+    assert_eq!(code, 0, "{stderr}");
+    let j: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(j["num_indirect_shadows"], 120);
+    assert_eq!(j["indirect_shadow_maps"], 5);
+    assert_eq!(j["shadow_maps"]["count"], 6);
+    assert_eq!(j["validation"]["errors"], 0);
+    let (code, stdout, stderr) = lightwave(&[&["render", "--mode", "accurate"], &small[..]].concat());
+    assert_eq!(code, 0, "{stderr}");
+    let j: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(
+        (j["num_indirect_shadows"].as_u64(), j["shadow_maps"]["count"].as_u64()),
+        (Some(20), Some(21))
+    );
+    let passes: Vec<&str> =
+        j["gpu_ms"].as_array().unwrap().iter().map(|p| p["pass"].as_str().unwrap()).collect();
+    assert_eq!(passes, ["direct_shadow_map", "indirect_shadow_maps", "gather", "final", "readback"]);
+    let map_bytes: u64 = j["allocations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|a| a["kind"] == "shadow-map")
+        .map(|a| a["bytes"].as_u64().unwrap())
+        .sum();
+    assert_eq!(j["shadow_maps"]["bytes"].as_u64(), Some(map_bytes));
+    let _ = std::fs::remove_file(out);
+}
+
+#[test]
+fn out_of_range_or_misplaced_shadow_flags_are_refused() {
+    for (args, needle) in [
+        (vec!["--mode", "accurate", "--indirect-shadow-maps", "65"], "--indirect-shadow-maps 65"),
+        (vec!["--mode", "integrated", "--steps", "65"], "--steps 65"),
+        (vec!["--mode", "accurate", "--steps", "4"], "--steps applies to --mode integrated"),
+        (vec!["--mode", "integrated", "--indirect-shadow-maps", "4"], "--indirect-shadow-maps applies"),
+    ] {
+        let (code, _, stderr) = lightwave(&[&["render", "--out", "/tmp/never.png"], &args[..]].concat());
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn the_compare_grid_is_darker_under_the_boxes_with_indirect_shadows() {
+    let out = std::env::temp_dir().join(format!("lw-grid-{}.png", std::process::id()));
+    let o = out.display().to_string();
+    let (code, stdout, stderr) = lightwave(&[
+        "render",
+        "--compare",
+        "--json",
+        "--validate",
+        "--width",
+        "160",
+        "--height",
+        "90",
+        "--sm-ratio",
+        "1",
+        "--out",
+        &o,
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let reports: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let modes: Vec<&str> = reports.as_array().unwrap().iter().map(|r| r["mode"].as_str().unwrap()).collect();
+    assert_eq!(modes, ["direct", "indirect-no-shadows", "accurate", "integrated"]);
+    let grid = image::open(&out).unwrap().to_rgb8();
+    assert_eq!(grid.width(), 320);
+    // Each panel is 160×90 under a label band; compare the same pixel region (the floor
+    // in the tall box's direct shadow, lit only indirectly) across the panels.
+    let band = (grid.height() - 180) / 2;
+    let region_mean = |panel: u32| {
+        let (ox, oy) = ((panel % 2) * 160, (panel / 2) * (90 + band) + band);
+        let mut sum = 0.0;
+        for y in 72..84 {
+            for x in 50..66 {
+                sum += grid.get_pixel(ox + x, oy + y)[1] as f64;
+            }
+        }
+        sum / (12.0 * 16.0)
+    };
+    let (no_shadows, accurate, integrated) = (region_mean(1), region_mean(2), region_mean(3));
+    assert!(accurate < no_shadows && integrated < no_shadows, "{no_shadows} {accurate} {integrated}");
+    let _ = std::fs::remove_file(out);
+}
