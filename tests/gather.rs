@@ -10,7 +10,7 @@ use common::{
 };
 use glam::Vec3;
 use lightwave::lightwave::reference;
-use lightwave::lightwave::settings::{Mode, RenderSettings};
+use lightwave::lightwave::settings::{GatherSchedule, Mode, RenderSettings};
 use lightwave::scene::{self, raycast, Scene};
 
 /// GPU and CPU must agree per channel to 1e-3 relative: |gpu − cpu| ≤ 1e-3·|cpu| + floor.
@@ -88,6 +88,16 @@ fn render_image(scene: Scene, mode: Mode) -> image::RgbaImage {
 /// per-vertex irradiance with `reference::gather_cpu` on the same inputs, asserts the
 /// tolerance, and returns the worst relative error (over channels above the floor).
 fn gpu_matches_cpu(angle: u32, vpls_per_ray: u32, expected_vpls: usize) -> f64 {
+    gpu_schedule_matches_cpu(angle, vpls_per_ray, expected_vpls, GatherSchedule::Auto)
+}
+
+/// [`gpu_matches_cpu`] with a chosen schedule of the gather shader.
+fn gpu_schedule_matches_cpu(
+    angle: u32,
+    vpls_per_ray: u32,
+    expected_vpls: usize,
+    gather_schedule: GatherSchedule,
+) -> f64 {
     // The per-vertex buffer does not depend on the screen, so the frame is tiny.
     let settings = RenderSettings {
         width: 160,
@@ -96,6 +106,7 @@ fn gpu_matches_cpu(angle: u32, vpls_per_ray: u32, expected_vpls: usize) -> f64 {
         mode: Mode::IndirectNoShadows,
         angle,
         vpls_per_ray,
+        gather_schedule,
         ..Default::default()
     };
     let (gpu, cpu) = common::with_renderer(cornell(), settings, |r| {
@@ -155,6 +166,16 @@ fn gather_matches_reference_angle_90_k_1() {
     // off the axis) lie outside the spot's 60° cone and carry no power, so this checks one
     // VPL's term exactly, and that four zero-power VPLs add nothing.
     gpu_matches_cpu(90, 1, 5);
+}
+
+#[test]
+fn both_schedules_match_the_reference() {
+    // Auto picks the blocked schedule on CPU devices and the tiled one on GPUs: each is
+    // checked here on lavapipe, whatever auto would pick.
+    for schedule in [GatherSchedule::Tiled, GatherSchedule::Blocked] {
+        gpu_schedule_matches_cpu(5, 5, 6485, schedule);
+        gpu_schedule_matches_cpu(30, 5, 185, schedule);
+    }
 }
 
 #[test]

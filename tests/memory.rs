@@ -1,18 +1,336 @@
-use lightwave::gpu::{Gpu, GpuOptions};
+//! Memory (issue 5): the driver's figures against the seed's analysis, the estimate
+//! against the ledger, budget refusals and their suggestions, the `memory` command's
+//! JSON and its bad input. On lavapipe, with validation, leaks counted as errors.
+mod common;
+
+use lightwave::gpu::{Gpu, GpuOptions, Image, MemoryKind};
+use lightwave::lightwave::budget::{self, Assessment, Estimator};
 use lightwave::lightwave::renderer::Renderer;
 use lightwave::lightwave::settings::{Mode, RenderSettings};
+use lightwave::lightwave::shadows;
+use lightwave::scene::{builtin, Scene, Texture};
+use serde_json::Value;
+use std::process::Command;
+use std::sync::Mutex;
+
+/// Serialises the tests that hold hundreds of MiB of (host) memory at once.
+static LARGE: Mutex<()> = Mutex::new(());
+
+const SEED_MAP_BYTES: u64 = 3840 * 2160 * 4; // 33,177,600
+const MIB_256: u64 = 256 << 20;
+
+fn large() -> std::sync::MutexGuard<'static, ()> {
+    LARGE.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn cornell() -> Scene {
+    builtin("cornell").expect("built-in scene")
+}
+
+/// The Cornell box with base-colour textures of these sizes (only the atlas matters here).
+fn textured(sizes: &[(u32, u32)]) -> Scene {
+    let mut scene = cornell();
+    for &(width, height) in sizes {
+        let rgba = vec![128; (width * height * 4) as usize];
+        scene.textures.push(Texture { name: format!("{width}x{height}"), width, height, rgba });
+    }
+    scene
+}
+
+fn gpu(budget: Option<u64>) -> Gpu {
+    Gpu::new(&GpuOptions { validate: true, budget, ..Default::default() })
+        .expect("a Vulkan device (lavapipe)")
+}
+
+/// Runs `f` on a validated device, then checks the ledger is empty and the layer silent.
+fn on_gpu<R>(budget: Option<u64>, f: impl FnOnce(&Gpu) -> R) -> R {
+    let gpu = gpu(budget);
+    let counts = gpu.validation();
+    let result = f(&gpu);
+    assert_eq!(gpu.ledger().allocations.len(), 0, "every allocation is freed with its resource");
+    drop(gpu);
+    assert_eq!(counts.errors(), 0, "validation errors: {:#?}", counts.first_errors());
+    result
+}
+
+fn lightwave(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_lightwave")).args(args).output().expect("run lightwave");
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    (out.status.code().unwrap_or(-1), text(&out.stdout), text(&out.stderr))
+}
+
+fn json(stdout: &str) -> Value {
+    serde_json::from_str(stdout).unwrap_or_else(|e| panic!("JSON does not parse ({e}): {stdout}"))
+}
+
+fn seed_requirement(gpu: &Gpu) -> u64 {
+    Image::query_requirements(gpu, &shadows::shadow_map_desc("probe", 3840, 2160)).expect("query").size
+}
+
 #[test]
-fn probe() {
-    let gpu = Gpu::new(&GpuOptions::default()).unwrap();
-    let s = RenderSettings { mode: Mode::Accurate, ..Default::default() };
-    let r = Renderer::new(&gpu, lightwave::scene::builtin("cornell").unwrap(), s).unwrap();
-    let l = gpu.ledger();
-    for a in &l.allocations {
-        println!("A {} | {} | {} {} {} {}", a.name, a.detail, a.bytes, a.alignment, a.memory_type, a.heap);
+fn one_4k_depth_map_is_exactly_the_drivers_requirement() {
+    let padding = on_gpu(None, |gpu| {
+        let required = seed_requirement(gpu);
+        assert!(required >= SEED_MAP_BYTES, "{required} B < w·h·4");
+        let map = shadows::new_shadow_map(gpu, "probe", 3840, 2160).expect("shadow map");
+        let ledger = gpu.ledger();
+        let entry = ledger.allocations.iter().find(|a| a.name == "probe").expect("ledger entry");
+        assert_eq!((entry.bytes, map.requirements.size), (required, required));
+        assert!(entry.dedicated && entry.kind == MemoryKind::ShadowMap);
+        assert_eq!(entry.detail, "3840x2160 D32_SFLOAT");
+        drop(map);
+        required - SEED_MAP_BYTES
+    });
+    // The report states the padding exactly (0 on lavapipe, whatever it is elsewhere).
+    let (code, stdout, stderr) = lightwave(&["memory", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let report = json(&stdout);
+    assert_eq!(report["shadow_maps"]["padding_per_map_bytes"].as_u64(), Some(padding));
+    assert_eq!(report["shadow_maps"]["requirement_bytes"].as_u64(), Some(SEED_MAP_BYTES + padding));
+}
+
+#[test]
+fn the_seeds_21_and_6_maps_match_the_driver() {
+    let _large = large();
+    assert_eq!(budget::mib(SEED_MAP_BYTES), "31.64 MiB");
+    for (mode, maps, seed) in [(Mode::Accurate, 21u64, "664.45 MiB"), (Mode::Integrated, 6, "189.84 MiB")] {
+        let settings = RenderSettings { mode, ..Default::default() };
+        common::with_renderer(cornell(), settings, |r| {
+            let per_map = seed_requirement(r.gpu());
+            let ledger = r.gpu().ledger();
+            let shadow: Vec<_> =
+                ledger.allocations.iter().filter(|a| a.kind == MemoryKind::ShadowMap).collect();
+            assert_eq!(shadow.len() as u64, maps, "{mode:?}");
+            let measured: u64 = shadow.iter().map(|a| a.bytes).sum();
+            let analytic = SEED_MAP_BYTES * maps;
+            assert_eq!(budget::mib(analytic), seed);
+            // Equal, or different by exactly the driver's padding of each map.
+            assert_eq!(measured - analytic, maps * (per_map - SEED_MAP_BYTES));
+        });
     }
-    for s in &l.sub_allocations {
-        println!("S {} {} {} {}", s.name, s.offset, s.bytes, s.block_id);
+}
+
+#[test]
+fn the_estimate_equals_the_ledger() {
+    let _large = large();
+    let dense = builtin("cornell-dense").expect("dense scene");
+    let with = |mode, sm_ratio, width, height| RenderSettings {
+        mode,
+        sm_ratio,
+        width,
+        height,
+        ..Default::default()
+    };
+    let cases = [
+        (cornell(), with(Mode::Accurate, 3.0, 1280, 720)),
+        (cornell(), with(Mode::Integrated, 2.0, 1280, 720)),
+        (cornell(), with(Mode::Direct, 0.5, 640, 360)),
+        // A 1920×1080 readback is past the dedicated threshold (4 MiB).
+        (cornell(), with(Mode::IndirectNoShadows, 1.0, 1920, 1080)),
+        (dense, RenderSettings { indirect_shadow_maps: 3, ..with(Mode::Accurate, 1.0, 1280, 720) }),
+        // A 2048² atlas is staged through a dedicated 16 MiB buffer, freed again: the
+        // peak passes the final total on a small screen.
+        (textured(&[(2048, 2048), (300, 200)]), with(Mode::Direct, 0.5, 64, 36)),
+    ];
+    for (scene, settings) in cases {
+        on_gpu(None, |gpu| {
+            let estimate = Estimator::new(gpu, &scene).estimate(&settings).expect("estimate");
+            assert_eq!(gpu.ledger().total_bytes, 0, "estimating allocates nothing");
+            let renderer = Renderer::new(gpu, scene.clone(), settings.clone()).expect("renderer");
+            let ledger = gpu.ledger();
+            let names = |v: Vec<(String, u64)>| {
+                let mut v = v;
+                v.sort();
+                v
+            };
+            let planned = names(estimate.allocations.iter().map(|a| (a.name.clone(), a.bytes)).collect());
+            let real = names(ledger.allocations.iter().map(|a| (a.name.clone(), a.bytes)).collect());
+            assert_eq!(planned, real, "{settings:?}");
+            assert_eq!(estimate.bytes, ledger.total_bytes);
+            assert_eq!(estimate.peak_bytes, ledger.peak_bytes, "{settings:?}");
+            if scene.textures.len() == 2 {
+                assert!(estimate.peak_bytes > estimate.bytes, "the staged upload is in the peak only");
+            }
+            drop(renderer);
+        });
     }
-    println!("total {}", l.total_bytes);
-    drop(r);
+}
+
+#[test]
+fn a_256mib_budget_refuses_accurate_and_every_suggestion_fits() {
+    let _large = large();
+    let scene = cornell();
+    let asked = RenderSettings { mode: Mode::Accurate, ..Default::default() };
+    on_gpu(Some(MIB_256), |gpu| {
+        let message =
+            budget::check(gpu, &scene, &asked, MIB_256).expect_err("accurate at ratio 3 is 687 MiB");
+        assert_eq!(gpu.ledger().total_bytes, 0, "refused before allocating anything");
+        for part in
+            ["21 shadow maps of 3840x2160", "687.48 MiB", "over the --budget of 256.00 MiB", "closest"]
+        {
+            assert!(message.contains(part), "'{part}' missing from: {message}");
+        }
+        let Assessment::Refused(refusal) = budget::assess(gpu, &scene, &asked, MIB_256).expect("assess")
+        else {
+            panic!("not refused")
+        };
+        assert_eq!(refusal.over_bytes, refusal.asked.bytes - MIB_256);
+        let first = &refusal.suggestions[0].candidate;
+        assert_eq!((first.mode, first.indirect_shadows, first.sm_ratio), (Mode::Integrated, 40, 3.0));
+        for s in &refusal.suggestions {
+            let settings = s.candidate.settings(&asked);
+            let renderer =
+                Renderer::new(gpu, scene.clone(), settings).expect("the suggestion fits the budget");
+            assert_eq!(gpu.ledger().total_bytes, s.candidate.bytes, "{}", s.candidate.flags);
+            assert!(gpu.ledger().total_bytes <= MIB_256);
+            drop(renderer);
+        }
+    });
+}
+
+/// The flags between the first pair of backticks.
+fn first_suggestion(message: &str) -> Vec<String> {
+    let start = message.find('`').expect("a suggestion in backticks") + 1;
+    let end = start + message[start..].find('`').expect("closing backtick");
+    message[start..end].split_whitespace().map(str::to_owned).collect()
+}
+
+#[test]
+fn the_cli_refusal_names_a_configuration_that_renders() {
+    let (code, stdout, stderr) = lightwave(&["memory", "--budget", "256MiB"]);
+    assert_eq!(code, 2, "{stdout}{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.starts_with("error: accurate, 20 indirect maps") && stderr.contains("over the --budget"));
+    let flags = first_suggestion(&stderr);
+    let out = std::env::temp_dir().join(format!("lightwave-memory-{}.png", std::process::id()));
+    let out_arg = out.display().to_string();
+    let mut args = vec!["render", "--validate", "--json", "--budget", "256MiB", "--out", &out_arg];
+    args.extend(flags.iter().map(String::as_str));
+    let (code, stdout, stderr) = lightwave(&args);
+    let _ = std::fs::remove_file(&out);
+    assert_eq!(code, 0, "{flags:?}: {stderr}");
+    let report = json(&stdout);
+    assert!(report["total_bytes"].as_u64().expect("total") <= MIB_256);
+    assert_eq!(report["validation"]["errors"].as_u64(), Some(0));
+    assert_eq!(report["num_indirect_shadows"].as_u64(), Some(40));
+}
+
+#[test]
+fn the_refusal_is_machine_readable_too() {
+    let (code, stdout, _) = lightwave(&["memory", "--json", "--budget", "256MiB", "--sm-ratio", "2"]);
+    assert_eq!(code, 2);
+    let refusal = json(&stdout);
+    assert_eq!(refusal["verdict"], "refused");
+    assert_eq!(refusal["budget_bytes"].as_u64(), Some(MIB_256));
+    let suggestions = refusal["suggestions"].as_array().expect("suggestions");
+    assert!(!suggestions.is_empty());
+    for s in suggestions {
+        assert!(s["bytes"].as_u64().expect("bytes") <= MIB_256, "{s}");
+        let flags: Vec<&str> = s["flags"].as_str().expect("flags").split_whitespace().collect();
+        let mut args = vec!["memory", "--json", "--budget", "256MiB"];
+        args.extend(flags);
+        let (code, stdout, stderr) = lightwave(&args);
+        assert_eq!(code, 0, "{s}: {stderr}");
+        assert_eq!(json(&stdout)["budget"]["verdict"], "fits");
+    }
+}
+
+#[test]
+fn the_json_report_carries_the_seed_beside_the_driver() {
+    let (code, stdout, stderr) = lightwave(&["memory", "--json", "--validate"]);
+    assert_eq!(code, 0, "{stderr}");
+    let r = json(&stdout);
+    let seed = r["seed"].as_array().expect("seed rows");
+    let rows: Vec<(u64, f64, f64)> = seed
+        .iter()
+        .map(|s| {
+            (
+                s["maps"].as_u64().unwrap(),
+                s["seed_mib"].as_f64().unwrap(),
+                s["analytic_mib"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(rows, [(1, 31.64, 31.64), (21, 664.45, 664.45), (6, 189.84, 189.84)]);
+    for s in seed {
+        let diff = s["driver_bytes"].as_i64().unwrap() - s["analytic_bytes"].as_i64().unwrap();
+        assert_eq!(s["difference_bytes"].as_i64(), Some(diff));
+    }
+    let total: u64 = r["allocations"].as_array().unwrap().iter().map(|a| a["bytes"].as_u64().unwrap()).sum();
+    assert_eq!(r["total_bytes"].as_u64(), Some(total));
+    assert_eq!(r["estimate_minus_ledger_bytes"].as_i64(), Some(0));
+    assert_eq!(r["shadow_maps"]["count"].as_u64(), Some(21));
+    assert_eq!(r["left_in_ledger_at_exit"].as_u64(), Some(0), "every allocation freed at exit");
+    assert_eq!(r["validation"]["errors"].as_u64(), Some(0));
+    let device = &r["device"];
+    assert!(!device["heaps"].as_array().unwrap().is_empty());
+    if device["name"].as_str().unwrap().contains("llvmpipe") {
+        assert_eq!(device["memory_budget_supported"], false, "lavapipe has no VK_EXT_memory_budget");
+        assert!(device["heaps"][0]["budget"].is_null());
+    }
+    let kinds: Vec<&str> =
+        r["subtotals"].as_array().unwrap().iter().map(|s| s["kind"].as_str().unwrap()).collect();
+    for kind in ["shadow-map", "scene-buffer", "vpl-buffer", "per-vertex-buffer", "render-target"] {
+        assert!(kinds.contains(&kind), "{kind} subtotal missing: {kinds:?}");
+    }
+}
+
+#[test]
+fn the_table_prints_the_seeds_figures_beside_the_drivers() {
+    let (code, stdout, stderr) = lightwave(&["memory"]);
+    assert_eq!(code, 0, "{stderr}");
+    for part in [
+        "31.64 MiB",
+        "664.45 MiB",
+        "189.84 MiB",
+        "33,177,600 B",
+        "3840x2160 D32_SFLOAT",
+        "VK_EXT_memory_budget",
+        "heap 0",
+        "estimate before allocating",
+    ] {
+        assert!(stdout.contains(part), "'{part}' missing:\n{stdout}");
+    }
+}
+
+#[test]
+fn the_plan_fits_and_is_ordered_by_shadows_then_resolution() {
+    for size in ["256MiB", "512MiB", "1GiB"] {
+        let (code, stdout, stderr) = lightwave(&["memory", "--plan", "--json", "--budget", size]);
+        assert_eq!(code, 0, "{stderr}");
+        let plan = json(&stdout);
+        let budget_bytes = plan["budget_bytes"].as_u64().unwrap();
+        let rows = plan["configurations"].as_array().expect("configurations");
+        assert!(!rows.is_empty());
+        let key = |c: &Value| {
+            let pixels = c["shadow_map_width"].as_u64().unwrap() * c["shadow_map_height"].as_u64().unwrap();
+            (c["indirect_shadows"].as_u64().unwrap(), pixels)
+        };
+        for pair in rows.windows(2) {
+            assert!(key(&pair[0]) >= key(&pair[1]), "{size}: out of order: {pair:?}");
+        }
+        assert!(rows.iter().all(|c| c["bytes"].as_u64().unwrap() <= budget_bytes));
+        assert_eq!(rows[0]["mode"], "integrated", "{size}: the seed prefers integrated");
+    }
+    let (code, stdout, _) = lightwave(&["memory", "--plan", "--budget", "256MiB"]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("| mode |") && stdout.contains("`--mode integrated --steps 2 --sm-ratio 3`"));
+}
+
+#[test]
+fn bad_sizes_get_one_clear_line_and_exit_2() {
+    for size in ["12XB", "-5", "0", "1.5.3MB", "", "MiB", "1.5B"] {
+        let (code, _, stderr) = lightwave(&["memory", "--budget", size]);
+        assert_eq!(code, 2, "{size:?}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{size:?}: {stderr}");
+        assert!(stderr.contains("--budget") && stderr.contains("MiB") && stderr.contains("MB"), "{stderr}");
+    }
+    for size in ["--budget=12XB", "--budget=-5", "--budget=0"] {
+        let (code, _, stderr) = lightwave(&["render", "--width", "64", "--height", "36", size]);
+        assert_eq!(code, 2, "render {size}: {stderr}");
+        assert!(stderr.contains("--budget"), "{stderr}");
+    }
+    let (code, _, stderr) = lightwave(&["memory", "--plan"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("--plan needs --budget"));
 }

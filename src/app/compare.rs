@@ -30,6 +30,7 @@ pub fn label(settings: &RenderSettings) -> String {
         Mode::Integrated => {
             format!("INTEGRATED: {} STEPS, {} SHADOWS", settings.steps, settings.num_indirect_shadows())
         }
+        Mode::Reference => "REFERENCE: EXACT VISIBILITY".into(),
     }
 }
 

@@ -1,7 +1,647 @@
-//! `lightwave memory` (being written).
-#[derive(clap::Args, Debug, Clone)]
-pub struct MemoryArgs {}
+//! `lightwave memory`: creates a configuration's real resources and prints the ledger
+//! (every allocation, its driver requirements, memory type and heap), subtotals by kind,
+//! and the seed's memory analysis beside the driver's figures. With `--plan --budget`,
+//! lists the configurations that fit a budget instead (as a Markdown table).
+use super::render::{load_scene_args, parse_budget, SceneArgs, ValidationReport};
+use super::AppError;
+use crate::gpu::context::HeapInfo;
+use crate::gpu::{Gpu, GpuOptions, LedgerEntry, LedgerReport, MemoryKind};
+use crate::lightwave::budget::{self, grouped, mib, Assessment, Candidate, Estimator};
+use crate::lightwave::renderer::Renderer;
+use crate::lightwave::settings::{Mode, RenderSettings};
+use crate::lightwave::shadows;
+use crate::scene::Scene;
+use serde::Serialize;
 
-pub fn run(_args: &MemoryArgs) -> Result<(), super::AppError> {
-    Err(super::AppError::Runtime("not built yet".into()))
+#[derive(clap::Args, Debug, Clone)]
+pub struct MemoryArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[arg(long, value_enum, default_value_t = Mode::Accurate)]
+    pub mode: Mode,
+    #[arg(long, default_value_t = 1280)]
+    pub width: u32,
+    #[arg(long, default_value_t = 720)]
+    pub height: u32,
+    /// Shadow-map size as a multiple of the screen: 0.5, 1, 2 or 3.
+    #[arg(long, default_value_t = 3.0)]
+    pub sm_ratio: f32,
+    /// Accurate mode: shadow maps from N VPLs, 0..=64 [default: 20].
+    #[arg(long)]
+    pub indirect_shadow_maps: Option<u32>,
+    /// Integrated mode: steps between each pair's projections [default: 2]; changes the
+    /// shadow count, not the memory.
+    #[arg(long)]
+    pub steps: Option<u32>,
+    /// VPL angle step in degrees (sizes the VPL buffer).
+    #[arg(long, default_value_t = 5)]
+    pub angle: u32,
+    /// VPLs per ray (sizes the VPL buffer).
+    #[arg(long, default_value_t = 5)]
+    pub vpls_per_ray: u32,
+    /// Refuse a configuration that does not fit: bytes, or KB/MB/GB (powers of 1000,
+    /// 1 MB = 1,000,000 B) or KiB/MiB/GiB (powers of 1024, 1 MiB = 1,048,576 B).
+    #[arg(long, allow_hyphen_values = true)]
+    pub budget: Option<String>,
+    /// List the best configurations that fit --budget (Markdown table), best first.
+    #[arg(long)]
+    pub plan: bool,
+    /// Print the report as JSON on stdout (documented in the README).
+    #[arg(long)]
+    pub json: bool,
+    /// Enable VK_LAYER_KHRONOS_validation with synchronization validation.
+    #[arg(long)]
+    pub validate: bool,
+    /// Pick the Vulkan device whose name contains this.
+    #[arg(long)]
+    pub device: Option<String>,
+}
+
+impl MemoryArgs {
+    /// The configuration; flags of the other method are refused, not ignored.
+    fn settings(&self) -> Result<RenderSettings, AppError> {
+        let misplaced = |flag: &str, mode: &str| {
+            AppError::Input(format!("{flag} applies to --mode {mode} only, not {}", self.mode.as_str()))
+        };
+        if self.steps.is_some() && self.mode != Mode::Integrated {
+            return Err(misplaced("--steps", "integrated"));
+        }
+        if self.indirect_shadow_maps.is_some() && self.mode != Mode::Accurate {
+            return Err(misplaced("--indirect-shadow-maps", "accurate"));
+        }
+        let d = RenderSettings::default();
+        let settings = RenderSettings {
+            width: self.width,
+            height: self.height,
+            sm_ratio: self.sm_ratio,
+            mode: self.mode,
+            angle: self.angle,
+            vpls_per_ray: self.vpls_per_ray,
+            indirect_shadow_maps: self.indirect_shadow_maps.unwrap_or(d.indirect_shadow_maps),
+            steps: self.steps.unwrap_or(d.steps),
+            ..d
+        };
+        settings.validate()?;
+        Ok(settings)
+    }
+}
+
+/// The seed's figures (MiB), for 3840×2160 maps: per map, accurate's 21, integrated's 6.
+pub const SEED_MAP_SIZE: (u32, u32) = (3840, 2160);
+pub const SEED_FIGURES: [(&str, u32, f64); 3] = [
+    ("per shadow map", 1, 31.64),
+    ("accurate (1 + 20 maps)", 21, 664.45),
+    ("integrated (1 + 5 maps)", 6, 189.84),
+];
+
+/// `memory --json` (documented in the README).
+#[derive(Serialize)]
+pub struct MemoryReport {
+    pub configuration: Configuration,
+    pub device: DeviceReport,
+    /// Present with --budget: the check made before anything was allocated.
+    pub budget: Option<Assessment>,
+    /// The ledger after creating every resource, in allocation order.
+    pub allocations: Vec<AllocationRow>,
+    pub subtotals: Vec<Subtotal>,
+    /// Sum of `allocations` (arena blocks count whole; their buffers are inside them).
+    pub total_bytes: u64,
+    /// The ledger's highest total while the resources were created.
+    pub peak_bytes: u64,
+    /// `budget::check`'s estimate of the same configuration, made before allocating:
+    /// the total and the peak (what the budget is checked against).
+    pub estimate_bytes: u64,
+    pub estimate_peak_bytes: u64,
+    pub estimate_minus_ledger_bytes: i64,
+    pub shadow_maps: ShadowMapFigures,
+    /// The seed's memory analysis beside the analytic and driver figures at 3840×2160.
+    pub seed: Vec<SeedRow>,
+    /// Allocations still in the ledger after the resources were dropped (0 = no leak).
+    pub left_in_ledger_at_exit: usize,
+    pub validation: ValidationReport,
+}
+
+#[derive(Serialize)]
+pub struct Configuration {
+    pub scene: String,
+    pub vertices: usize,
+    pub width: u32,
+    pub height: u32,
+    #[serde(flatten)]
+    pub candidate: Candidate,
+}
+
+#[derive(Serialize)]
+pub struct DeviceReport {
+    pub name: String,
+    pub device_type: String,
+    pub heaps: Vec<HeapInfo>,
+    /// Whether `VK_EXT_memory_budget` is enabled (then heaps carry budget and usage).
+    pub memory_budget_supported: bool,
+}
+
+#[derive(Serialize)]
+pub struct AllocationRow {
+    #[serde(flatten)]
+    pub entry: LedgerEntry,
+    /// Buffers inside this arena block (empty for dedicated allocations).
+    pub sub_allocations: Vec<SubRow>,
+}
+
+#[derive(Serialize)]
+pub struct SubRow {
+    pub name: String,
+    pub kind: MemoryKind,
+    pub offset: u64,
+    pub bytes: u64,
+}
+
+/// What one kind of resource takes: dedicated allocations, and buffers inside arenas.
+#[derive(Serialize)]
+pub struct Subtotal {
+    pub kind: MemoryKind,
+    pub allocations: usize,
+    pub bytes: u64,
+    pub sub_allocations: usize,
+    /// Inside arena blocks, so already counted in the arenas' `bytes`.
+    pub sub_allocated_bytes: u64,
+}
+
+/// This configuration's shadow maps: the driver's figure against w·h·4·n.
+#[derive(Serialize)]
+pub struct ShadowMapFigures {
+    pub width: u32,
+    pub height: u32,
+    pub format: String,
+    pub count: u32,
+    /// The driver's `VkMemoryRequirements` of one map.
+    pub requirement_bytes: u64,
+    pub requirement_alignment: u64,
+    /// w·h·4.
+    pub analytic_per_map_bytes: u64,
+    /// requirement − w·h·4 (the driver's padding; 0 when it pads nothing).
+    pub padding_per_map_bytes: i64,
+    /// The ledger's shadow-map subtotal.
+    pub measured_bytes: u64,
+    /// w·h·4·n.
+    pub analytic_bytes: u64,
+    /// measured − analytic = n × padding.
+    pub difference_bytes: i64,
+}
+
+#[derive(Serialize)]
+pub struct SeedRow {
+    pub label: String,
+    pub maps: u32,
+    pub seed_mib: f64,
+    /// 3840·2160·4·n.
+    pub analytic_bytes: u64,
+    pub analytic_mib: f64,
+    /// The driver's bytes for n maps of 3840×2160.
+    pub driver_bytes: u64,
+    pub driver_mib: f64,
+    /// "ledger": allocated by this run; "queried": requirement × n, not allocated.
+    pub driver_source: String,
+    pub difference_bytes: i64,
+}
+
+pub fn run(args: &MemoryArgs) -> Result<(), AppError> {
+    let settings = args.settings()?;
+    let budget = parse_budget(&args.budget)?;
+    if args.plan && budget.is_none() {
+        return Err(AppError::Input("--plan needs --budget SIZE (e.g. --budget 256MiB)".into()));
+    }
+    let loaded = load_scene_args(&args.scene)?;
+    let options = GpuOptions {
+        validate: args.validate,
+        device_name: args.device.clone(),
+        budget,
+        ..Default::default()
+    };
+    let gpu = Gpu::new(&options)?;
+    settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
+    let counts = gpu.validation();
+    if let (true, Some(b)) = (args.plan, budget) {
+        return print_plan(&gpu, &loaded.scene, &args.scene.scene, &settings, b, args.json);
+    }
+    let mut report = measure(&gpu, &args.scene.scene, loaded.scene, &settings, budget, args.json)?;
+    drop(gpu);
+    report.validation =
+        ValidationReport { enabled: args.validate, errors: counts.errors(), warnings: counts.warnings() };
+    emit(args.json, &report, print_report)?;
+    if report.validation.errors > 0 {
+        return Err(AppError::Runtime(format!(
+            "{} validation error(s); rerun with RUST_LOG=warn to see them",
+            report.validation.errors
+        )));
+    }
+    Ok(())
+}
+
+fn emit<T: Serialize>(json: bool, value: &T, human: impl FnOnce(&T)) -> Result<(), AppError> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(value).map_err(|e| AppError::Runtime(e.to_string()))?);
+    } else {
+        human(value);
+    }
+    Ok(())
+}
+
+/// Checks the budget, creates the renderer's resources, reads the ledger, drops them
+/// and checks the ledger is empty. The validation counts are filled in by the caller,
+/// after the device is gone (leaks are reported at its destruction).
+fn measure(
+    gpu: &Gpu,
+    scene_name: &str,
+    scene: Scene,
+    settings: &RenderSettings,
+    budget: Option<u64>,
+    json: bool,
+) -> Result<MemoryReport, AppError> {
+    let assessment = budget.map(|b| budget::assess(gpu, &scene, settings, b)).transpose()?;
+    if let Some(Assessment::Refused(refusal)) = &assessment {
+        if json {
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&assessment).map_err(|e| AppError::Runtime(e.to_string()))?
+            );
+        }
+        return Err(AppError::Input(refusal.message()));
+    }
+    let estimate = Estimator::new(gpu, &scene).estimate(settings)?;
+    let vertices = scene.mesh.vertex_count();
+    let renderer = Renderer::new(gpu, scene, settings.clone())?;
+    let ledger = gpu.ledger();
+    drop(renderer);
+    let left = gpu.ledger().allocations.len();
+    let total = ledger.total_bytes;
+    Ok(MemoryReport {
+        configuration: Configuration {
+            scene: scene_name.to_owned(),
+            vertices,
+            width: settings.width,
+            height: settings.height,
+            candidate: Candidate {
+                bytes: total,
+                peak_bytes: ledger.peak_bytes,
+                ..Candidate::new(settings, &estimate)
+            },
+        },
+        device: DeviceReport {
+            name: gpu.name(),
+            device_type: gpu.device_type(),
+            heaps: gpu.memory_heaps(),
+            memory_budget_supported: gpu.memory_budget_supported(),
+        },
+        budget: assessment,
+        allocations: rows(&ledger),
+        subtotals: subtotals(&ledger),
+        total_bytes: total,
+        peak_bytes: ledger.peak_bytes,
+        estimate_bytes: estimate.bytes,
+        estimate_peak_bytes: estimate.peak_bytes,
+        estimate_minus_ledger_bytes: estimate.bytes as i64 - total as i64,
+        shadow_maps: shadow_map_figures(&ledger, settings),
+        seed: seed_rows(gpu, &ledger, settings)?,
+        left_in_ledger_at_exit: left,
+        validation: ValidationReport { enabled: false, errors: 0, warnings: 0 },
+    })
+}
+
+fn rows(ledger: &LedgerReport) -> Vec<AllocationRow> {
+    let subs = |id: u64| {
+        ledger
+            .sub_allocations
+            .iter()
+            .filter(|s| s.block_id == id)
+            .map(|s| SubRow { name: s.name.clone(), kind: s.kind, offset: s.offset, bytes: s.bytes })
+            .collect()
+    };
+    ledger
+        .allocations
+        .iter()
+        .map(|e| AllocationRow { entry: e.clone(), sub_allocations: subs(e.id) })
+        .collect()
+}
+
+fn subtotals(ledger: &LedgerReport) -> Vec<Subtotal> {
+    let mut kinds: Vec<MemoryKind> = ledger.allocations.iter().map(|a| a.kind).collect();
+    kinds.extend(ledger.sub_allocations.iter().map(|s| s.kind));
+    kinds.sort();
+    kinds.dedup();
+    kinds
+        .into_iter()
+        .map(|kind| {
+            let dedicated: Vec<_> = ledger.allocations.iter().filter(|a| a.kind == kind).collect();
+            let inside: Vec<_> = ledger.sub_allocations.iter().filter(|s| s.kind == kind).collect();
+            Subtotal {
+                kind,
+                allocations: dedicated.len(),
+                bytes: dedicated.iter().map(|a| a.bytes).sum(),
+                sub_allocations: inside.len(),
+                sub_allocated_bytes: inside.iter().map(|s| s.bytes).sum(),
+            }
+        })
+        .collect()
+}
+
+fn shadow_entries(ledger: &LedgerReport) -> impl Iterator<Item = &LedgerEntry> {
+    ledger.allocations.iter().filter(|a| a.kind == MemoryKind::ShadowMap)
+}
+
+fn shadow_map_figures(ledger: &LedgerReport, settings: &RenderSettings) -> ShadowMapFigures {
+    let (w, h) = settings.shadow_map_size();
+    let n = settings.shadow_map_count();
+    let first = shadow_entries(ledger).next();
+    let per_map = w as u64 * h as u64 * 4;
+    let measured: u64 = shadow_entries(ledger).map(|a| a.bytes).sum();
+    let requirement = first.map_or(0, |e| e.bytes);
+    ShadowMapFigures {
+        width: w,
+        height: h,
+        format: format!("{:?}", shadows::SHADOW_FORMAT),
+        count: n,
+        requirement_bytes: requirement,
+        requirement_alignment: first.map_or(0, |e| e.alignment),
+        analytic_per_map_bytes: per_map,
+        padding_per_map_bytes: requirement as i64 - per_map as i64,
+        measured_bytes: measured,
+        analytic_bytes: per_map * n as u64,
+        difference_bytes: measured as i64 - (per_map * n as u64) as i64,
+    }
+}
+
+/// The seed's three figures beside w·h·4·n and the driver's bytes, at the seed's size:
+/// from the ledger where this run allocated exactly those maps, else the driver's
+/// requirement for one map (queried, not allocated) × n.
+fn seed_rows(gpu: &Gpu, ledger: &LedgerReport, settings: &RenderSettings) -> Result<Vec<SeedRow>, AppError> {
+    let (w, h) = SEED_MAP_SIZE;
+    let requirement = crate::gpu::Image::query_requirements(gpu, &shadows::shadow_map_desc("", w, h))?.size;
+    let same_size = settings.shadow_map_size() == SEED_MAP_SIZE;
+    let to_mib = |b: u64| (b as f64 / budget::MIB as f64 * 100.0).round() / 100.0;
+    let rows = SEED_FIGURES.iter().map(|&(label, n, seed_mib)| {
+        let from_ledger = same_size && (n == 1 || n == settings.shadow_map_count());
+        let (driver, source) = if from_ledger {
+            (shadow_entries(ledger).take(n as usize).map(|a| a.bytes).sum(), "ledger")
+        } else {
+            (requirement * n as u64, "queried")
+        };
+        let analytic = w as u64 * h as u64 * 4 * n as u64;
+        SeedRow {
+            label: label.to_owned(),
+            maps: n,
+            seed_mib,
+            analytic_bytes: analytic,
+            analytic_mib: to_mib(analytic),
+            driver_bytes: driver,
+            driver_mib: to_mib(driver),
+            driver_source: source.to_owned(),
+            difference_bytes: driver as i64 - analytic as i64,
+        }
+    });
+    Ok(rows.collect())
+}
+
+fn print_report(r: &MemoryReport) {
+    print_header(r);
+    print_allocations(r);
+    print_subtotals(r);
+    print_seed(r);
+    println!(
+        "at exit: {} allocation(s) left in the ledger; validation {}",
+        r.left_in_ledger_at_exit,
+        if r.validation.enabled {
+            format!("on, {} error(s), {} warning(s)", r.validation.errors, r.validation.warnings)
+        } else {
+            "off (--validate turns it on)".to_owned()
+        }
+    );
+}
+
+fn print_header(r: &MemoryReport) {
+    let c = &r.configuration;
+    println!(
+        "configuration: {}, {} indirect shadows, screen {}x{}, scene {} ({} vertices)",
+        c.candidate.describe(),
+        c.candidate.indirect_shadows,
+        c.width,
+        c.height,
+        c.scene,
+        c.vertices
+    );
+    println!("device: {} ({})", r.device.name, r.device.device_type);
+    for heap in &r.device.heaps {
+        let local = if heap.device_local { "device-local" } else { "host" };
+        let driver = match (heap.budget, heap.usage) {
+            (Some(b), Some(u)) => format!(", driver budget {} B, usage {} B", grouped(b), grouped(u)),
+            _ => String::new(),
+        };
+        println!("  heap {}: {} B ({}), {local}{driver}", heap.index, grouped(heap.size), mib(heap.size));
+    }
+    if !r.device.memory_budget_supported {
+        println!("  VK_EXT_memory_budget: not supported by this device (lavapipe has none), so the driver's own heap budget and usage are unknown; the figures below are the ledger's");
+    }
+    match &r.budget {
+        Some(Assessment::Fits { need, in_use_bytes, budget_bytes }) => println!(
+            "budget: {} ({} B): fits, needs {} ({} B) with {} B already in use, {} B to spare",
+            mib(*budget_bytes),
+            grouped(*budget_bytes),
+            mib(need.bytes),
+            grouped(need.bytes),
+            grouped(*in_use_bytes),
+            grouped(budget_bytes - in_use_bytes - need.bytes)
+        ),
+        _ => println!("budget: none (--budget SIZE checks one; --plan --budget SIZE lists what fits)"),
+    }
+    println!();
+}
+
+fn print_allocations(r: &MemoryReport) {
+    println!("allocations (the ledger, every vkAllocateMemory of this configuration):");
+    println!(
+        "  {:>3}  {:<33} {:<28} {:>14} {:>6} {:>5} {:>5}",
+        "id", "name", "holds", "size (B)", "align", "type", "heap"
+    );
+    for row in &r.allocations {
+        let e = &row.entry;
+        println!(
+            "  {:>3}  {:<33} {:<28} {:>14} {:>6} {:>5} {:>5}",
+            e.id,
+            e.name,
+            e.detail,
+            grouped(e.bytes),
+            e.alignment,
+            e.memory_type,
+            e.heap
+        );
+        for s in &row.sub_allocations {
+            let at = format!("{} @ {}", kind_label(s.kind), grouped(s.offset));
+            println!("       - {:<31} {:<28} {:>14}", s.name, at, grouped(s.bytes));
+        }
+    }
+    println!();
+}
+
+fn print_subtotals(r: &MemoryReport) {
+    println!("subtotals by kind (buffers inside arena blocks are already counted in the arenas):");
+    println!(
+        "  {:<18} {:>6} {:>14} {:>11}   {:>8} {:>12}",
+        "kind", "allocs", "bytes", "MiB", "in arena", "bytes"
+    );
+    for s in &r.subtotals {
+        let kind = kind_label(s.kind);
+        println!(
+            "  {:<18} {:>6} {:>14} {:>11}   {:>8} {:>12}",
+            kind,
+            s.allocations,
+            grouped(s.bytes),
+            mib(s.bytes).trim_end_matches(" MiB"),
+            s.sub_allocations,
+            grouped(s.sub_allocated_bytes)
+        );
+    }
+    let total_allocs = r.allocations.len();
+    println!(
+        "  {:<18} {:>6} {:>14} {:>11}",
+        "total",
+        total_allocs,
+        grouped(r.total_bytes),
+        mib(r.total_bytes).trim_end_matches(" MiB")
+    );
+    let m = &r.shadow_maps;
+    println!(
+        "  shadow maps: {} x {}x{} {}; driver {} B each (alignment {}), analytic w·h·4 = {}·{}·4 = {} B, padding {} B per map",
+        m.count, m.width, m.height, m.format, grouped(m.requirement_bytes), m.requirement_alignment,
+        m.width, m.height, grouped(m.analytic_per_map_bytes), m.padding_per_map_bytes
+    );
+    println!(
+        "  shadow maps: measured {} B ({}), analytic w·h·4·n = {} B ({}), difference {} B (= {} maps × {} B padding)",
+        grouped(m.measured_bytes), mib(m.measured_bytes), grouped(m.analytic_bytes), mib(m.analytic_bytes),
+        m.difference_bytes, m.count, m.padding_per_map_bytes
+    );
+    let agreement = match r.estimate_minus_ledger_bytes {
+        0 => "equal to the ledger".to_owned(),
+        d => format!("{d:+} B against the ledger"),
+    };
+    println!("  estimate before allocating: {} B, {agreement}", grouped(r.estimate_bytes));
+    println!(
+        "  peak while creating (what --budget checks): ledger {} B, estimate {} B",
+        grouped(r.peak_bytes),
+        grouped(r.estimate_peak_bytes)
+    );
+    println!();
+}
+
+/// The subtotal names of the report.
+fn kind_label(kind: MemoryKind) -> &'static str {
+    match kind {
+        MemoryKind::ShadowMap => "shadow maps",
+        MemoryKind::SceneBuffer => "scene buffers",
+        MemoryKind::VplBuffer => "VPL buffers",
+        MemoryKind::PerVertexBuffer => "per-vertex buffers",
+        MemoryKind::RenderTarget => "render targets",
+        MemoryKind::Uniform => "uniforms",
+        MemoryKind::Staging => "readback/staging",
+        MemoryKind::Arena => "arena blocks",
+    }
+}
+
+fn print_seed(r: &MemoryReport) {
+    let (w, h) = SEED_MAP_SIZE;
+    println!("the seed's memory analysis, {w}x{h} D32 maps of w·h·4 bytes (MiB = 1024² B; the seed's \"MB\" is MiB):");
+    println!(
+        "  {:<24} {:>4} {:>11}   {:>26}   {:>26} {:<9} {:>10}",
+        "", "maps", "seed", "analytic w·h·4·n", "driver VkMemoryRequirements", "", "difference"
+    );
+    for s in &r.seed {
+        let analytic = format!("{} B = {:.2} MiB", grouped(s.analytic_bytes), s.analytic_mib);
+        let driver = format!("{} B = {:.2} MiB", grouped(s.driver_bytes), s.driver_mib);
+        println!(
+            "  {:<24} {:>4} {:>7.2} MiB   {:>26}   {:>26} {:<9} {:>8} B",
+            s.label,
+            s.maps,
+            s.seed_mib,
+            analytic,
+            driver,
+            format!("({})", s.driver_source),
+            s.difference_bytes
+        );
+    }
+    println!(
+        "  (ledger: allocated by this run; queried: the driver's requirement for one map × n, not allocated)"
+    );
+    println!();
+}
+
+/// `memory --plan --json`.
+#[derive(Serialize)]
+pub struct PlanReport {
+    pub budget_bytes: u64,
+    pub scene: String,
+    pub width: u32,
+    pub height: u32,
+    pub device: String,
+    /// Best first: most indirect shadows, then largest shadow maps.
+    pub configurations: Vec<Candidate>,
+}
+
+fn print_plan(
+    gpu: &Gpu,
+    scene: &Scene,
+    scene_name: &str,
+    settings: &RenderSettings,
+    budget: u64,
+    json: bool,
+) -> Result<(), AppError> {
+    let mut est = Estimator::new(gpu, scene);
+    let configurations = budget::plan(&mut est, settings, budget)?;
+    let report = PlanReport {
+        budget_bytes: budget,
+        scene: scene_name.to_owned(),
+        width: settings.width,
+        height: settings.height,
+        device: gpu.name(),
+        configurations,
+    };
+    emit(json, &report, print_plan_table)
+}
+
+fn print_plan_table(p: &PlanReport) {
+    println!(
+        "Configurations that fit {} ({} B) at {}x{}, scene {}, best first (most indirect shadows, then largest shadow maps):",
+        mib(p.budget_bytes),
+        grouped(p.budget_bytes),
+        p.width,
+        p.height,
+        p.scene
+    );
+    println!();
+    println!("| mode | indirect maps | --sm-ratio | shadow map | maps in all | indirect shadows | memory | flags |");
+    println!("|---|---:|---:|---|---:|---:|---:|---|");
+    for c in &p.configurations {
+        let mode = match c.steps {
+            Some(s) => format!("{} (S = {s})", c.mode.as_str()),
+            None => c.mode.as_str().to_owned(),
+        };
+        println!(
+            "| {mode} | {} | {} | {}×{} | {} | {} | {} | `{}` |",
+            c.indirect_shadow_maps,
+            c.sm_ratio,
+            c.shadow_map_width,
+            c.shadow_map_height,
+            c.shadow_maps,
+            c.indirect_shadows,
+            mib(c.bytes),
+            c.flags
+        );
+    }
+    if p.configurations.is_empty() {
+        println!("| nothing fits | | | | | | | lower --width/--height |");
+    }
+    println!();
+    println!(
+        "Memory is every device allocation of the configuration, from the driver's VkMemoryRequirements (shadow maps, camera depth, colour target, {} buffer arena blocks), measured on {}. Integrated needs the same memory for any --steps S: S steps give (S + 2)·10 shadows, at more gather time.",
+        budget::mib(crate::gpu::memory::ARENA_BLOCK_BYTES),
+        p.device
+    );
 }

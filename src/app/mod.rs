@@ -2,11 +2,15 @@
 //!
 //! Exit codes: 0 success, 2 bad input (flags, sizes, paths; clap's own usage errors are
 //! 2 as well), 1 anything else (no Vulkan device, a driver failure).
+pub mod bench;
 pub mod bench_gather;
 pub mod compare;
 pub mod font;
 pub mod memory;
+pub mod profile;
+pub mod quality;
 pub mod render;
+pub mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -30,15 +34,16 @@ pub enum Command {
     Memory(memory::MemoryArgs),
     /// Write a built-in scene as glTF 2.0 (`.gltf` + `.bin`) into a folder.
     ExportScene(ExportArgs),
-    /// Benchmarks (`bench gather`: GPU gather against the rayon CPU reference).
-    #[command(subcommand)]
-    Bench(BenchCommand),
-}
-
-#[derive(Subcommand, Debug)]
-pub enum BenchCommand {
-    /// VPL×vertex evaluations per second: the GPU gather against the rayon CPU reference.
-    Gather(bench_gather::GatherBenchArgs),
+    /// Per-pass GPU timings over many frames (timestamp queries), as median/p5/p95/mean.
+    Profile(profile::ProfileArgs),
+    /// Benchmarks: the seed's results tables (`--table`), or the gather's throughput
+    /// against the rayon CPU reference (`--gather`).
+    Bench(bench::BenchArgs),
+    /// Every mode against the exact-visibility reference: images, error maps, a table and
+    /// a cost-versus-error plot.
+    Compare(quality::CompareArgs),
+    /// The native interactive viewer.
+    View(view::ViewArgs),
 }
 
 /// An error with the exit code it deserves.
@@ -87,7 +92,10 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
         Command::Render(args) => render::run(&args),
         Command::Memory(args) => memory::run(&args),
         Command::ExportScene(args) => export_scene(&args),
-        Command::Bench(BenchCommand::Gather(args)) => bench_gather::run(&args),
+        Command::Profile(args) => profile::run(&args),
+        Command::Bench(args) => bench::run(&args),
+        Command::Compare(args) => quality::run(&args),
+        Command::View(args) => view::run(&args),
     }
 }
 

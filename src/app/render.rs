@@ -2,7 +2,7 @@
 use super::AppError;
 use crate::gpu::{Gpu, GpuOptions, LedgerReport, MemoryKind, PassTiming};
 use crate::lightwave::renderer::{FrameReport, Renderer};
-use crate::lightwave::settings::{Mode, RenderSettings};
+use crate::lightwave::settings::{GatherSchedule, Mode, RenderSettings, Visibility};
 use crate::scene::{self, Scene};
 use serde::Serialize;
 use std::io::Write;
@@ -37,6 +37,15 @@ pub struct RenderArgs {
     /// Integrated mode: steps between each pair's projections, 0..=64 [default: 2].
     #[arg(long)]
     pub steps: Option<u32>,
+    /// How shadow tests become visibility: the seed's one V_ind per vertex (global), or
+    /// per VPL from its nearest shadow-mapped or interpolated VPL (clustered).
+    #[arg(long, value_enum, default_value_t = Visibility::Global)]
+    pub visibility: Visibility,
+    /// The gather shader's schedule: auto (blocked on CPU devices, tiled on GPUs),
+    /// tiled (shared-memory VPL tiles, one vertex per thread) or blocked (8 vertices per
+    /// thread).
+    #[arg(long, value_enum, default_value_t = GatherSchedule::Auto)]
+    pub gather_schedule: GatherSchedule,
     /// Seed of the accurate mode's random VPL choice.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -89,6 +98,8 @@ impl RenderArgs {
             indirect_shadow_maps: self.indirect_shadow_maps.unwrap_or(defaults.indirect_shadow_maps),
             steps: self.steps.unwrap_or(defaults.steps),
             seed: self.seed,
+            visibility: self.visibility,
+            gather_schedule: self.gather_schedule,
         })
     }
 }

@@ -120,6 +120,10 @@ impl Gpu {
     pub fn device_type(&self) -> String {
         format!("{:?}", self.0.properties.device_type)
     }
+    /// A CPU implementation (lavapipe, SwiftShader): work is scheduled differently there.
+    pub fn is_cpu(&self) -> bool {
+        self.0.properties.device_type == vk::PhysicalDeviceType::CPU
+    }
     pub fn limits(&self) -> &vk::PhysicalDeviceLimits {
         &self.0.properties.limits
     }

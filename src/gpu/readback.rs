@@ -124,3 +124,27 @@ pub fn upload_image(gpu: &Gpu, image: &Image, texels: &[u8]) -> GpuResult<()> {
         );
     })
 }
+
+/// Overwrites a device buffer that shaders of earlier submissions may still read
+/// (`read_by`), through a staging copy ordered after them and before later readers.
+pub fn write_buffer(
+    gpu: &Gpu,
+    buffer: &Buffer,
+    data: &[u8],
+    read_by: vk::PipelineStageFlags2,
+) -> GpuResult<()> {
+    let host = staging(
+        gpu,
+        "buffer upload",
+        data.len() as u64,
+        vk::BufferUsageFlags::TRANSFER_SRC,
+        MemoryLocation::CpuToGpu,
+    )?;
+    host.write(0, data);
+    commands::one_shot(gpu, |cmd| {
+        let transfer = (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE);
+        commands::memory_barrier(gpu, cmd, (read_by, vk::AccessFlags2::NONE), transfer);
+        commands::copy_buffer(gpu, cmd, &host, buffer);
+        commands::memory_barrier(gpu, cmd, transfer, (read_by, vk::AccessFlags2::SHADER_STORAGE_READ));
+    })
+}

@@ -6,9 +6,12 @@
 //! - [`shadows`]: shadow-map projections and the depth-only pass;
 //! - [`shading`]: the per-vertex VPL gather and the final raster;
 //! - [`visibility`]: which VPLs cast indirect shadows, and the CPU reference of V_ind;
+//! - [`ground_truth`]: the exact-visibility reference every approximation is judged by;
 //! - [`scene_gpu`]: the scene's buffers and texture atlas on the GPU;
 //! - [`renderer`]: one frame, the passes in order.
 pub mod budget;
+pub mod bvh;
+pub mod ground_truth;
 pub mod reference;
 pub mod renderer;
 pub mod scene_gpu;

@@ -158,7 +158,7 @@ impl Renderer {
         Ok(Renderer {
             slots,
             shade: ShadePass::new(gpu, &frame_layout)?,
-            gather: GatherPass::new(gpu, &frame_layout)?,
+            gather: GatherPass::new(gpu, &frame_layout, settings.gather_schedule)?,
             shadow_pass,
             frame_layout,
             _shadow_sampler: shadow_sampler,
@@ -217,7 +217,7 @@ impl Renderer {
         let earlier = self.collect(index)?;
         let started = Instant::now();
         let cmd = self.slots[index].frame.begin()?;
-        let recomputed = self.update_inputs(index);
+        let recomputed = self.update_inputs(index)?;
         self.record(index, cmd, recomputed);
         self.slots[index].frame.submit(&[], &[])?;
         let frame = self.frames_submitted;
@@ -262,7 +262,7 @@ impl Renderer {
 
     /// Decides what this frame recomputes and writes the slot's inputs. Runs after the
     /// slot's fence, so the GPU no longer reads any of them.
-    fn update_inputs(&mut self, index: usize) -> Recomputed {
+    fn update_inputs(&mut self, index: usize) -> GpuResult<Recomputed> {
         let params = self.wave_params();
         let vpls_recomputed = self.wave.get(&self.scene.light, &params).1;
         let pose = Pose { light: self.scene.light, transforms: self.object_transforms() };
@@ -278,17 +278,37 @@ impl Renderer {
             if !infos.is_empty() {
                 self.slots[index].indirect_info.write(0, bytemuck::cast_slice(&infos));
             }
+            if self.settings.mode == Mode::Reference {
+                self.upload_reference_irradiance()?;
+            }
             self.computed_for = Some(pose);
         }
         let uniforms = self.frame_uniforms(self.wave.vpls().len() as u32);
         self.slots[index].uniforms.write(0, bytemuck::bytes_of(&uniforms));
-        Recomputed {
+        Ok(Recomputed {
             vpls: vpls_recomputed,
             shadow_maps: moved,
             gather: moved && self.settings.mode.has_indirect(),
-        }
+        })
     }
 
+    /// The reference mode's "gather": every VPL's visibility to every vertex by a ray
+    /// cast on the CPU, uploaded in place of the GPU gather's result.
+    fn upload_reference_irradiance(&self) -> GpuResult<()> {
+        let mut world = self.scene.mesh.clone();
+        world.positions = self.scene.world_positions();
+        world.normals = self.scene.world_normals();
+        let e = super::ground_truth::reference_irradiance(
+            &world,
+            &world.positions,
+            &world.normals,
+            self.wave.vpls(),
+            self.d_min,
+        );
+        let data: Vec<[f32; 4]> = e.iter().map(|v| v.extend(0.0).to_array()).collect();
+        let shaders = vk::PipelineStageFlags2::VERTEX_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER;
+        gpu::readback::write_buffer(&self.gpu, &self.targets.irradiance, bytemuck::cast_slice(&data), shaders)
+    }
     /// One transform per object (at least one: a scene without objects has an identity).
     fn object_transforms(&self) -> Vec<Mat4> {
         let mut t: Vec<Mat4> = self.scene.objects.iter().map(|o| o.transform).collect();
@@ -322,7 +342,7 @@ impl Renderer {
                 });
             }
         }
-        if recomputed.gather {
+        if recomputed.gather && self.settings.mode != Mode::Reference {
             let layout = &self.frame_layout;
             stamps.scope(cmd, pass::GATHER, || {
                 self.gather.record(cmd, layout, &slot.frame_set, b.vertex_count)
@@ -408,6 +428,13 @@ impl Renderer {
     pub fn gpu(&self) -> &Gpu {
         &self.gpu
     }
+
+    /// The colour target (R8G8B8A8_SRGB, screen size). After a frame's final pass it is
+    /// in TRANSFER_SRC_OPTIMAL, written at COLOR_ATTACHMENT_OUTPUT: a presenter blits it
+    /// from there in a later submission (the next frame's barrier waits for transfers).
+    pub fn color_target(&self) -> &Image {
+        &self.targets.color
+    }
 }
 
 /// The VPLs that get indirect shadow maps in this mode.
@@ -417,7 +444,7 @@ fn shadow_casting_vpls(settings: &RenderSettings, vpls: &[Vpl], params: &WavePar
             visibility::accurate_shadow_vpls(vpls, settings.indirect_shadow_maps, settings.seed)
         }
         Mode::Integrated => super::vpl::integrated_shadow_vpls(params).to_vec(),
-        Mode::Direct | Mode::IndirectNoShadows => Vec::new(),
+        Mode::Direct | Mode::IndirectNoShadows | Mode::Reference => Vec::new(),
     }
 }
 

@@ -14,6 +14,20 @@ pub enum Mode {
     Accurate,
     /// Indirect shadows from 5 maps of fixed VPLs, stepping between the 10 pairs.
     Integrated,
+    /// Ground truth: every VPL's visibility to every vertex by a ray cast on the CPU.
+    Reference,
+}
+
+/// How the shadow tests become visibility (`--visibility`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Visibility {
+    /// The seed's: one V_ind per vertex, the mean of all its tests, times the whole gather.
+    #[default]
+    Global,
+    /// Ours: each VPL takes the test of its nearest shadow-mapped VPL (accurate) or of
+    /// its nearest interpolated position (integrated).
+    Clustered,
 }
 
 /// The modes in the seed's comparison order.
@@ -29,16 +43,31 @@ impl Mode {
             Mode::IndirectNoShadows => "indirect-no-shadows",
             Mode::Accurate => "accurate",
             Mode::Integrated => "integrated",
+            Mode::Reference => "reference",
         }
     }
     /// The method number the gather shader switches on (`FrameUniforms.shadows.x`).
     pub fn visibility_method(self) -> u32 {
         match self {
-            Mode::Direct | Mode::IndirectNoShadows => 0,
+            Mode::Direct | Mode::IndirectNoShadows | Mode::Reference => 0,
             Mode::Accurate => 1,
             Mode::Integrated => 2,
         }
     }
+}
+
+/// Which schedule of the gather shader runs (`--gather-schedule`); both compute the same
+/// values (see shaders-glsl/gather.glsl).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum GatherSchedule {
+    /// Blocked on CPU devices, tiled on GPUs.
+    #[default]
+    Auto,
+    /// One thread per vertex, VPLs tiled through shared memory: for GPUs.
+    Tiled,
+    /// Eight vertices per thread, no barriers: for CPU devices such as lavapipe.
+    Blocked,
 }
 
 /// Shadow maps the integrated method always uses (DESIGN §3).
@@ -72,6 +101,8 @@ pub struct RenderSettings {
     pub steps: u32,
     /// Seed of the accurate method's VPL choice (reproducible).
     pub seed: u64,
+    pub visibility: Visibility,
+    pub gather_schedule: GatherSchedule,
 }
 
 impl Default for RenderSettings {
@@ -87,6 +118,8 @@ impl Default for RenderSettings {
             indirect_shadow_maps: 20,
             steps: 2,
             seed: 1,
+            visibility: Visibility::Global,
+            gather_schedule: GatherSchedule::Auto,
         }
     }
 }
@@ -133,7 +166,7 @@ impl RenderSettings {
         match self.mode {
             Mode::Accurate => self.indirect_shadow_maps,
             Mode::Integrated => INTEGRATED_MAPS,
-            Mode::Direct | Mode::IndirectNoShadows => 0,
+            Mode::Direct | Mode::IndirectNoShadows | Mode::Reference => 0,
         }
     }
 
@@ -147,7 +180,7 @@ impl RenderSettings {
         match self.mode {
             Mode::Accurate => self.indirect_shadow_maps,
             Mode::Integrated => (self.steps + 2) * INTEGRATED_PAIRS,
-            Mode::Direct | Mode::IndirectNoShadows => 0,
+            Mode::Direct | Mode::IndirectNoShadows | Mode::Reference => 0,
         }
     }
 

@@ -4,7 +4,7 @@
 //! `shaders-glsl/common.glsl`: the frame uniforms, the scene's structure-of-arrays
 //! buffers, the per-vertex irradiance, the VPLs and the direct shadow map.
 use super::scene_gpu::{SceneBuffers, TextureAtlas};
-use super::settings::MAX_INDIRECT_MAPS;
+use super::settings::{GatherSchedule, MAX_INDIRECT_MAPS};
 use crate::gpu::pipeline::Binding;
 use crate::gpu::{
     self, vk, Buffer, ComputePipeline, DescriptorSet, Gpu, GpuResult, GraphicsPipeline, GraphicsPipelineDesc,
@@ -12,8 +12,29 @@ use crate::gpu::{
 };
 use bytemuck::{Pod, Zeroable};
 
-/// Threads per workgroup of `gather.comp` (its TILE).
-pub const GATHER_GROUP: u32 = 128;
+impl GatherSchedule {
+    /// `Auto` resolved for the device: blocked on CPU devices, tiled elsewhere.
+    pub fn resolve(self, gpu: &Gpu) -> GatherSchedule {
+        match self {
+            GatherSchedule::Auto if gpu.is_cpu() => GatherSchedule::Blocked,
+            GatherSchedule::Auto => GatherSchedule::Tiled,
+            chosen => chosen,
+        }
+    }
+    /// Vertices one workgroup gathers.
+    fn vertices_per_group(self) -> u32 {
+        match self {
+            GatherSchedule::Tiled | GatherSchedule::Auto => 128,
+            GatherSchedule::Blocked => 64 * 8,
+        }
+    }
+    fn spirv(self) -> &'static [u8] {
+        match self {
+            GatherSchedule::Tiled | GatherSchedule::Auto => gpu::shaders::GATHER_TILED_COMP,
+            GatherSchedule::Blocked => gpu::shaders::GATHER_BLOCKED_COMP,
+        }
+    }
+}
 pub const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
@@ -117,12 +138,14 @@ pub fn frame_set(gpu: &Gpu, layout: &SetLayout, inputs: &FrameInputs) -> GpuResu
 pub struct GatherPass {
     gpu: Gpu,
     pipeline: ComputePipeline,
+    pub schedule: GatherSchedule,
 }
 
 impl GatherPass {
-    pub fn new(gpu: &Gpu, layout: &SetLayout) -> GpuResult<GatherPass> {
-        let pipeline = ComputePipeline::new(gpu, gpu::shaders::GATHER_COMP, layout)?;
-        Ok(GatherPass { gpu: gpu.clone(), pipeline })
+    pub fn new(gpu: &Gpu, layout: &SetLayout, schedule: GatherSchedule) -> GpuResult<GatherPass> {
+        let schedule = schedule.resolve(gpu);
+        let pipeline = ComputePipeline::new(gpu, schedule.spirv(), layout)?;
+        Ok(GatherPass { gpu: gpu.clone(), pipeline, schedule })
     }
 
     /// Records the gather and makes its output visible to the raster's vertex stage.
@@ -137,7 +160,7 @@ impl GatherPass {
         );
         self.pipeline.bind(cmd);
         set.bind(cmd, vk::PipelineBindPoint::COMPUTE, layout);
-        gpu::commands::dispatch(gpu, cmd, vertex_count.div_ceil(GATHER_GROUP));
+        gpu::commands::dispatch(gpu, cmd, vertex_count.div_ceil(self.schedule.vertices_per_group()));
         gpu::commands::memory_barrier(
             gpu,
             cmd,
