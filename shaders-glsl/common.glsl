@@ -17,8 +17,9 @@ layout(std140, set = 0, binding = 0) uniform FrameUniforms {
     vec4 shadow;           // xy = one texel of the direct shadow map (uv), z = normal offset (m)
     uvec4 counts;          // x = vertices, y = VPLs, z = mode, w = direct per vertex (1) or per fragment (0)
     vec4 gather;           // x = d_min^2
-    uvec4 shadows;         // x = visibility method (0 none, 1 accurate, 2 integrated), y = indirect maps, z = steps S
+    uvec4 shadows;         // x = visibility method (0 none, 1 accurate, 2 integrated), y = indirect maps, z = steps S, w = clustered
     vec4 indirect_size;    // xy = indirect shadow-map size in texels
+    uvec4 clusters;        // x = number of visibility clusters
 } frame;
 
 const uint VIS_NONE = 0u;

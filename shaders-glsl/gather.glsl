@@ -27,10 +27,25 @@ vec3 vpl_irradiance(vec3 x, vec3 n, vec3 p, vec3 omega, vec3 intensity, float d_
     return intensity * (nd * inv * obliquity / max(dist2, d_min2));
 }
 
-// Applies the vertex's indirect visibility and writes both outputs.
-void store_vertex(uint v, vec3 x, vec3 n, vec3 sum) {
-    // V_ind multiplies the whole gather: the seed's one visibility per vertex.
-    vec2 vis = indirect_visibility(x, n);
-    irradiance[v] = vec4(sum * vis.x, 0.0);
+// Writes both outputs. With global visibility V_ind multiplies the whole gather (the
+// seed's one visibility per vertex); clustered sums already carry theirs.
+void store_vertex(uint v, vec2 vis, vec3 sum) {
+    irradiance[v] = vec4(clustered() ? sum : sum * vis.x, 0.0);
     visibility[v] = vec4(vis, 0.0, 0.0);
+}
+
+// The clustered gather of one vertex: per cluster, one test, then its VPLs.
+vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
+    vec3 sum = vec3(0.0);
+    uint count = frame.clusters.x;
+    for (uint c = 0u; c < count; ++c) {
+        uvec4 cl = clusters[c];
+        float vis = cluster_visibility(c, x, n, global_v);
+        vec3 part = vec3(0.0);
+        for (uint j = cl.x; j < cl.x + cl.y; ++j) {
+            part += vpl_irradiance(x, n, vpls[j].position.xyz, vpls[j].normal.xyz, vpls[j].intensity.rgb, d_min2);
+        }
+        sum += vis * part;
+    }
+    return sum;
 }

@@ -23,15 +23,28 @@ void main() {
         n[k] = world_normal(v);
         sum[k] = vec3(0.0);
     }
-    for (uint j = 0u; j < vpl_count; ++j) {
-        vec3 p = vpls[j].position.xyz;
-        vec3 omega = vpls[j].normal.xyz;
-        vec3 intensity = vpls[j].intensity.rgb;
+    vec2 vis[VERTS_PER_THREAD];
+    for (uint k = 0u; k < VERTS_PER_THREAD; ++k) vis[k] = indirect_visibility(x[k], n[k]);
+    // Global visibility: one pass over all VPLs. Clustered: per cluster, each vertex's
+    // test, then the cluster's VPLs weighted by it.
+    uint groups = clustered() ? frame.clusters.x : 1u;
+    for (uint c = 0u; c < groups; ++c) {
+        uvec2 range = clustered() ? clusters[c].xy : uvec2(0u, vpl_count);
+        vec3 part[VERTS_PER_THREAD];
+        for (uint k = 0u; k < VERTS_PER_THREAD; ++k) part[k] = vec3(0.0);
+        for (uint j = range.x; j < range.x + range.y; ++j) {
+            vec3 p = vpls[j].position.xyz;
+            vec3 omega = vpls[j].normal.xyz;
+            vec3 intensity = vpls[j].intensity.rgb;
+            for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
+                part[k] += vpl_irradiance(x[k], n[k], p, omega, intensity, d_min2);
+            }
+        }
         for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
-            sum[k] += vpl_irradiance(x[k], n[k], p, omega, intensity, d_min2);
+            sum[k] += clustered() ? cluster_visibility(c, x[k], n[k], vis[k].x) * part[k] : part[k];
         }
     }
     for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
-        if (first + k < vertex_count) store_vertex(first + k, x[k], n[k], sum[k]);
+        if (first + k < vertex_count) store_vertex(first + k, vis[k], sum[k]);
     }
 }

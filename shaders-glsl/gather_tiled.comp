@@ -20,6 +20,12 @@ void main() {
     vec3 x = in_range ? world_position(v) : vec3(0.0);
     vec3 n = in_range ? world_normal(v) : vec3(0.0);
     float d_min2 = frame.gather.x;
+    vec2 vis = in_range ? indirect_visibility(x, n) : vec2(1.0, 0.0);
+    if (clustered()) {
+        // Clusters are ranges of differing lengths: read the VPLs directly, no tiles.
+        if (in_range) store_vertex(v, vis, clustered_sum(x, n, vis.x, d_min2));
+        return;
+    }
     vec3 sum = vec3(0.0);
     uint slot = gl_LocalInvocationID.x;
     for (uint base = 0u; base < vpl_count; base += TILE) {
@@ -39,5 +45,5 @@ void main() {
         }
         barrier();
     }
-    if (in_range) store_vertex(v, x, n, sum);
+    if (in_range) store_vertex(v, vis, sum);
 }

@@ -54,21 +54,33 @@ vec2 mean_of_answered(vec2 lit_answered, float tests) {
     return vec2(v, tests);
 }
 
+// One accurate test: the vertex against map m.
+vec2 accurate_test(uint m, vec3 x, vec3 n) {
+    vec4 p = project_into(m, x, n);
+    return p.w > 0.0 ? depth_test(m, p.xy, p.z) : vec2(0.0);
+}
+
 // Accurate: one test per map.
 vec2 accurate_visibility(vec3 x, vec3 n) {
     uint maps = frame.shadows.y;
     vec2 sum = vec2(0.0);
-    for (uint m = 0u; m < maps; ++m) {
-        vec4 p = project_into(m, x, n);
-        if (p.w > 0.0) sum += depth_test(m, p.xy, p.z);
-    }
+    for (uint m = 0u; m < maps; ++m) sum += accurate_test(m, x, n);
     return mean_of_answered(sum, float(maps));
 }
 
+// Test s of pair (i, j), given the vertex's projections into both maps: the in-between
+// coordinate at t = s / (S + 1); the first half reads map i with depth z_i, the second
+// map j with z_j. A pair with a projection behind its eye has no segment: no answer.
+vec2 integrated_test(vec4 pi, vec4 pj, uint i, uint j, uint s, uint steps) {
+    if (pi.w <= 0.0 || pj.w <= 0.0) return vec2(0.0);
+    float t = float(s) / float(steps + 1u);
+    vec2 uv = mix(pi.xy, pj.xy, t);
+    return t <= 0.5 ? depth_test(i, uv, pi.z) : depth_test(j, uv, pj.z);
+}
+
 // Integrated: for each of the 10 pairs (i, j), S + 2 tests along the segment between the
-// vertex's two projections; the first half reads map i with depth z_i, the second map j
-// with z_j. Interpolating between two maps' coordinates is the seed's way to get more
-// shadows than maps.
+// vertex's two projections. Interpolating between two maps' coordinates is the seed's
+// way to get more shadows than maps.
 vec2 integrated_visibility(vec3 x, vec3 n) {
     vec4 p[5];
     for (uint m = 0u; m < 5u; ++m) p[m] = project_into(m, x, n);
@@ -77,14 +89,8 @@ vec2 integrated_visibility(vec3 x, vec3 n) {
     float tests = 0.0;
     for (uint i = 0u; i < 5u; ++i) {
         for (uint j = i + 1u; j < 5u; ++j) {
-            // A pair with a projection behind its eye has no segment to step along.
-            bool both = p[i].w > 0.0 && p[j].w > 0.0;
             for (uint s = 0u; s <= steps + 1u; ++s) {
-                float t = float(s) / float(steps + 1u);
-                vec2 uv = mix(p[i].xy, p[j].xy, t);
-                bool first = t <= 0.5;
-                vec2 v = first ? depth_test(i, uv, p[i].z) : depth_test(j, uv, p[j].z);
-                sum += both ? v : vec2(0.0);
+                sum += integrated_test(p[i], p[j], i, j, s, steps);
                 tests += 1.0;
             }
         }
@@ -97,4 +103,29 @@ vec2 indirect_visibility(vec3 x, vec3 n) {
     if (frame.shadows.x == VIS_ACCURATE) return accurate_visibility(x, n);
     if (frame.shadows.x == VIS_INTEGRATED) return integrated_visibility(x, n);
     return vec2(1.0, 0.0);
+}
+
+// --- Clustered visibility (ours; --visibility clustered) --------------------------------
+// Instead of one V_ind for the whole gather, every VPL takes the answer of the test that
+// stands for it: its nearest shadow-mapped VPL (accurate), or its nearest interpolated
+// position (integrated). The CPU sorts the VPLs by that test, so a cluster is a range of
+// the VPL buffer and the shader needs no per-VPL array: test once, then sum the range.
+
+// Per cluster: x = first VPL, y = VPL count, z = map (accurate) or pair i, w = j | s << 8.
+layout(std430, set = 0, binding = 16) readonly buffer Clusters { uvec4 clusters[]; };
+
+bool clustered() { return frame.shadows.w == 1u && frame.shadows.x != VIS_NONE; }
+
+// The visibility cluster c's VPLs get at this vertex: its test's answer, or the vertex's
+// global V_ind when the test has none (outside the map).
+float cluster_visibility(uint c, vec3 x, vec3 n, float global_v) {
+    uvec4 cl = clusters[c];
+    vec2 answer;
+    if (frame.shadows.x == VIS_ACCURATE) {
+        answer = accurate_test(cl.z, x, n);
+    } else {
+        uint i = cl.z, j = cl.w & 255u, s = cl.w >> 8;
+        answer = integrated_test(project_into(i, x, n), project_into(j, x, n), i, j, s, frame.shadows.z);
+    }
+    return answer.y > 0.0 ? answer.x : global_v;
 }

@@ -262,3 +262,68 @@ fn the_compare_grid_is_darker_under_the_boxes_with_indirect_shadows() {
     assert!(accurate < no_shadows && integrated < no_shadows, "{no_shadows} {accurate} {integrated}");
     let _ = std::fs::remove_file(out);
 }
+
+/// The clustered estimator on the GPU against its CPU reference on the same maps:
+/// per vertex and channel, inside the reference's bounds (which differ only where a
+/// test is ambiguous) up to 1e-3 relative plus a floor of 1e-6 of the maximum (f32 sums).
+fn clustered_matches_reference(mode: Mode, maps: u32, steps: u32) {
+    use lightwave::lightwave::settings::Visibility;
+    let settings = RenderSettings { visibility: Visibility::Clustered, ..small(mode, maps, steps) };
+    let (gpu, bounds) = with_renderer(builtin("cornell").unwrap(), settings, |r| {
+        r.render().unwrap();
+        let gpu = r.read_irradiance().unwrap();
+        let depths = r.read_indirect_shadow_maps().unwrap();
+        let ind = r.indirect_maps();
+        let maps: Vec<DepthMap> = depths
+            .iter()
+            .enumerate()
+            .map(|(i, d)| DepthMap {
+                view_proj: ind.projections[i].view_proj(),
+                normal_offset: ind.normal_offset(i),
+                width: ind.maps[i].width,
+                height: ind.maps[i].height,
+                depths: d,
+            })
+            .collect();
+        let clusters = r.clusters().expect("clustered visibility groups the VPLs").clone();
+        let (p, n) = (r.scene.world_positions(), r.scene.world_normals());
+        let bounds: Vec<(Vec3, Vec3)> = p
+            .iter()
+            .zip(&n)
+            .map(|(&x, &n)| {
+                lightwave::lightwave::visibility::clustered_irradiance(
+                    &maps,
+                    steps,
+                    &clusters,
+                    r.vpls(),
+                    (x, n),
+                    r.d_min,
+                )
+            })
+            .collect();
+        (gpu, bounds)
+    });
+    let max = bounds.iter().map(|b| b.1.max_element()).fold(0.0, f32::max);
+    let (mut loose, mut outside) = (0, 0);
+    for (v, (g, (lo, hi))) in gpu.iter().zip(&bounds).enumerate() {
+        for c in 0..3 {
+            let slack = 1e-3 * hi[c] + 1e-6 * max;
+            outside += (g[c] < lo[c] - slack || g[c] > hi[c] + slack) as usize;
+            if outside == 1 && (g[c] < lo[c] - slack || g[c] > hi[c] + slack) {
+                println!("vertex {v} channel {c}: GPU {} CPU [{}, {}]", g[c], lo[c], hi[c]);
+            }
+        }
+        loose += ((*hi - *lo).max_element() > 1e-3 * max) as usize;
+    }
+    assert_eq!(outside, 0, "{mode:?}: {outside} channels outside the CPU reference's bounds");
+    // A cluster whose one test is ambiguous (a surface edge-on to its map) loosens its
+    // vertex's bounds to [0, its part]; such vertices must stay a minority for the check
+    // above to mean something.
+    assert!(loose * 10 < gpu.len(), "{loose} of {} vertices have loose bounds", gpu.len());
+}
+
+#[test]
+fn clustered_visibility_matches_its_cpu_reference() {
+    clustered_matches_reference(Mode::Accurate, 5, 0);
+    clustered_matches_reference(Mode::Integrated, 0, 2);
+}

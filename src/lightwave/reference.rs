@@ -47,6 +47,37 @@ pub fn gather_cpu(positions: &[Vec3], normals: &[Vec3], vpls: &[Vpl], d_min: f32
     positions.par_iter().zip(normals.par_iter()).map(|(&x, &n)| gather_vertex(vpls, x, n, d_min)).collect()
 }
 
+/// The same gather written for speed, as the shaders are (the benchmark's fair CPU
+/// side): f32 sums, both cosines from dot products with d and one inverse square root,
+/// and VPLs behind the receiver's plane skipped. Equal to [`gather_cpu`] up to f32
+/// rounding.
+pub fn gather_cpu_fast(positions: &[Vec3], normals: &[Vec3], vpls: &[Vpl], d_min: f32) -> Vec<Vec3> {
+    assert_eq!(positions.len(), normals.len(), "one normal per position");
+    let d_min2 = d_min * d_min;
+    // Unpacked once: the hot loop then reads plain vectors.
+    let unpacked: Vec<(Vec3, Vec3, Vec3)> =
+        vpls.iter().map(|v| (v.position(), v.direction(), v.radiant_intensity())).collect();
+    positions
+        .par_iter()
+        .zip(normals.par_iter())
+        .map(|(&x, &n)| {
+            let mut sum = Vec3::ZERO;
+            for &(p, omega, intensity) in &unpacked {
+                let d = p - x;
+                let nd = n.dot(d);
+                if nd <= 0.0 {
+                    continue;
+                }
+                let dist2 = d.length_squared();
+                let inv = dist2.sqrt().recip();
+                let obliquity = 0.5 - 0.5 * omega.dot(d) * inv;
+                sum += intensity * (nd * inv * obliquity / dist2.max(d_min2));
+            }
+            sum
+        })
+        .collect()
+}
+
 /// Unshadowed direct irradiance from the spot (KHR_lights_punctual, DESIGN §1):
 /// I·color·S(l̂)·max(0, n·(−l̂)) / |x − p_L|², l̂ = unit(x − p_L). A point at the light
 /// itself gets 0, as in [`vpl_irradiance`].
@@ -216,5 +247,27 @@ mod tests {
     fn default_d_min_is_three_percent_of_the_diagonal() {
         let bounds = Aabb { min: Vec3::ZERO, max: Vec3::new(3.0, 4.0, 0.0) };
         assert!((default_d_min(&bounds) - 0.15).abs() < 1e-6);
+    }
+}
+
+#[cfg(test)]
+mod fast_tests {
+    use super::*;
+
+    #[test]
+    fn the_fast_gather_equals_the_oracle() {
+        let scene = crate::scene::builtin("cornell").unwrap();
+        let reach = scene.bounds().farthest_corner_distance(scene.light.position);
+        let vpls = crate::lightwave::vpl::generate_wave(
+            &scene.light,
+            &crate::lightwave::vpl::WaveParams::new(30, 5, reach),
+        );
+        let d_min = default_d_min(&scene.bounds());
+        let (p, n) = (&scene.mesh.positions, &scene.mesh.normals);
+        let (fast, oracle) = (gather_cpu_fast(p, n, &vpls, d_min), gather_cpu(p, n, &vpls, d_min));
+        let max = oracle.iter().map(|e| e.max_element()).fold(0.0, f32::max);
+        for (f, o) in fast.iter().zip(&oracle) {
+            assert!((*f - *o).abs().max_element() <= 1e-4 * o.max_element() + 1e-6 * max, "{f} vs {o}");
+        }
     }
 }

@@ -12,10 +12,10 @@
 //! passes' barriers order the second frame's writes after the first frame's reads (on
 //! one queue, barriers cover everything submitted earlier).
 use super::scene_gpu::{SceneBuffers, TextureAtlas};
-use super::settings::{Mode, RenderSettings};
+use super::settings::{Mode, RenderSettings, Visibility};
 use super::shading::{self, FrameInputs, FrameUniforms, GatherPass, ShadePass, COLOR_FORMAT, DEPTH_FORMAT};
 use super::shadows::{self, IndirectShadowMaps, LightProjection, ShadowPass, NORMAL_OFFSET_TEXELS};
-use super::visibility;
+use super::visibility::{self, Clusters};
 use super::vpl::{Vpl, WaveCache, WaveParams};
 use crate::gpu::image::Sampler;
 use crate::gpu::readback::{read_buffer, read_depth_image};
@@ -92,7 +92,8 @@ struct FrameSlot {
     vpls: Buffer,
     indirect_info: Buffer,
     transforms: Buffer,
-    /// The wave generation `vpls` holds (0: none yet).
+    clusters: Buffer,
+    /// The wave generation `vpls` holds (0: none yet, or clustered order).
     vpl_generation: u64,
     submitted: Option<Submitted>,
 }
@@ -124,6 +125,8 @@ pub struct Renderer {
     buffers: SceneBuffers,
     wave: WaveCache,
     computed_for: Option<Pose>,
+    clusters: Option<Clusters>,
+    cluster_count: u32,
     next_slot: usize,
     frames_submitted: u64,
     gpu: Gpu,
@@ -149,6 +152,7 @@ impl Renderer {
             atlas: &atlas,
             targets: &targets,
             samplers,
+            settings: &settings,
         };
         let vpl_count = super::vpl::vpl_count(settings.angle, settings.vpls_per_ray);
         let slots = (0..FRAMES_IN_FLIGHT)
@@ -168,6 +172,8 @@ impl Renderer {
             buffers,
             wave: WaveCache::new(),
             computed_for: None,
+            clusters: None,
+            cluster_count: 0,
             next_slot: 0,
             frames_submitted: 0,
             gpu: gpu.clone(),
@@ -267,13 +273,10 @@ impl Renderer {
         let vpls_recomputed = self.wave.get(&self.scene.light, &params).1;
         let pose = Pose { light: self.scene.light, transforms: self.object_transforms() };
         let moved = self.computed_for.as_ref() != Some(&pose);
-        let slot = &mut self.slots[index];
-        slot.transforms.write(0, bytemuck::cast_slice(&pose.transforms));
+        self.slots[index].transforms.write(0, bytemuck::cast_slice(&pose.transforms));
         if moved {
-            if slot.vpl_generation != self.wave.generation {
-                slot.vpl_buffer_write(self.wave.vpls(), self.wave.generation);
-            }
             let chosen = shadow_casting_vpls(&self.settings, self.wave.vpls(), &params);
+            self.write_vpls(index, &chosen);
             let infos = self.targets.indirect.aim(self.wave.vpls(), &chosen, &self.world_bounds());
             if !infos.is_empty() {
                 self.slots[index].indirect_info.write(0, bytemuck::cast_slice(&infos));
@@ -290,6 +293,36 @@ impl Renderer {
             shadow_maps: moved,
             gather: moved && self.settings.mode.has_indirect(),
         })
+    }
+
+    /// The slot's VPLs: in wave order, or, for the clustered estimator, in cluster order
+    /// with the cluster table beside them.
+    fn write_vpls(&mut self, index: usize, chosen: &[usize]) {
+        let clustered = self.settings.visibility == Visibility::Clustered;
+        let clusters = match self.settings.mode {
+            Mode::Accurate if clustered => Some(Clusters::accurate(self.wave.vpls(), chosen)),
+            Mode::Integrated if clustered => {
+                Some(Clusters::integrated(self.wave.vpls(), chosen, self.settings.steps))
+            }
+            _ => None,
+        };
+        let (vpls, generation) = (self.wave.vpls(), self.wave.generation);
+        let slot = &mut self.slots[index];
+        self.cluster_count = match &clusters {
+            Some(c) => slot.write_clusters(vpls, c),
+            None => {
+                if slot.vpl_generation != generation {
+                    slot.vpl_buffer_write(vpls, generation);
+                }
+                0
+            }
+        };
+        self.clusters = clusters;
+    }
+
+    /// The clustered estimator's grouping of the last recomputed frame, if it is on.
+    pub fn clusters(&self) -> Option<&Clusters> {
+        self.clusters.as_ref()
     }
 
     /// The reference mode's "gather": every VPL's visibility to every vertex by a ray
@@ -383,8 +416,14 @@ impl Renderer {
             shadow: [1.0 / sm_w as f32, 1.0 / sm_h as f32, normal_offset, 0.0],
             counts: [self.buffers.vertex_count, vpl_count, s.mode as u32, s.direct_per_vertex as u32],
             gather: [self.d_min * self.d_min, 0.0, 0.0, 0.0],
-            shadows: [s.mode.visibility_method(), self.targets.indirect.projections.len() as u32, s.steps, 0],
+            shadows: [
+                s.mode.visibility_method(),
+                self.targets.indirect.projections.len() as u32,
+                s.steps,
+                (s.visibility == Visibility::Clustered) as u32,
+            ],
             indirect_size: [sm_w as f32, sm_h as f32, 0.0, 0.0],
+            clusters: [self.cluster_count, 0, 0, 0],
         }
     }
 
@@ -521,6 +560,17 @@ struct SlotContext<'a> {
     atlas: &'a TextureAtlas,
     targets: &'a Targets,
     samplers: (vk::Sampler, vk::Sampler),
+    settings: &'a RenderSettings,
+}
+
+/// Clusters the clustered estimator can have: one per map (accurate) or per test
+/// (integrated); at least one, as a storage buffer cannot be empty.
+fn cluster_capacity(settings: &RenderSettings) -> u64 {
+    match settings.mode {
+        Mode::Accurate => settings.indirect_shadow_maps.max(1) as u64,
+        Mode::Integrated => settings.num_indirect_shadows() as u64,
+        _ => 1,
+    }
 }
 
 impl FrameSlot {
@@ -551,6 +601,14 @@ impl FrameSlot {
             ssbo,
             host,
         )?;
+        let clusters = buffer(
+            gpu,
+            "visibility clusters",
+            MemoryKind::VplBuffer,
+            cluster_capacity(c.settings) * 16,
+            ssbo,
+            host,
+        )?;
         let transforms = buffer(
             gpu,
             "object transforms",
@@ -573,6 +631,7 @@ impl FrameSlot {
             visibility: &t.visibility,
             transforms: &transforms,
             atlas: c.atlas,
+            clusters: &clusters,
         };
         Ok(FrameSlot {
             frame_set: shading::frame_set(gpu, c.layout, &inputs)?,
@@ -587,6 +646,7 @@ impl FrameSlot {
             vpls,
             indirect_info,
             transforms,
+            clusters,
             vpl_generation: 0,
             submitted: None,
         })
@@ -595,5 +655,24 @@ impl FrameSlot {
     fn vpl_buffer_write(&mut self, vpls: &[Vpl], generation: u64) {
         self.vpls.write(0, bytemuck::cast_slice(vpls));
         self.vpl_generation = generation;
+    }
+
+    /// Writes the VPLs in cluster order and the cluster table; returns the cluster count.
+    fn write_clusters(&mut self, vpls: &[Vpl], clusters: &Clusters) -> u32 {
+        let ordered: Vec<Vpl> = clusters.order.iter().map(|&i| vpls[i]).collect();
+        self.vpls.write(0, bytemuck::cast_slice(&ordered));
+        self.vpl_generation = 0; // not the wave's order
+        let table: Vec<[u32; 4]> = clusters
+            .ranges
+            .iter()
+            .map(|&(first, count, test)| {
+                let [z, w] = test.encode();
+                [first, count, z, w]
+            })
+            .collect();
+        if !table.is_empty() {
+            self.clusters.write(0, bytemuck::cast_slice(&table));
+        }
+        table.len() as u32
     }
 }

@@ -53,6 +53,7 @@ pub struct FrameUniforms {
     pub gather: [f32; 4],
     pub shadows: [u32; 4],
     pub indirect_size: [f32; 4],
+    pub clusters: [u32; 4],
 }
 
 /// The buffers and images a frame set points at. A frame slot owns `uniforms`, `vpls`,
@@ -73,6 +74,8 @@ pub struct FrameInputs<'a> {
     pub visibility: &'a Buffer,
     pub transforms: &'a Buffer,
     pub atlas: &'a TextureAtlas,
+    /// The clustered estimator's table (one uvec4 per cluster).
+    pub clusters: &'a Buffer,
 }
 
 /// The layout of the frame set (common.glsl's bindings), shared by both passes.
@@ -96,6 +99,7 @@ pub fn frame_layout(gpu: &Gpu) -> GpuResult<SetLayout> {
         Binding::storage(13, S::VERTEX),
         Binding::storage(14, S::FRAGMENT),
         Binding::sampled(15, S::FRAGMENT, 1),
+        Binding::storage(16, S::COMPUTE),
     ];
     SetLayout::new(gpu, &bindings, None)
 }
@@ -117,6 +121,7 @@ pub fn frame_set(gpu: &Gpu, layout: &SetLayout, inputs: &FrameInputs) -> GpuResu
         (12, inputs.transforms),
         (13, &scene.texcoords),
         (14, &inputs.atlas.rects),
+        (16, inputs.clusters),
     ];
     for (binding, buffer) in storage {
         set.write_storage(binding, buffer);

@@ -277,3 +277,176 @@ mod mean_tests {
         assert_eq!((amb.min, amb.max), (0.5, 1.0));
     }
 }
+
+/// The clustered estimator's grouping (`--visibility clustered`): every VPL belongs to
+/// the test that stands for it, and the VPLs are reordered so each cluster is a range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clusters {
+    /// VPL indices (into the wave) in cluster order: upload the VPLs in this order.
+    pub order: Vec<usize>,
+    /// Per non-empty cluster: (first, count) into `order`, and its test.
+    pub ranges: Vec<(u32, u32, ClusterTest)>,
+}
+
+/// The test a cluster's VPLs take their visibility from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ClusterTest {
+    /// Accurate: the vertex against map `m`.
+    Map(u32),
+    /// Integrated: step `s` of pair (`i`, `j`).
+    Step { i: u32, j: u32, s: u32 },
+}
+
+impl ClusterTest {
+    /// The shader's encoding (z, w) of `Clusters` in visibility.glsl.
+    pub fn encode(self) -> [u32; 2] {
+        match self {
+            ClusterTest::Map(m) => [m, 0],
+            ClusterTest::Step { i, j, s } => [i, j | (s << 8)],
+        }
+    }
+}
+
+impl Clusters {
+    /// Groups VPLs by their nearest representative position (ties: the first).
+    fn nearest(vpls: &[Vpl], representatives: &[(glam::Vec3, ClusterTest)]) -> Clusters {
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); representatives.len()];
+        for (index, v) in vpls.iter().enumerate() {
+            let p = v.position();
+            let nearest = (0..representatives.len()).min_by(|&a, &b| {
+                p.distance_squared(representatives[a].0).total_cmp(&p.distance_squared(representatives[b].0))
+            });
+            if let Some(c) = nearest {
+                members[c].push(index);
+            }
+        }
+        let (mut order, mut ranges) = (Vec::with_capacity(vpls.len()), Vec::new());
+        for (c, list) in members.into_iter().enumerate().filter(|(_, l)| !l.is_empty()) {
+            ranges.push((order.len() as u32, list.len() as u32, representatives[c].1));
+            order.extend(list);
+        }
+        Clusters { order, ranges }
+    }
+
+    /// Accurate: each VPL takes the test of its nearest shadow-mapped VPL.
+    pub fn accurate(vpls: &[Vpl], mapped: &[usize]) -> Clusters {
+        let reps: Vec<_> = mapped
+            .iter()
+            .enumerate()
+            .map(|(m, &v)| (vpls[v].position(), ClusterTest::Map(m as u32)))
+            .collect();
+        Self::nearest(vpls, &reps)
+    }
+
+    /// Integrated: each VPL takes the test of its nearest interpolated position, the point
+    /// a fraction t = s / (S + 1) of the way from map i's VPL to map j's.
+    pub fn integrated(vpls: &[Vpl], mapped: &[usize], steps: u32) -> Clusters {
+        let mut reps = Vec::new();
+        for i in 0..mapped.len() {
+            for j in i + 1..mapped.len() {
+                let (a, b) = (vpls[mapped[i]].position(), vpls[mapped[j]].position());
+                for s in 0..=steps + 1 {
+                    let t = s as f32 / (steps + 1) as f32;
+                    reps.push((a.lerp(b, t), ClusterTest::Step { i: i as u32, j: j as u32, s }));
+                }
+            }
+        }
+        Self::nearest(vpls, &reps)
+    }
+}
+
+/// The bounds of one test's answer for the clustered estimator: lit 1, shadowed 0,
+/// unanswered the vertex's global V_ind, ambiguous anything in [0, 1].
+fn cluster_answer(test: Test, global: &VisibilityBounds) -> (f32, f32) {
+    match test {
+        Test::Lit => (1.0, 1.0),
+        Test::Shadowed => (0.0, 0.0),
+        Test::Unanswered => (global.min, global.max),
+        Test::Ambiguous => (0.0, 1.0),
+    }
+}
+
+/// The CPU reference of the clustered estimator at one vertex: the bounds (per channel)
+/// of Σ_clusters answer_c · Σ_{VPLs of c} contribution, over the ambiguous tests.
+pub fn clustered_irradiance(
+    maps: &[DepthMap],
+    steps: u32,
+    clusters: &Clusters,
+    vpls: &[Vpl],
+    (x, n): (glam::Vec3, glam::Vec3),
+    d_min: f32,
+) -> (glam::Vec3, glam::Vec3) {
+    let integrated = clusters.ranges.iter().any(|r| matches!(r.2, ClusterTest::Step { .. }));
+    let global =
+        if integrated { integrated_visibility(maps, steps, x, n) } else { accurate_visibility(maps, x, n) };
+    let (mut lo, mut hi) = (glam::Vec3::ZERO, glam::Vec3::ZERO);
+    for &(first, count, test) in &clusters.ranges {
+        let members = &clusters.order[first as usize..(first + count) as usize];
+        let part: glam::Vec3 =
+            members.iter().map(|&v| super::reference::vpl_irradiance(&vpls[v], x, n, d_min)).sum();
+        let (a, b) = cluster_answer(one_test(maps, steps, test, x, n), &global);
+        lo += part * a;
+        hi += part * b;
+    }
+    (lo, hi)
+}
+
+/// The single test a cluster stands for, by the rules of the global estimators.
+fn one_test(maps: &[DepthMap], steps: u32, test: ClusterTest, x: glam::Vec3, n: glam::Vec3) -> Test {
+    match test {
+        ClusterTest::Map(m) => match project(&maps[m as usize], x, n) {
+            Some((uv, z)) => depth_test(&maps[m as usize], uv, z),
+            None => Test::Unanswered,
+        },
+        ClusterTest::Step { i, j, s } => {
+            let (mi, mj) = (&maps[i as usize], &maps[j as usize]);
+            match (project(mi, x, n), project(mj, x, n)) {
+                (Some((uv_i, z_i)), Some((uv_j, z_j))) => {
+                    let t = s as f32 / (steps + 1) as f32;
+                    let uv = uv_i * (1.0 - t) + uv_j * t;
+                    if t <= 0.5 {
+                        depth_test(mi, uv, z_i)
+                    } else {
+                        depth_test(mj, uv, z_j)
+                    }
+                }
+                _ => Test::Unanswered,
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod cluster_tests {
+    use super::*;
+
+    #[test]
+    fn every_vpl_joins_its_nearest_representative_once() {
+        let at = |x: f32| Vpl::new(Vec3::new(x, 0.0, 0.0), Vec3::Y, Vec3::ONE, 1, 0);
+        let vpls: Vec<Vpl> = [0.0, 0.1, 0.9, 1.0, 0.45].iter().map(|&x| at(x)).collect();
+        let c = Clusters::accurate(&vpls, &[0, 3]);
+        let mut seen = c.order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, vec![0, 1, 2, 3, 4]);
+        assert_eq!(c.ranges.len(), 2);
+        let cluster_of = |v: usize| {
+            c.ranges.iter().find(|r| c.order[r.0 as usize..(r.0 + r.1) as usize].contains(&v)).unwrap().2
+        };
+        assert_eq!(cluster_of(1), ClusterTest::Map(0));
+        assert_eq!(cluster_of(2), ClusterTest::Map(1));
+        assert_eq!(cluster_of(4), ClusterTest::Map(0), "0.45 is nearer 0 than 1");
+    }
+
+    #[test]
+    fn integrated_representatives_lie_on_the_pairs_segments() {
+        let at = |x: f32, y: f32| Vpl::new(Vec3::new(x, y, 0.0), Vec3::Y, Vec3::ONE, 1, 0);
+        let mut vpls: Vec<Vpl> = (0..5).map(|i| at(i as f32, 0.0)).collect();
+        vpls.push(at(0.5, 0.01)); // halfway between maps 0 and 1
+        let c = Clusters::integrated(&vpls, &[0, 1, 2, 3, 4], 0);
+        let of_5 =
+            c.ranges.iter().find(|r| c.order[r.0 as usize..(r.0 + r.1) as usize].contains(&5)).unwrap().2;
+        // With S = 0 the tests sit at t = 0 and t = 1: 0.5 is equally near both ends of
+        // pair (0, 1); the first representative in order wins.
+        assert_eq!(of_5, ClusterTest::Step { i: 0, j: 1, s: 0 });
+    }
+}

@@ -1,6 +1,236 @@
-//! Writing built-in scenes as glTF (being written).
+//! Writing scenes as glTF 2.0: `NAME.gltf` (JSON) beside `NAME.bin` (the buffer).
+//!
+//! One node and one mesh per [`Object`], with one primitive: POSITION and NORMAL (with
+//! min/max) and u32 indices relative to the object's first vertex. Objects of one albedo
+//! get one of the materials (one per distinct albedo, as `baseColorFactor`, metallic 0
+//! so that other viewers show them diffuse too); an object whose albedo varies gets
+//! COLOR_0 and a white material. The primary light is a KHR_lights_punctual spot on a
+//! node rotated so that its -Z is the light's direction, the camera a perspective camera
+//! on a node whose -Z looks at the target with +Y up. Positions are the rest pose
+//! (object transforms are not written) and textures are not written (the built-in
+//! scenes have none).
+//!
+//! Floats are written with the shortest decimal that reads back as the same `f32`, so a
+//! load reproduces every value bit for bit.
+
 use std::path::{Path, PathBuf};
 
+use glam::{Mat3, Quat, Vec3};
+use serde_json::{json, Value};
+
+use super::{Object, Scene, BUILTIN_SCENES};
+
+const ARRAY_BUFFER: u32 = 34_962;
+const ELEMENT_ARRAY_BUFFER: u32 = 34_963;
+const FLOAT: u32 = 5126;
+const UNSIGNED_INT: u32 = 5125;
+
+/// Writes the built-in scene `name` into `dir` (created if missing) and returns the two
+/// paths written.
 pub fn export_builtin(name: &str, dir: &Path) -> Result<Vec<PathBuf>, String> {
-    Err(format!("export of {name} to {} is not built yet", dir.display()))
+    let scene = super::builtin(name).ok_or_else(|| {
+        format!("unknown built-in scene '{name}': the built-in scenes are {}", BUILTIN_SCENES.join(", "))
+    })?;
+    export_scene(&scene, dir)
+}
+
+/// Writes any scene as `dir/NAME.gltf` + `dir/NAME.bin` (NAME is the scene's name).
+pub fn export_scene(scene: &Scene, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the folder {}: {e}", dir.display()))?;
+    let bin_name = format!("{}.bin", scene.name);
+    let (document, bin) = document(scene, &bin_name);
+    let text = serde_json::to_string_pretty(&document).map_err(|e| e.to_string())? + "\n";
+    let paths = [dir.join(format!("{}.gltf", scene.name)), dir.join(&bin_name)];
+    for (path, bytes) in paths.iter().zip([text.as_bytes(), &bin]) {
+        std::fs::write(path, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    }
+    Ok(paths.to_vec())
+}
+
+/// The glTF JSON and the buffer's bytes.
+fn document(scene: &Scene, bin_name: &str) -> (Value, Vec<u8>) {
+    let mut writer = BinWriter::default();
+    let mut materials = Materials::default();
+    let mut meshes = Vec::new();
+    let mut nodes = Vec::new();
+    for (i, object) in scene.objects.iter().enumerate() {
+        meshes.push(json!({ "name": object.name, "primitives": [primitive(scene, object, &mut writer, &mut materials)] }));
+        nodes.push(json!({ "name": object.name, "mesh": i }));
+    }
+    nodes.push(light_node(scene));
+    nodes.push(camera_node(scene));
+    let l = &scene.light;
+    let light = json!({
+        "name": "light",
+        "type": "spot",
+        "color": vec3(l.color),
+        "intensity": num(l.intensity),
+        "spot": { "innerConeAngle": num(l.inner_cone), "outerConeAngle": num(l.outer_cone) },
+    });
+    let document = json!({
+        "asset": { "version": "2.0", "generator": "lightwave export-scene" },
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": { "KHR_lights_punctual": { "lights": [light] } },
+        "scene": 0,
+        "scenes": [{ "name": scene.name, "nodes": (0..nodes.len()).collect::<Vec<_>>() }],
+        "nodes": nodes,
+        "meshes": meshes,
+        "materials": materials.values,
+        "cameras": [camera(scene)],
+        "accessors": writer.accessors,
+        "bufferViews": writer.views,
+        "buffers": [{ "uri": bin_name, "byteLength": writer.bytes.len() }],
+    });
+    (document, writer.bytes)
+}
+
+/// One object's primitive: its vertices, its triangles (relative to its first vertex)
+/// and its material (or COLOR_0 when its albedo varies).
+fn primitive(scene: &Scene, object: &Object, writer: &mut BinWriter, materials: &mut Materials) -> Value {
+    let m = &scene.mesh;
+    let vertices = object.first_vertex..object.first_vertex + object.vertex_count;
+    let triangles = 3 * object.first_triangle..3 * (object.first_triangle + object.triangle_count);
+    let base = object.first_vertex as u32;
+    let indices: Vec<u32> = m.indices[triangles].iter().map(|&i| i - base).collect();
+    let albedo = &m.albedo[vertices.clone()];
+    let mut attributes = json!({
+        "POSITION": writer.vec3s(&m.positions[vertices.clone()]),
+        "NORMAL": writer.vec3s(&m.normals[vertices]),
+    });
+    let uniform = albedo.first().filter(|&&a| albedo.iter().all(|&b| b == a));
+    let material = match uniform {
+        Some(&a) => materials.index(a),
+        None => {
+            attributes["COLOR_0"] = writer.vec3s(albedo).into();
+            materials.index(Vec3::ONE)
+        }
+    };
+    json!({ "attributes": attributes, "indices": writer.u32s(&indices), "material": material, "mode": 4 })
+}
+
+/// The spot on a node whose rotation takes -Z to the light's direction.
+fn light_node(scene: &Scene) -> Value {
+    let l = &scene.light;
+    let rotation = Quat::from_rotation_arc(Vec3::NEG_Z, l.direction.normalize());
+    json!({
+        "name": "light",
+        "translation": vec3(l.position),
+        "rotation": quat(rotation),
+        "extensions": { "KHR_lights_punctual": { "light": 0 } },
+    })
+}
+
+/// The camera on a node whose -Z looks at the target and whose +Y is as near the
+/// camera's up as the view direction allows (what a look-at view matrix does).
+fn camera_node(scene: &Scene) -> Value {
+    let c = &scene.camera;
+    let forward = (c.target - c.position).normalize();
+    let right = forward.cross(c.up).normalize();
+    let up = right.cross(forward);
+    let rotation = Quat::from_mat3(&Mat3::from_cols(right, up, -forward)).normalize();
+    json!({
+        "name": "camera",
+        "translation": vec3(c.position),
+        "rotation": quat(rotation),
+        "camera": 0,
+    })
+}
+
+/// No aspect ratio: the renderer takes it from the image.
+fn camera(scene: &Scene) -> Value {
+    let c = &scene.camera;
+    json!({
+        "name": "camera",
+        "type": "perspective",
+        "perspective": { "yfov": num(c.fov_y), "znear": num(c.near), "zfar": num(c.far) },
+    })
+}
+
+/// The materials, one per distinct albedo, in order of first use.
+#[derive(Default)]
+struct Materials {
+    albedos: Vec<Vec3>,
+    values: Vec<Value>,
+}
+
+impl Materials {
+    fn index(&mut self, albedo: Vec3) -> usize {
+        if let Some(i) = self.albedos.iter().position(|&a| a == albedo) {
+            return i;
+        }
+        self.albedos.push(albedo);
+        self.values.push(json!({
+            "name": format!("albedo {} {} {}", albedo.x, albedo.y, albedo.z),
+            "pbrMetallicRoughness": {
+                "baseColorFactor": [num(albedo.x), num(albedo.y), num(albedo.z), 1.0],
+                "metallicFactor": 0.0,
+                "roughnessFactor": 1.0,
+            },
+        }));
+        self.albedos.len() - 1
+    }
+}
+
+/// The buffer being written, with one view and one accessor per array.
+#[derive(Default)]
+struct BinWriter {
+    bytes: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl BinWriter {
+    /// Appends a tightly packed view and returns its index (every element here is made
+    /// of 4-byte components, so views stay 4-byte aligned).
+    fn view(&mut self, data: &[u8], target: u32) -> usize {
+        self.views.push(json!({
+            "buffer": 0,
+            "byteOffset": self.bytes.len(),
+            "byteLength": data.len(),
+            "target": target,
+        }));
+        self.bytes.extend_from_slice(data);
+        self.views.len() - 1
+    }
+
+    /// A VEC3 float accessor with min and max (required for POSITION, kept for all).
+    fn vec3s(&mut self, data: &[Vec3]) -> usize {
+        let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_array()).flat_map(f32::to_le_bytes).collect();
+        let view = self.view(&bytes, ARRAY_BUFFER);
+        let lo = data.iter().copied().fold(Vec3::splat(f32::INFINITY), Vec3::min);
+        let hi = data.iter().copied().fold(Vec3::splat(f32::NEG_INFINITY), Vec3::max);
+        self.accessor(json!({
+            "bufferView": view,
+            "componentType": FLOAT,
+            "count": data.len(),
+            "type": "VEC3",
+            "min": vec3(lo),
+            "max": vec3(hi),
+        }))
+    }
+
+    fn u32s(&mut self, data: &[u32]) -> usize {
+        let bytes: Vec<u8> = data.iter().flat_map(|i| i.to_le_bytes()).collect();
+        let view = self.view(&bytes, ELEMENT_ARRAY_BUFFER);
+        self.accessor(json!({ "bufferView": view, "componentType": UNSIGNED_INT, "count": data.len(), "type": "SCALAR" }))
+    }
+
+    fn accessor(&mut self, value: Value) -> usize {
+        self.accessors.push(value);
+        self.accessors.len() - 1
+    }
+}
+
+/// An `f32` as the JSON number with the shortest decimal that reads back as the same
+/// `f32` (serde_json would otherwise write the widened f64's digits, 0.7300000190734863).
+fn num(x: f32) -> Value {
+    x.to_string().parse::<f64>().map(Value::from).unwrap_or(Value::Null)
+}
+
+fn vec3(v: Vec3) -> Value {
+    Value::Array(v.to_array().map(num).to_vec())
+}
+
+fn quat(q: Quat) -> Value {
+    Value::Array(q.to_array().map(num).to_vec())
 }

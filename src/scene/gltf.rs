@@ -1,16 +1,27 @@
 //! glTF 2.0 loading: `.gltf` (external or `data:` buffers) and `.glb`, into a world-space
 //! [`Scene`].
 //!
-//! The JSON is parsed into `gltf::json`'s typed structures, but nothing else of the
-//! `gltf` crate is used: its validation and accessor readers index arrays without bounds
-//! checks, and this loader must answer every broken file with one line instead of a
-//! panic. So every index is looked up with `get`, every byte range is checked (with
-//! overflow-checked arithmetic) before it is read, and every count is checked against
-//! the limits below before anything is allocated.
+//! Read: the default scene (else the first; else every parentless node) with its node
+//! tree, TRS and matrix transforms baked into positions and normals (inverse transpose;
+//! winding flipped under a mirror); triangle, strip and fan primitives, indexed or not;
+//! any accessor component type, normalised or not, strided or sparse (so
+//! KHR_mesh_quantization too); NORMAL (generated flat when missing, as glTF asks);
+//! COLOR_0 times `baseColorFactor` as the albedo; `baseColorTexture` (PNG, decoded to
+//! sRGB RGBA8) with its TEXCOORD_n; the first KHR_lights_punctual spot or point light and
+//! the first perspective camera, with defaults framed from the bounds when there are
+//! none. Each node with a mesh becomes one [`Object`]. Then [`refine`] subdivides.
 //!
-//! What the renderer cannot show is skipped with one warning per kind (in
-//! [`LoadReport::warnings`]); what makes the file unreadable is an error. The supported
-//! subset is listed in the README (and in the report of the change that added this).
+//! What the renderer cannot show (points and lines, skins, morph targets, animations,
+//! directional lights, orthographic cameras, alpha modes, emission, other extensions) is
+//! skipped with one warning per kind, in [`LoadReport::warnings`]; what makes the file
+//! unreadable is one error line that names the file.
+//!
+//! The JSON is parsed into `gltf::json`'s typed structures, and nothing else of the
+//! `gltf` crate is used: its validation indexes arrays without bounds checks (a dangling
+//! POSITION index panics there), and this loader must answer every broken file with one
+//! line. So every index is looked up with `get`, every byte range is checked with
+//! overflow-checked arithmetic before it is read, and every count is checked against the
+//! limits below before anything is allocated.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -773,7 +784,18 @@ impl<'a> Loader<'a> {
         for (p, primitive) in mesh.primitives.iter().enumerate() {
             let what = format!("mesh {mesh_index} primitive {p}");
             let Some(mut prim) = self.read_primitive(primitive, &what)? else { continue };
-            bake(&mut prim, world, &normal_matrix, det < 0.0).map_err(|e| format!("{what}: {e}"))?;
+            if prim.normals.is_none() {
+                self.warnings.add("no normals", || {
+                    format!("{what} has no NORMAL attribute: flat normals are generated (glTF's rule)")
+                });
+            }
+            let repaired =
+                bake(&mut prim, world, &normal_matrix, det < 0.0).map_err(|e| format!("{what}: {e}"))?;
+            if repaired > 0 {
+                self.warnings.add("bad normals", || {
+                    format!("{what} has {repaired} zero or non-finite normals: replaced by their triangles' normal")
+                });
+            }
             self.append(prim)?;
         }
         if self.mesh.triangle_count() > first_triangle {
@@ -811,33 +833,36 @@ impl<'a> Loader<'a> {
                 "morph targets are not supported: meshes are drawn in their base shape".into()
             });
         }
-        let remaining = MAX_VERTICES - self.mesh.vertex_count();
-        let n = self.src.count(position, &format!("POSITION of {what}"), remaining, "vertices left")?;
-        let mut prim = Primitive {
-            positions: self.read_vec3s(position, &format!("POSITION of {what}"))?,
-            ..Default::default()
-        };
+        let room = Expect::AtMost(MAX_VERTICES - self.mesh.vertex_count(), "10000000 vertices in all");
+        let positions = self.vec3s(position, &format!("POSITION of {what}"), room)?;
+        let n = positions.len();
+        let mut prim = Primitive { positions, texture: NO_TEXTURE, ..Default::default() };
         if let Some(normal) = attribute(Semantic::Normals) {
-            prim.normals = Some(self.read_matching(normal, n, &format!("NORMAL of {what}"))?);
+            prim.normals = Some(self.vec3s(normal, &format!("NORMAL of {what}"), Expect::Exactly(n))?);
         }
         let (factor, texture) = self.material(primitive.material.map(|m| m.value()))?;
         prim.albedo = self.vertex_colours(attribute(Semantic::Colors(0)), n, what)?;
         for a in &mut prim.albedo {
             *a = (*a * factor).clamp(Vec3::ZERO, Vec3::ONE);
         }
-        prim.texture = NO_TEXTURE;
         if let Some((slot, set)) = texture {
-            self.add_texture(&mut prim, slot, set, attribute(Semantic::TexCoords(set)), n, what)?;
+            self.add_texture(&mut prim, slot, set, attribute(Semantic::TexCoords(set)), what)?;
         }
         let indices = match primitive.indices {
             Some(i) => Some(self.read_indices(i.value(), n, what)?),
             None => None,
         };
         prim.triangles = assemble(mode, indices.as_deref(), n);
-        if prim.triangles.len() > MAX_TRIANGLES - self.mesh.triangle_count() {
+        let t = prim.triangles.len();
+        if t > MAX_TRIANGLES - self.mesh.triangle_count() {
             return Err(format!(
-                "{what} has {} triangles: more than the {MAX_TRIANGLES} accepted",
-                prim.triangles.len()
+                "{what} has {t} triangles: more than this loader accepts ({MAX_TRIANGLES} in all)"
+            ));
+        }
+        if prim.normals.is_none() && 3 * t > MAX_VERTICES - self.mesh.vertex_count() {
+            return Err(format!(
+                "{what}: flat normals need {} vertices, more than {MAX_VERTICES} in all",
+                3 * t
             ));
         }
         Ok(Some(prim))
@@ -861,31 +886,19 @@ impl<'a> Loader<'a> {
         }
     }
 
-    fn read_vec3s(&self, index: usize, what: &str) -> Result<Vec<Vec3>, String> {
-        Ok(vec3s(&self.src.read(index, what, &[3], to_f32)?.0))
-    }
-
-    /// A VEC3 attribute that must have one element per vertex.
-    fn read_matching(&self, index: usize, n: usize, what: &str) -> Result<Vec<Vec3>, String> {
-        let values = self.read_vec3s(index, what)?;
-        if values.len() != n {
-            return Err(format!(
-                "accessor {index} ({what}) has {} elements but POSITION has {n}",
-                values.len()
-            ));
-        }
-        Ok(values)
+    fn vec3s(&self, index: usize, what: &str, expect: Expect) -> Result<Vec<Vec3>, String> {
+        Ok(vec3s(&self.src.read(index, what, &[3], expect, to_f32)?.0))
     }
 
     fn read_indices(&self, index: usize, n: usize, what: &str) -> Result<Vec<u32>, String> {
         let label = format!("indices of {what}");
-        self.src.count(index, &label, 3 * MAX_TRIANGLES, "indices")?;
         if let Checked::Valid(c) = self.src.accessor(index)?.component_type {
             if matches!(c.0, ComponentType::I8 | ComponentType::I16 | ComponentType::F32) {
                 return Err(format!("accessor {index} ({label}) is not of an unsigned integer type"));
             }
         }
-        let (indices, _) = self.src.read(index, &label, &[1], to_u32)?;
+        let limit = Expect::AtMost(3 * MAX_TRIANGLES, "60000000 indices");
+        let (indices, _) = self.src.read(index, &label, &[1], limit, to_u32)?;
         if let Some((k, &i)) = indices.iter().enumerate().find(|(_, &i)| i as usize >= n) {
             return Err(format!("{label}: index {k} is {i}, but the primitive has only {n} vertices"));
         }
@@ -896,15 +909,8 @@ impl<'a> Loader<'a> {
     fn vertex_colours(&self, colour: Option<usize>, n: usize, what: &str) -> Result<Vec<Vec3>, String> {
         let Some(index) = colour else { return Ok(vec![Vec3::ONE; n]) };
         let label = format!("COLOR_0 of {what}");
-        let (flat, dims) = self.src.read(index, &label, &[3, 4], to_f32)?;
-        let colours: Vec<Vec3> = flat.chunks_exact(dims).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
-        if colours.len() != n {
-            return Err(format!(
-                "accessor {index} ({label}) has {} elements but POSITION has {n}",
-                colours.len()
-            ));
-        }
-        Ok(colours)
+        let (flat, dims) = self.src.read(index, &label, &[3, 4], Expect::Exactly(n), to_f32)?;
+        Ok(flat.chunks_exact(dims).map(|c| Vec3::new(c[0], c[1], c[2])).collect())
     }
 
     /// The base colour factor (linear RGB) and the base-colour texture with its TEXCOORD
@@ -935,7 +941,6 @@ impl<'a> Loader<'a> {
         texture: usize,
         set: u32,
         uvs: Option<usize>,
-        n: usize,
         what: &str,
     ) -> Result<(), String> {
         let Some(slot) = self.texture_slot(texture)? else { return Ok(()) };
@@ -945,13 +950,8 @@ impl<'a> Loader<'a> {
             return Ok(());
         };
         let label = format!("TEXCOORD_{set} of {what}");
-        let (flat, _) = self.src.read(uvs, &label, &[2], to_f32)?;
-        if flat.len() != 2 * n {
-            return Err(format!(
-                "accessor {uvs} ({label}) has {} elements but POSITION has {n}",
-                flat.len() / 2
-            ));
-        }
+        let n = prim.positions.len();
+        let (flat, _) = self.src.read(uvs, &label, &[2], Expect::Exactly(n), to_f32)?;
         let finite = |v: f32| if v.is_finite() { v } else { 0.0 };
         prim.uvs = Some(flat.chunks_exact(2).map(|c| Vec2::new(finite(c[0]), finite(c[1]))).collect());
         prim.texture = slot;
@@ -1090,27 +1090,49 @@ fn assemble(mode: Mode, indices: Option<&[u32]>, n: usize) -> Vec<[u32; 3]> {
 }
 
 /// Moves a primitive into world space: positions, normals by the inverse transpose,
-/// winding reversed under a mirroring transform, and missing or broken normals made.
-fn bake(prim: &mut Primitive, world: &Mat4, normal_matrix: &Mat3, mirrored: bool) -> Result<(), String> {
+/// winding reversed under a mirroring transform, and missing normals made. Returns how
+/// many of the file's normals were unusable (and repaired).
+fn bake(prim: &mut Primitive, world: &Mat4, normal_matrix: &Mat3, mirrored: bool) -> Result<usize, String> {
     for (k, p) in prim.positions.iter_mut().enumerate() {
-        *p = world.transform_point3(*p);
         if !p.is_finite() {
             return Err(format!("vertex {k} has a position that is not finite ({p})"));
+        }
+        *p = world.transform_point3(*p);
+        if !p.is_finite() {
+            return Err(format!("vertex {k} is not finite after its node's transform ({p})"));
         }
     }
     if mirrored {
         // A mirror turns counter-clockwise into clockwise; glTF 2.0 §3.7.4 asks to flip.
         prim.triangles.iter_mut().for_each(|t| t.swap(1, 2));
     }
-    match prim.normals.as_mut() {
-        Some(normals) => {
-            for n in normals.iter_mut() {
-                *n = (*normal_matrix * *n).try_normalize().unwrap_or(Vec3::ZERO);
-            }
-        }
-        None => unshare(prim),
+    let Some(normals) = prim.normals.as_mut() else {
+        unshare(prim);
+        return Ok(0);
+    };
+    for n in normals.iter_mut() {
+        *n = (*normal_matrix * *n).try_normalize().unwrap_or(Vec3::ZERO);
     }
-    Ok(())
+    Ok(repair_normals(&prim.positions, &prim.triangles, normals))
+}
+
+/// Zero normals (zero or not finite in the file) become the area-weighted mean of the
+/// normals of the triangles around the vertex (+Y if those are degenerate too).
+fn repair_normals(positions: &[Vec3], triangles: &[[u32; 3]], normals: &mut [Vec3]) -> usize {
+    let broken = normals.iter().filter(|n| **n == Vec3::ZERO).count();
+    if broken == 0 {
+        return 0;
+    }
+    let mut sums = vec![Vec3::ZERO; normals.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        let area_normal = (b - a).cross(c - a);
+        t.iter().for_each(|&i| sums[i as usize] += area_normal);
+    }
+    for (n, sum) in normals.iter_mut().zip(sums).filter(|(n, _)| **n == Vec3::ZERO) {
+        *n = sum.try_normalize().unwrap_or(Vec3::Y);
+    }
+    broken
 }
 
 /// Gives every triangle its own three vertices with the face normal: glTF's flat normals
@@ -1151,8 +1173,8 @@ fn decode_rgba(bytes: &[u8]) -> Result<(u32, u32, Vec<u8>), String> {
 // ---------------------------------------------------------------------------------------
 // Normals that are still missing, the light and the camera.
 
-impl Loader<'_> {
-    fn light(&self, placed: &Placed) -> Result<&'_ JsonLight, String> {
+impl<'a> Loader<'a> {
+    fn light(&self, placed: &Placed) -> Result<&'a JsonLight, String> {
         let lights = self.root().extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref());
         let light = lights.and_then(|l| l.lights.get(placed.index));
         light.ok_or_else(|| format!("node {} uses light {}, which does not exist", placed.node, placed.index))
