@@ -2,6 +2,7 @@
 //!
 //! Exit codes: 0 success, 2 bad input (flags, sizes, paths; clap's own usage errors are
 //! 2 as well), 1 anything else (no Vulkan device, a driver failure).
+pub mod animate;
 pub mod bench;
 pub mod bench_gather;
 pub mod compare;

@@ -64,6 +64,16 @@ pub struct RenderArgs {
     /// Print a JSON report on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Render a sequence instead of one frame: the light orbits, an object slides and
+    /// turns, or both (alternating); the last frame repeats the one before it.
+    #[arg(long, value_enum)]
+    pub animate: Option<super::animate::Animate>,
+    /// Frames of an --animate sequence.
+    #[arg(long, default_value_t = 8)]
+    pub frames: usize,
+    /// Where an --animate sequence writes frame_000.png, frame_001.png, ...
+    #[arg(long)]
+    pub out_dir: Option<PathBuf>,
     /// Render the seed's "Image Comparison" instead: direct, indirect without shadows,
     /// accurate (20 maps) and integrated (2 steps) of one view, as a labelled 2×2 grid.
     #[arg(long)]
@@ -271,13 +281,16 @@ pub fn run(args: &RenderArgs) -> Result<(), AppError> {
     let budget = parse_budget(&args.budget)?;
     let loaded = load_scene_args(&args.scene)?;
     let scene = loaded.scene;
-    let out = OutputFile::create(&args.out)?;
     let options = GpuOptions {
         validate: args.validate,
         device_name: args.device.clone(),
         budget,
         ..Default::default()
     };
+    if let Some(what) = args.animate {
+        return super::animate::run(args, what, scene, settings, &options);
+    }
+    let out = OutputFile::create(&args.out)?;
     let all = if args.compare { super::compare::grid_settings(&settings) } else { vec![settings.clone()] };
     let rendered = render_frames(&options, &scene, &all);
     let (frames, (errors, warnings)) = match rendered {
@@ -397,13 +410,13 @@ fn render_one(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) -> Result<Ren
 
 /// The output file, created before any rendering so an unwritable path fails at once;
 /// removed again if rendering fails.
-struct OutputFile {
+pub struct OutputFile {
     path: PathBuf,
     file: std::fs::File,
 }
 
 impl OutputFile {
-    fn create(path: &Path) -> Result<OutputFile, AppError> {
+    pub fn create(path: &Path) -> Result<OutputFile, AppError> {
         if path.extension().and_then(|e| e.to_str()).map(|e| e.eq_ignore_ascii_case("png")) != Some(true) {
             return Err(AppError::Input(format!("--out {} must end in .png", path.display())));
         }
@@ -413,7 +426,7 @@ impl OutputFile {
         Ok(OutputFile { path: path.to_owned(), file })
     }
 
-    fn write_png(self, image: &image::RgbaImage) -> Result<(), AppError> {
+    pub fn write_png(self, image: &image::RgbaImage) -> Result<(), AppError> {
         let rgb = image::DynamicImage::ImageRgba8(image.clone()).to_rgb8();
         let mut writer = std::io::BufWriter::new(&self.file);
         let result = rgb
