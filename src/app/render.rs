@@ -14,7 +14,7 @@ pub struct RenderArgs {
     pub scene: SceneArgs,
     /// Refuse a configuration that needs more device memory than this (e.g. 256MiB,
     /// 512MB, 1GiB, or bytes; MiB = 1024² bytes, MB = 1000² bytes).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub budget: Option<String>,
     #[arg(long, default_value_t = 1280)]
     pub width: u32,

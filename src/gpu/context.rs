@@ -143,6 +143,11 @@ impl Gpu {
         // SAFETY: valid device.
         unsafe { self.0.device.device_wait_idle() }.map_err(|e| GpuError::vk("vkDeviceWaitIdle", e))
     }
+    /// The memory type the ledger would pick for `type_bits` at `location`.
+    pub fn memory_type_for(&self, type_bits: u32, location: super::MemoryLocation) -> Option<u32> {
+        self.0.memory.borrow().memory_type(type_bits, location)
+    }
+
     /// Whether `VK_EXT_memory_budget` is enabled (lavapipe does not have it).
     pub fn memory_budget_supported(&self) -> bool {
         self.0.memory_budget

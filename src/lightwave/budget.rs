@@ -259,7 +259,7 @@ fn image_desc(
 /// The memory type the ledger would give a buffer in `location`, assuming the buffer
 /// accepts every type (true of lavapipe's single type and of common desktop drivers).
 fn buffer_memory_type(gpu: &Gpu, location: MemoryLocation) -> u32 {
-    gpu.0.memory.borrow().memory_type(u32::MAX, location).unwrap_or(0)
+    gpu.memory_type_for(u32::MAX, location).unwrap_or(0)
 }
 
 /// Where a replayed allocation went, to free it again.
