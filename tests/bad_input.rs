@@ -102,3 +102,19 @@ fn a_good_render_reports_zero_validation_errors_in_json() {
     assert_eq!((png.width(), png.height()), (96, 54));
     let _ = std::fs::remove_file(out_png);
 }
+
+#[test]
+fn no_vulkan_device_names_the_packages_to_install() {
+    // Point the loader at a driver manifest that does not exist: no device at all.
+    let out = Command::new(env!("CARGO_BIN_EXE_lightwave"))
+        .args(["render", "--width", "64", "--height", "36", "--out", "/tmp/lightwave-no-device.png"])
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("mesa-vulkan-drivers"), "{stderr}");
+    assert!(!std::path::Path::new("/tmp/lightwave-no-device.png").exists(), "no PNG is left behind");
+}
