@@ -24,13 +24,11 @@ fn small(mode: Mode, maps: u32, steps: u32) -> RenderSettings {
     }
 }
 
-/// GPU V_ind per vertex and the CPU's bounds for each, from the maps the GPU rendered.
-fn gpu_and_cpu(r: &mut Renderer) -> (Vec<(f32, u32)>, Vec<VisibilityBounds>) {
-    r.render().unwrap();
-    let gpu = r.read_visibility().unwrap();
-    let depths = r.read_indirect_shadow_maps().unwrap();
+/// The CPU's view of the indirect maps the GPU rendered: read-back depths with the
+/// projections and offsets the shader used.
+fn depth_maps<'a>(r: &Renderer, depths: &'a [Vec<f32>]) -> Vec<DepthMap<'a>> {
     let ind = r.indirect_maps();
-    let maps: Vec<DepthMap> = depths
+    depths
         .iter()
         .enumerate()
         .map(|(i, d)| DepthMap {
@@ -40,7 +38,15 @@ fn gpu_and_cpu(r: &mut Renderer) -> (Vec<(f32, u32)>, Vec<VisibilityBounds>) {
             height: ind.maps[i].height,
             depths: d,
         })
-        .collect();
+        .collect()
+}
+
+/// GPU V_ind per vertex and the CPU's bounds for each, from the maps the GPU rendered.
+fn gpu_and_cpu(r: &mut Renderer) -> (Vec<(f32, u32)>, Vec<VisibilityBounds>) {
+    r.render().unwrap();
+    let gpu = r.read_visibility().unwrap();
+    let depths = r.read_indirect_shadow_maps().unwrap();
+    let maps = depth_maps(r, &depths);
     let (positions, normals) = (r.scene.world_positions(), r.scene.world_normals());
     let steps = r.settings.steps;
     let cpu = positions
@@ -273,18 +279,7 @@ fn clustered_matches_reference(mode: Mode, maps: u32, steps: u32) {
         r.render().unwrap();
         let gpu = r.read_irradiance().unwrap();
         let depths = r.read_indirect_shadow_maps().unwrap();
-        let ind = r.indirect_maps();
-        let maps: Vec<DepthMap> = depths
-            .iter()
-            .enumerate()
-            .map(|(i, d)| DepthMap {
-                view_proj: ind.projections[i].view_proj(),
-                normal_offset: ind.normal_offset(i),
-                width: ind.maps[i].width,
-                height: ind.maps[i].height,
-                depths: d,
-            })
-            .collect();
+        let maps = depth_maps(r, &depths);
         let clusters = r.clusters().expect("clustered visibility groups the VPLs").clone();
         let (p, n) = (r.scene.world_positions(), r.scene.world_normals());
         let bounds: Vec<(Vec3, Vec3)> = p

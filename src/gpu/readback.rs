@@ -3,14 +3,30 @@
 use super::{commands, Buffer, BufferDesc, Gpu, GpuResult, Image, ImageBarrier, MemoryKind, MemoryLocation};
 use ash::vk;
 
-fn staging(
-    gpu: &Gpu,
-    name: &str,
-    size: u64,
-    usage: vk::BufferUsageFlags,
-    location: MemoryLocation,
-) -> GpuResult<Buffer> {
-    Buffer::new(gpu, &BufferDesc { name, kind: MemoryKind::Staging, size, usage, location })
+/// A host-visible buffer holding `data`, to copy from.
+fn upload_staging(gpu: &Gpu, name: &str, data: &[u8]) -> GpuResult<Buffer> {
+    let desc = BufferDesc {
+        name,
+        kind: MemoryKind::Staging,
+        size: data.len() as u64,
+        usage: vk::BufferUsageFlags::TRANSFER_SRC,
+        location: MemoryLocation::CpuToGpu,
+    };
+    let host = Buffer::new(gpu, &desc)?;
+    host.write(0, data);
+    Ok(host)
+}
+
+/// A host-visible (preferably cached) buffer of `size` bytes, to copy into and read.
+fn readback_staging(gpu: &Gpu, name: &str, size: u64) -> GpuResult<Buffer> {
+    let desc = BufferDesc {
+        name,
+        kind: MemoryKind::Staging,
+        size,
+        usage: vk::BufferUsageFlags::TRANSFER_DST,
+        location: MemoryLocation::GpuToCpu,
+    };
+    Buffer::new(gpu, &desc)
 }
 
 /// Copies a device buffer last written by `written_by` shaders into a host-visible one
@@ -20,13 +36,7 @@ pub fn read_buffer<T: bytemuck::Pod>(
     buffer: &Buffer,
     written_by: vk::PipelineStageFlags2,
 ) -> GpuResult<Vec<T>> {
-    let host = staging(
-        gpu,
-        "readback staging",
-        buffer.size,
-        vk::BufferUsageFlags::TRANSFER_DST,
-        MemoryLocation::GpuToCpu,
-    )?;
+    let host = readback_staging(gpu, "readback staging", buffer.size)?;
     commands::one_shot(gpu, |cmd| {
         commands::memory_barrier(
             gpu,
@@ -42,13 +52,7 @@ pub fn read_buffer<T: bytemuck::Pod>(
 
 /// Reads a depth image that is in SHADER_READ_ONLY_OPTIMAL, and puts it back there.
 pub fn read_depth_image(gpu: &Gpu, image: &Image) -> GpuResult<Vec<f32>> {
-    let host = staging(
-        gpu,
-        "depth readback",
-        image.packed_bytes(),
-        vk::BufferUsageFlags::TRANSFER_DST,
-        MemoryLocation::GpuToCpu,
-    )?;
+    let host = readback_staging(gpu, "depth readback", image.packed_bytes())?;
     let shaders = vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER;
     commands::one_shot(gpu, |cmd| {
         commands::image_barrier(
@@ -86,14 +90,7 @@ pub fn read_depth_image(gpu: &Gpu, image: &Image) -> GpuResult<Vec<f32>> {
 /// Fills a freshly created image (UNDEFINED) with tightly packed texels and leaves it in
 /// SHADER_READ_ONLY_OPTIMAL for fragment shaders.
 pub fn upload_image(gpu: &Gpu, image: &Image, texels: &[u8]) -> GpuResult<()> {
-    let host = staging(
-        gpu,
-        "image upload",
-        texels.len() as u64,
-        vk::BufferUsageFlags::TRANSFER_SRC,
-        MemoryLocation::CpuToGpu,
-    )?;
-    host.write(0, texels);
+    let host = upload_staging(gpu, "image upload", texels)?;
     commands::one_shot(gpu, |cmd| {
         commands::image_barrier(
             gpu,
@@ -133,14 +130,7 @@ pub fn write_buffer(
     data: &[u8],
     read_by: vk::PipelineStageFlags2,
 ) -> GpuResult<()> {
-    let host = staging(
-        gpu,
-        "buffer upload",
-        data.len() as u64,
-        vk::BufferUsageFlags::TRANSFER_SRC,
-        MemoryLocation::CpuToGpu,
-    )?;
-    host.write(0, data);
+    let host = upload_staging(gpu, "buffer upload", data)?;
     commands::one_shot(gpu, |cmd| {
         let transfer = (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE);
         commands::memory_barrier(gpu, cmd, (read_by, vk::AccessFlags2::NONE), transfer);
