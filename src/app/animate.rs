@@ -100,23 +100,15 @@ pub fn run(
     let result = sequence(&gpu, scene, settings, what, frames, &dir);
     drop(gpu);
     let records = result?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&records).map_err(|e| AppError::Runtime(e.to_string()))?);
-    } else {
-        for r in &records {
+    super::emit(args.json, &records, |records| {
+        for r in records {
             println!(
                 "frame {:>3}: {:>9.3} ms GPU, recomputed {:?} -> {}",
                 r.frame, r.gpu_frame_ms, r.recomputed, r.output
             );
         }
-    }
-    if counts.errors() > 0 {
-        return Err(AppError::Runtime(format!(
-            "{} validation error(s); rerun with RUST_LOG=warn to see them",
-            counts.errors()
-        )));
-    }
-    Ok(())
+    })?;
+    super::check_validation(counts.errors())
 }
 
 fn sequence(

@@ -228,23 +228,8 @@ pub fn run(args: &MemoryArgs) -> Result<(), AppError> {
     drop(gpu);
     report.validation =
         ValidationReport { enabled: args.validate, errors: counts.errors(), warnings: counts.warnings() };
-    emit(args.json, &report, print_report)?;
-    if report.validation.errors > 0 {
-        return Err(AppError::Runtime(format!(
-            "{} validation error(s); rerun with RUST_LOG=warn to see them",
-            report.validation.errors
-        )));
-    }
-    Ok(())
-}
-
-fn emit<T: Serialize>(json: bool, value: &T, human: impl FnOnce(&T)) -> Result<(), AppError> {
-    if json {
-        println!("{}", serde_json::to_string_pretty(value).map_err(|e| AppError::Runtime(e.to_string()))?);
-    } else {
-        human(value);
-    }
-    Ok(())
+    super::emit(args.json, &report, print_report)?;
+    super::check_validation(report.validation.errors)
 }
 
 /// Checks the budget, creates the renderer's resources, reads the ledger, drops them
@@ -603,7 +588,7 @@ fn print_plan(
         device: gpu.name(),
         configurations,
     };
-    emit(json, &report, print_plan_table)
+    super::emit(json, &report, print_plan_table)
 }
 
 fn print_plan_table(p: &PlanReport) {

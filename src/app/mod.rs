@@ -115,3 +115,23 @@ fn export_scene(args: &ExportArgs) -> Result<(), AppError> {
     }
     Ok(())
 }
+
+/// Prints `value` as pretty JSON on stdout (`--json`), or else the human summary.
+pub fn emit<T: serde::Serialize>(json: bool, value: &T, human: impl FnOnce(&T)) -> Result<(), AppError> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(value).map_err(|e| AppError::Runtime(e.to_string()))?);
+    } else {
+        human(value);
+    }
+    Ok(())
+}
+
+/// A command fails when the validation layer reported errors, after printing its report.
+pub fn check_validation(errors: u32) -> Result<(), AppError> {
+    if errors > 0 {
+        return Err(AppError::Runtime(format!(
+            "{errors} validation error(s); rerun with RUST_LOG=warn to see them"
+        )));
+    }
+    Ok(())
+}

@@ -308,28 +308,13 @@ pub fn run(args: &RenderArgs) -> Result<(), AppError> {
             .iter()
             .map(|f| RenderReport::new(&args.scene.scene, &f.settings, f, validation, &args.out))
             .collect();
-        emit(args.json, &reports, |rs| rs.iter().for_each(print_summary))?;
+        super::emit(args.json, &reports, |rs| rs.iter().for_each(print_summary))?;
     } else {
         let mut report = RenderReport::new(&args.scene.scene, &settings, &frames[0], validation, &args.out);
         report.gltf = loaded.gltf;
-        emit(args.json, &report, |_| print_summary(&report))?;
+        super::emit(args.json, &report, |_| print_summary(&report))?;
     }
-    if errors > 0 {
-        return Err(AppError::Runtime(format!(
-            "{errors} validation error(s); rerun with RUST_LOG=warn to see them"
-        )));
-    }
-    Ok(())
-}
-
-/// Prints `value` as JSON, or the human summary.
-fn emit<T: Serialize>(json: bool, value: &T, human: impl FnOnce(&T)) -> Result<(), AppError> {
-    if json {
-        println!("{}", serde_json::to_string_pretty(value).map_err(|e| AppError::Runtime(e.to_string()))?);
-    } else {
-        human(value);
-    }
-    Ok(())
+    super::check_validation(errors)
 }
 
 fn print_summary(r: &RenderReport) {
