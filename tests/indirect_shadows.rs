@@ -157,6 +157,7 @@ fn v_ind_estimates_the_fraction_of_covering_vpls_that_see_a_receiver() {
     );
     assert!(mean(&hidden) < 0.1, "hidden receivers: mean V_ind {}", mean(&hidden));
     assert!((mean(&open) - f_max).abs() < 0.1, "open receivers: f {f_max}, mean V_ind {}", mean(&open));
+    println!("mean |V_ind - f| = {error} over {} floor vertices; hidden {}, open {}", pairs.len(), mean(&hidden), mean(&open));
     assert!(error < 0.1, "mean |V_ind - f| = {error} over {} floor vertices", pairs.len());
 }
 
