@@ -16,6 +16,7 @@ pub mod memory;
 pub mod pipeline;
 pub mod readback;
 pub mod shaders;
+pub mod swapchain;
 pub mod timestamps;
 
 pub use ash::vk;

@@ -10,3 +10,5 @@ pub const GATHER_TILED_COMP: &[u8] = spirv!("gather_tiled.comp");
 pub const GATHER_BLOCKED_COMP: &[u8] = spirv!("gather_blocked.comp");
 pub const SHADE_VERT: &[u8] = spirv!("shade.vert");
 pub const SHADE_FRAG: &[u8] = spirv!("shade.frag");
+pub const OVERLAY_VERT: &[u8] = spirv!("overlay.vert");
+pub const OVERLAY_FRAG: &[u8] = spirv!("overlay.frag");

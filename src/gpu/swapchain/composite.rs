@@ -1,0 +1,230 @@
+//! The commands that put a finished frame and the overlay onto a swapchain image:
+//! barriers on the swapchain's own images (which are not [`Image`]s: the swapchain owns
+//! their memory), the scaling blit, the alpha-blended overlay pipeline and its rendering
+//! scope (which loads what the blit wrote instead of clearing), and a copy out for
+//! screenshots.
+use crate::gpu::pipeline::SetLayout;
+use crate::gpu::{Buffer, Gpu, GpuError, GpuResult, Image, ImageBarrier};
+use ash::vk;
+
+/// One colour mip level and layer: all a swapchain image has.
+pub fn color_range() -> vk::ImageSubresourceRange {
+    vk::ImageSubresourceRange::default()
+        .aspect_mask(vk::ImageAspectFlags::COLOR)
+        .level_count(1)
+        .layer_count(1)
+}
+
+fn color_layers() -> vk::ImageSubresourceLayers {
+    vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1)
+}
+
+/// A layout transition of a colour image given by handle (a swapchain image).
+pub fn barrier(gpu: &Gpu, cmd: vk::CommandBuffer, image: vk::Image, b: ImageBarrier) {
+    let barriers = [vk::ImageMemoryBarrier2::default()
+        .src_stage_mask(b.src_stage)
+        .src_access_mask(b.src_access)
+        .dst_stage_mask(b.dst_stage)
+        .dst_access_mask(b.dst_access)
+        .old_layout(b.old_layout)
+        .new_layout(b.new_layout)
+        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .image(image)
+        .subresource_range(color_range())];
+    let dep = vk::DependencyInfo::default().image_memory_barriers(&barriers);
+    // SAFETY: recording state; the image is alive until the submission finishes.
+    unsafe { gpu.device().cmd_pipeline_barrier2(cmd, &dep) };
+}
+
+/// Blits all of `src` (TRANSFER_SRC_OPTIMAL) over all of `dst` (TRANSFER_DST_OPTIMAL,
+/// `dst_extent`). Same sizes copy texel for texel (nearest); different sizes, while a
+/// resize is catching up, scale bilinearly.
+pub fn blit(gpu: &Gpu, cmd: vk::CommandBuffer, src: &Image, dst: vk::Image, dst_extent: vk::Extent2D) {
+    let corner = |w: u32, h: u32| vk::Offset3D { x: w as i32, y: h as i32, z: 1 };
+    let region = vk::ImageBlit::default()
+        .src_subresource(color_layers())
+        .src_offsets([vk::Offset3D::default(), corner(src.width, src.height)])
+        .dst_subresource(color_layers())
+        .dst_offsets([vk::Offset3D::default(), corner(dst_extent.width, dst_extent.height)]);
+    let same = src.extent() == dst_extent;
+    let filter = if same { vk::Filter::NEAREST } else { vk::Filter::LINEAR };
+    // SAFETY: recording state; the caller put both images in the layouts named here.
+    unsafe {
+        gpu.device().cmd_blit_image(
+            cmd,
+            src.handle,
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            dst,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            &[region],
+            filter,
+        )
+    };
+}
+
+/// Copies a whole colour image in TRANSFER_SRC_OPTIMAL into a tightly packed buffer of
+/// `extent.width * extent.height * 4` bytes.
+pub fn copy_to_buffer(
+    gpu: &Gpu,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    extent: vk::Extent2D,
+    buffer: &Buffer,
+) {
+    assert!(buffer.size >= extent.width as u64 * extent.height as u64 * 4, "screenshot buffer too small");
+    let region = vk::BufferImageCopy::default()
+        .image_subresource(color_layers())
+        .image_extent(vk::Extent3D { width: extent.width, height: extent.height, depth: 1 });
+    // SAFETY: recording state; the image is in TRANSFER_SRC_OPTIMAL and the buffer fits it.
+    unsafe {
+        gpu.device().cmd_copy_image_to_buffer(
+            cmd,
+            image,
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            buffer.handle,
+            &[region],
+        )
+    };
+}
+
+/// Starts dynamic rendering into `view` (COLOR_ATTACHMENT_OPTIMAL) over `area`, keeping
+/// what is there (load, not clear), without depth; the viewport and scissor are `area`.
+pub fn begin_rendering(gpu: &Gpu, cmd: vk::CommandBuffer, view: vk::ImageView, area: vk::Rect2D) {
+    let colors = [vk::RenderingAttachmentInfo::default()
+        .image_view(view)
+        .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+        .load_op(vk::AttachmentLoadOp::LOAD)
+        .store_op(vk::AttachmentStoreOp::STORE)];
+    let info = vk::RenderingInfo::default().render_area(area).layer_count(1).color_attachments(&colors);
+    let viewport = vk::Viewport {
+        x: area.offset.x as f32,
+        y: area.offset.y as f32,
+        width: area.extent.width as f32,
+        height: area.extent.height as f32,
+        min_depth: 0.0,
+        max_depth: 1.0,
+    };
+    let device = gpu.device();
+    // SAFETY: recording state; the attachment is in the layout named above.
+    unsafe {
+        device.cmd_begin_rendering(cmd, &info);
+        device.cmd_set_viewport(cmd, 0, &[viewport]);
+        device.cmd_set_scissor(cmd, 0, &[area]);
+    }
+}
+
+/// Draws `vertex_count` vertices with no vertex or index buffer (the vertex shader makes
+/// its positions from `gl_VertexIndex`).
+pub fn draw(gpu: &Gpu, cmd: vk::CommandBuffer, vertex_count: u32) {
+    // SAFETY: recording state inside a rendering scope with a pipeline bound.
+    unsafe { gpu.device().cmd_draw(cmd, vertex_count, 1, 0, 0) };
+}
+
+/// A graphics pipeline that alpha-blends (straight alpha) into one colour attachment,
+/// with no depth and no culling: for screen-space overlays.
+pub struct BlendPipeline {
+    gpu: Gpu,
+    pub handle: vk::Pipeline,
+}
+
+impl BlendPipeline {
+    pub fn new(
+        gpu: &Gpu,
+        vertex: &[u8],
+        fragment: &[u8],
+        layout: &SetLayout,
+        color_format: vk::Format,
+    ) -> GpuResult<BlendPipeline> {
+        let device = gpu.device();
+        let vs = Module::new(device, vertex)?;
+        let fs = Module::new(device, fragment)?;
+        let stage = |stage, module: &Module| {
+            vk::PipelineShaderStageCreateInfo::default().stage(stage).module(module.handle).name(c"main")
+        };
+        let stages = [stage(vk::ShaderStageFlags::VERTEX, &vs), stage(vk::ShaderStageFlags::FRAGMENT, &fs)];
+        let vertex_input = vk::PipelineVertexInputStateCreateInfo::default();
+        let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+            .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+        let viewport = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
+        let raster = vk::PipelineRasterizationStateCreateInfo::default()
+            .polygon_mode(vk::PolygonMode::FILL)
+            .cull_mode(vk::CullModeFlags::NONE)
+            .line_width(1.0);
+        let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+            .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+        let depth = vk::PipelineDepthStencilStateCreateInfo::default();
+        let attachments = [blend_attachment()];
+        let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&attachments);
+        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+        let formats = [color_format];
+        let mut rendering = vk::PipelineRenderingCreateInfo::default().color_attachment_formats(&formats);
+        let info = vk::GraphicsPipelineCreateInfo::default()
+            .stages(&stages)
+            .vertex_input_state(&vertex_input)
+            .input_assembly_state(&assembly)
+            .viewport_state(&viewport)
+            .rasterization_state(&raster)
+            .multisample_state(&multisample)
+            .depth_stencil_state(&depth)
+            .color_blend_state(&blend)
+            .dynamic_state(&dynamic)
+            .layout(layout.pipeline_layout)
+            .push_next(&mut rendering);
+        // SAFETY: every pointer in `info` outlives the call.
+        let handle = unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) }
+            .map_err(|(_, e)| GpuError::vk("vkCreateGraphicsPipelines", e))?[0];
+        Ok(BlendPipeline { gpu: gpu.clone(), handle })
+    }
+
+    pub fn bind(&self, cmd: vk::CommandBuffer) {
+        // SAFETY: recording state.
+        unsafe { self.gpu.device().cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.handle) };
+    }
+}
+
+/// colour = src·α + dst·(1 − α); the destination's alpha is kept as it was.
+fn blend_attachment() -> vk::PipelineColorBlendAttachmentState {
+    vk::PipelineColorBlendAttachmentState::default()
+        .blend_enable(true)
+        .src_color_blend_factor(vk::BlendFactor::SRC_ALPHA)
+        .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
+        .color_blend_op(vk::BlendOp::ADD)
+        .src_alpha_blend_factor(vk::BlendFactor::ZERO)
+        .dst_alpha_blend_factor(vk::BlendFactor::ONE)
+        .alpha_blend_op(vk::BlendOp::ADD)
+        .color_write_mask(vk::ColorComponentFlags::RGBA)
+}
+
+impl Drop for BlendPipeline {
+    fn drop(&mut self) {
+        // SAFETY: the owner waited for the GPU.
+        unsafe { self.gpu.device().destroy_pipeline(self.handle, None) };
+    }
+}
+
+/// A shader module that lives only while its pipeline is created.
+struct Module<'a> {
+    device: &'a ash::Device,
+    handle: vk::ShaderModule,
+}
+
+impl<'a> Module<'a> {
+    fn new(device: &'a ash::Device, spirv: &[u8]) -> GpuResult<Self> {
+        let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv))
+            .map_err(|e| GpuError::Unsupported(format!("bad SPIR-V: {e}")))?;
+        let info = vk::ShaderModuleCreateInfo::default().code(&words);
+        // SAFETY: valid SPIR-V words compiled by build.rs.
+        let handle = unsafe { device.create_shader_module(&info, None) }
+            .map_err(|e| GpuError::vk("vkCreateShaderModule", e))?;
+        Ok(Module { device, handle })
+    }
+}
+
+impl Drop for Module<'_> {
+    fn drop(&mut self) {
+        // SAFETY: only needed during pipeline creation, which has returned.
+        unsafe { self.device.destroy_shader_module(self.handle, None) };
+    }
+}
