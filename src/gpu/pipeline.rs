@@ -285,8 +285,11 @@ pub struct GraphicsPipelineDesc<'a> {
     /// `None` for depth-only passes.
     pub fragment: Option<&'a [u8]>,
     pub color_format: Option<vk::Format>,
+    /// `UNDEFINED` for passes without depth (screen-space overlays).
     pub depth_format: vk::Format,
     pub cull: vk::CullModeFlags,
+    /// Straight-alpha blending into the colour attachment (its alpha is kept).
+    pub blend: bool,
 }
 
 pub struct GraphicsPipeline {
@@ -323,18 +326,12 @@ impl GraphicsPipeline {
             .line_width(1.0);
         let multisample = vk::PipelineMultisampleStateCreateInfo::default()
             .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+        let has_depth = desc.depth_format != vk::Format::UNDEFINED;
         let depth = vk::PipelineDepthStencilStateCreateInfo::default()
-            .depth_test_enable(true)
-            .depth_write_enable(true)
+            .depth_test_enable(has_depth)
+            .depth_write_enable(has_depth)
             .depth_compare_op(vk::CompareOp::LESS_OR_EQUAL);
-        let attachments: Vec<_> = desc
-            .color_format
-            .iter()
-            .map(|_| {
-                vk::PipelineColorBlendAttachmentState::default()
-                    .color_write_mask(vk::ColorComponentFlags::RGBA)
-            })
-            .collect();
+        let attachments: Vec<_> = desc.color_format.iter().map(|_| color_attachment(desc.blend)).collect();
         let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&attachments);
         let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
         let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
@@ -364,6 +361,23 @@ impl GraphicsPipeline {
         // SAFETY: recording state.
         unsafe { self.gpu.device().cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.handle) };
     }
+}
+
+/// Writes RGBA as is, or blends colour = src·α + dst·(1 − α) keeping dst's alpha.
+fn color_attachment(blend: bool) -> vk::PipelineColorBlendAttachmentState {
+    let plain =
+        vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA);
+    if !blend {
+        return plain;
+    }
+    plain
+        .blend_enable(true)
+        .src_color_blend_factor(vk::BlendFactor::SRC_ALPHA)
+        .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
+        .color_blend_op(vk::BlendOp::ADD)
+        .src_alpha_blend_factor(vk::BlendFactor::ZERO)
+        .dst_alpha_blend_factor(vk::BlendFactor::ONE)
+        .alpha_blend_op(vk::BlendOp::ADD)
 }
 
 impl Drop for GraphicsPipeline {

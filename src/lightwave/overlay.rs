@@ -15,7 +15,8 @@
 //! the frame that staged it, before the draw, so the two frames in flight never share a
 //! staging buffer while the GPU may still read it.
 use crate::gpu::pipeline::Binding;
-use crate::gpu::swapchain::composite::{self, BlendPipeline};
+use crate::gpu::swapchain::composite;
+use crate::gpu::GraphicsPipeline;
 use crate::gpu::{
     self, shaders, vk, Buffer, BufferDesc, DescriptorSet, Gpu, GpuResult, Image, ImageBarrier, ImageDesc,
     MemoryKind, MemoryLocation, SetLayout,
@@ -28,7 +29,7 @@ pub const PANEL_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 /// the frames that used it finished (the viewer waits for the device first).
 pub struct OverlayPass {
     set: DescriptorSet,
-    pipeline: BlendPipeline,
+    pipeline: GraphicsPipeline,
     layout: SetLayout,
     texture: Image,
     staging: Vec<Buffer>,
@@ -74,8 +75,13 @@ impl OverlayPass {
             })
             .collect::<GpuResult<Vec<_>>>()?;
         let layout = SetLayout::new(gpu, &[Binding::images(0, vk::ShaderStageFlags::FRAGMENT, 1)], None)?;
-        let pipeline =
-            BlendPipeline::new(gpu, shaders::OVERLAY_VERT, shaders::OVERLAY_FRAG, &layout, color_format)?;
+        let pipeline = composite::blend_pipeline(
+            gpu,
+            shaders::OVERLAY_VERT,
+            shaders::OVERLAY_FRAG,
+            &layout,
+            color_format,
+        )?;
         let set = DescriptorSet::new(gpu, &layout)?;
         set.write_sampled_images(0, &[texture.view], vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL);
         Ok(OverlayPass {

@@ -190,6 +190,7 @@ impl ShadePass {
             color_format: Some(COLOR_FORMAT),
             depth_format: DEPTH_FORMAT,
             cull: vk::CullModeFlags::NONE,
+            blend: false,
         };
         let pipeline = GraphicsPipeline::new(gpu, &desc, layout)?;
         Ok(ShadePass { gpu: gpu.clone(), pipeline })

@@ -137,6 +137,7 @@ impl ShadowPass {
             color_format: None,
             depth_format: SHADOW_FORMAT,
             cull: vk::CullModeFlags::NONE,
+            blend: false,
         };
         let pipeline = GraphicsPipeline::new(gpu, &desc, &layout)?;
         Ok(ShadowPass { gpu: gpu.clone(), pipeline, layout })

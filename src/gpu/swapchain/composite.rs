@@ -4,7 +4,7 @@
 //! scope (which loads what the blit wrote instead of clearing), and a copy out for
 //! screenshots.
 use crate::gpu::pipeline::SetLayout;
-use crate::gpu::{Buffer, Gpu, GpuError, GpuResult, Image, ImageBarrier};
+use crate::gpu::{Buffer, Gpu, GpuResult, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageBarrier};
 use ash::vk;
 
 /// One colour mip level and layer: all a swapchain image has.
@@ -121,110 +121,22 @@ pub fn draw(gpu: &Gpu, cmd: vk::CommandBuffer, vertex_count: u32) {
     unsafe { gpu.device().cmd_draw(cmd, vertex_count, 1, 0, 0) };
 }
 
-/// A graphics pipeline that alpha-blends (straight alpha) into one colour attachment,
-/// with no depth and no culling: for screen-space overlays.
-pub struct BlendPipeline {
-    gpu: Gpu,
-    pub handle: vk::Pipeline,
-}
-
-impl BlendPipeline {
-    pub fn new(
-        gpu: &Gpu,
-        vertex: &[u8],
-        fragment: &[u8],
-        layout: &SetLayout,
-        color_format: vk::Format,
-    ) -> GpuResult<BlendPipeline> {
-        let device = gpu.device();
-        let vs = Module::new(device, vertex)?;
-        let fs = Module::new(device, fragment)?;
-        let stage = |stage, module: &Module| {
-            vk::PipelineShaderStageCreateInfo::default().stage(stage).module(module.handle).name(c"main")
-        };
-        let stages = [stage(vk::ShaderStageFlags::VERTEX, &vs), stage(vk::ShaderStageFlags::FRAGMENT, &fs)];
-        let vertex_input = vk::PipelineVertexInputStateCreateInfo::default();
-        let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
-            .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
-        let viewport = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
-        let raster = vk::PipelineRasterizationStateCreateInfo::default()
-            .polygon_mode(vk::PolygonMode::FILL)
-            .cull_mode(vk::CullModeFlags::NONE)
-            .line_width(1.0);
-        let multisample = vk::PipelineMultisampleStateCreateInfo::default()
-            .rasterization_samples(vk::SampleCountFlags::TYPE_1);
-        let depth = vk::PipelineDepthStencilStateCreateInfo::default();
-        let attachments = [blend_attachment()];
-        let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&attachments);
-        let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
-        let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
-        let formats = [color_format];
-        let mut rendering = vk::PipelineRenderingCreateInfo::default().color_attachment_formats(&formats);
-        let info = vk::GraphicsPipelineCreateInfo::default()
-            .stages(&stages)
-            .vertex_input_state(&vertex_input)
-            .input_assembly_state(&assembly)
-            .viewport_state(&viewport)
-            .rasterization_state(&raster)
-            .multisample_state(&multisample)
-            .depth_stencil_state(&depth)
-            .color_blend_state(&blend)
-            .dynamic_state(&dynamic)
-            .layout(layout.pipeline_layout)
-            .push_next(&mut rendering);
-        // SAFETY: every pointer in `info` outlives the call.
-        let handle = unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) }
-            .map_err(|(_, e)| GpuError::vk("vkCreateGraphicsPipelines", e))?[0];
-        Ok(BlendPipeline { gpu: gpu.clone(), handle })
-    }
-
-    pub fn bind(&self, cmd: vk::CommandBuffer) {
-        // SAFETY: recording state.
-        unsafe { self.gpu.device().cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.handle) };
-    }
-}
-
-/// colour = src·α + dst·(1 − α); the destination's alpha is kept as it was.
-fn blend_attachment() -> vk::PipelineColorBlendAttachmentState {
-    vk::PipelineColorBlendAttachmentState::default()
-        .blend_enable(true)
-        .src_color_blend_factor(vk::BlendFactor::SRC_ALPHA)
-        .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
-        .color_blend_op(vk::BlendOp::ADD)
-        .src_alpha_blend_factor(vk::BlendFactor::ZERO)
-        .dst_alpha_blend_factor(vk::BlendFactor::ONE)
-        .alpha_blend_op(vk::BlendOp::ADD)
-        .color_write_mask(vk::ColorComponentFlags::RGBA)
-}
-
-impl Drop for BlendPipeline {
-    fn drop(&mut self) {
-        // SAFETY: the owner waited for the GPU.
-        unsafe { self.gpu.device().destroy_pipeline(self.handle, None) };
-    }
-}
-
-/// A shader module that lives only while its pipeline is created.
-struct Module<'a> {
-    device: &'a ash::Device,
-    handle: vk::ShaderModule,
-}
-
-impl<'a> Module<'a> {
-    fn new(device: &'a ash::Device, spirv: &[u8]) -> GpuResult<Self> {
-        let words = ash::util::read_spv(&mut std::io::Cursor::new(spirv))
-            .map_err(|e| GpuError::Unsupported(format!("bad SPIR-V: {e}")))?;
-        let info = vk::ShaderModuleCreateInfo::default().code(&words);
-        // SAFETY: valid SPIR-V words compiled by build.rs.
-        let handle = unsafe { device.create_shader_module(&info, None) }
-            .map_err(|e| GpuError::vk("vkCreateShaderModule", e))?;
-        Ok(Module { device, handle })
-    }
-}
-
-impl Drop for Module<'_> {
-    fn drop(&mut self) {
-        // SAFETY: only needed during pipeline creation, which has returned.
-        unsafe { self.device.destroy_shader_module(self.handle, None) };
-    }
+/// The overlay's pipeline: alpha-blended (straight alpha) into one colour attachment,
+/// with no depth and no culling.
+pub fn blend_pipeline(
+    gpu: &Gpu,
+    vertex: &[u8],
+    fragment: &[u8],
+    layout: &SetLayout,
+    color_format: vk::Format,
+) -> GpuResult<GraphicsPipeline> {
+    let desc = GraphicsPipelineDesc {
+        vertex,
+        fragment: Some(fragment),
+        color_format: Some(color_format),
+        depth_format: vk::Format::UNDEFINED,
+        cull: vk::CullModeFlags::NONE,
+        blend: true,
+    };
+    GraphicsPipeline::new(gpu, &desc, layout)
 }
