@@ -33,8 +33,8 @@ pub struct GpuOptions {
 pub struct Gpu(pub(crate) Rc<GpuInner>);
 
 pub(crate) struct GpuInner {
-    /// Keeps the loader library loaded for as long as the device exists.
-    _entry: ash::Entry,
+    /// The loader's entry points (also what keeps the library loaded).
+    pub entry: ash::Entry,
     pub instance: ash::Instance,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     pub physical: vk::PhysicalDevice,
@@ -96,7 +96,7 @@ impl Gpu {
         let memory = RefCell::new(MemoryManager::new(memory_properties, options.budget));
         log::info!("device: {}", device_name(&properties));
         Ok(Gpu(Rc::new(GpuInner {
-            _entry: entry,
+            entry,
             instance,
             debug,
             physical,

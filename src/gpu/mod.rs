@@ -6,7 +6,8 @@
 //! - [`commands`]: command buffers, one-shot submits, barriers, readback;
 //! - [`pipeline`]: shader modules, descriptor sets, graphics and compute pipelines;
 //! - [`timestamps`]: GPU timestamp queries per pass;
-//! - [`readback`]: one-shot readbacks and uploads outside the frame loop.
+//! - [`readback`]: one-shot readbacks and uploads outside the frame loop;
+//! - [`swapchain`]: the viewer's surface, swapchain and composition onto its images.
 pub mod buffer;
 pub mod commands;
 pub mod context;

@@ -36,9 +36,6 @@ pub struct Surface {
     loader: ash::khr::surface::Instance,
     pub handle: vk::SurfaceKHR,
     gpu: Gpu,
-    /// The loader's entry points; the device's own entry is private to `context`, and a
-    /// second load of the same library is just a reference count.
-    _entry: ash::Entry,
     /// Dropped after the surface (fields drop after `drop`): the window outlives it.
     _window: Arc<dyn std::any::Any>,
 }
@@ -54,15 +51,14 @@ impl Surface {
             |e: raw_window_handle::HandleError| GpuError::Unsupported(format!("window handle: {e}"));
         let display = window.display_handle().map_err(unsupported)?.as_raw();
         let raw_window = window.window_handle().map_err(unsupported)?.as_raw();
-        // SAFETY: loading the system's Vulkan loader, as `Gpu::new` did.
-        let entry = unsafe { ash::Entry::load() }.map_err(|_| GpuError::NoLoader)?;
+        let entry = &gpu.0.entry;
         let instance = &gpu.0.instance;
         // SAFETY: the handles come from a live window, which `_window` keeps alive until
         // the surface is destroyed in `drop`.
-        let handle = unsafe { ash_window::create_surface(&entry, instance, display, raw_window, None) }
+        let handle = unsafe { ash_window::create_surface(entry, instance, display, raw_window, None) }
             .map_err(|e| GpuError::vk("vkCreate*SurfaceKHR", e))?;
-        let loader = ash::khr::surface::Instance::new(&entry, instance);
-        let surface = Surface { loader, handle, gpu: gpu.clone(), _entry: entry, _window: window };
+        let loader = ash::khr::surface::Instance::new(entry, instance);
+        let surface = Surface { loader, handle, gpu: gpu.clone(), _window: window };
         // SAFETY: plain query on a live surface.
         let supported = unsafe {
             surface.loader.get_physical_device_surface_support(gpu.0.physical, gpu.0.queue_family, handle)

@@ -8,7 +8,9 @@
 //! - [`visibility`]: which VPLs cast indirect shadows, and the CPU reference of V_ind;
 //! - [`ground_truth`]: the exact-visibility reference every approximation is judged by;
 //! - [`scene_gpu`]: the scene's buffers and texture atlas on the GPU;
-//! - [`renderer`]: one frame, the passes in order.
+//! - [`renderer`]: one frame, the passes in order;
+//! - [`overlay`]: the viewer's stats and controls panel, drawn on top of a frame;
+//! - [`bvh`]: the bounding-volume hierarchy the reference's ray casts go through.
 pub mod budget;
 pub mod bvh;
 pub mod ground_truth;
