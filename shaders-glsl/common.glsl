@@ -18,7 +18,7 @@ layout(std140, set = 0, binding = 0) uniform FrameUniforms {
     uvec4 counts;          // x = vertices, y = VPLs, z = mode, w = direct per vertex (1) or per fragment (0)
     vec4 gather;           // x = d_min^2
     uvec4 shadows;         // x = visibility method (0 none, 1 accurate, 2 integrated), y = indirect maps, z = steps S, w = clustered
-    vec4 indirect_size;    // xy = indirect shadow-map size in texels
+    vec4 indirect_size;    // xy = indirect shadow-map size in texels, z = 1: a test outside a map counts as lit
     uvec4 clusters;        // x = number of visibility clusters
 } frame;
 

@@ -3,8 +3,8 @@
 //  - a vertex is projected from x + n * normal_offset (the map's own offset, see
 //    shadows.rs), so a surface does not shadow itself;
 //  - behind the map's eye (w <= 0) or outside the map, a test has no answer: the map
-//    knows nothing there, so it is left out of the mean (counting it as lit would
-//    brighten every receiver behind a VPL's frustum);
+//    knows nothing there. --outside-map decides: left out of the mean (default), or
+//    counted as lit (indirect_size.z = 1);
 //  - a test reads the nearest texel, floor(uv * size), unfiltered, and is lit when the
 //    vertex's depth is <= the stored depth.
 
@@ -48,9 +48,17 @@ vec2 depth_test(uint m, vec2 uv, float z) {
     return vec2(z <= fetch_depth(m, texel) ? 1.0 : 0.0, 1.0);
 }
 
-// The mean of the answered tests, 1 when none answered; and how many tests were made.
+bool unanswered_is_lit() { return frame.indirect_size.z > 0.5; }
+
+// V_ind from (lit, answered) of `tests` tests: the mean of the answered ones (1 when none
+// answered), or, with unanswered counted as lit, (lit + unanswered) / tests.
 vec2 mean_of_answered(vec2 lit_answered, float tests) {
-    float v = lit_answered.y > 0.0 ? lit_answered.x / lit_answered.y : 1.0;
+    float v;
+    if (unanswered_is_lit()) {
+        v = tests > 0.0 ? (lit_answered.x + tests - lit_answered.y) / tests : 1.0;
+    } else {
+        v = lit_answered.y > 0.0 ? lit_answered.x / lit_answered.y : 1.0;
+    }
     return vec2(v, tests);
 }
 
@@ -116,8 +124,8 @@ layout(std430, set = 0, binding = 16) readonly buffer Clusters { uvec4 clusters[
 
 bool clustered() { return frame.shadows.w == 1u && frame.shadows.x != VIS_NONE; }
 
-// The visibility cluster c's VPLs get at this vertex: its test's answer, or the vertex's
-// global V_ind when the test has none (outside the map).
+// The visibility cluster c's VPLs get at this vertex: its test's answer; without one
+// (outside the map), lit or the vertex's global V_ind, by --outside-map.
 float cluster_visibility(uint c, vec3 x, vec3 n, float global_v) {
     uvec4 cl = clusters[c];
     vec2 answer;
@@ -127,5 +135,5 @@ float cluster_visibility(uint c, vec3 x, vec3 n, float global_v) {
         uint i = cl.z, j = cl.w & 255u, s = cl.w >> 8;
         answer = integrated_test(project_into(i, x, n), project_into(j, x, n), i, j, s, frame.shadows.z);
     }
-    return answer.y > 0.0 ? answer.x : global_v;
+    return answer.y > 0.0 ? answer.x : (unanswered_is_lit() ? 1.0 : global_v);
 }

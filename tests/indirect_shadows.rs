@@ -5,7 +5,7 @@ mod common;
 use common::with_renderer;
 use glam::Vec3;
 use lightwave::lightwave::renderer::Renderer;
-use lightwave::lightwave::settings::{Mode, RenderSettings};
+use lightwave::lightwave::settings::{Mode, OutsideMap, RenderSettings};
 use lightwave::lightwave::visibility::{
     accurate_visibility, integrated_visibility, DepthMap, VisibilityBounds,
 };
@@ -48,13 +48,13 @@ fn gpu_and_cpu(r: &mut Renderer) -> (Vec<(f32, u32)>, Vec<VisibilityBounds>) {
     let depths = r.read_indirect_shadow_maps().unwrap();
     let maps = depth_maps(r, &depths);
     let (positions, normals) = (r.scene.world_positions(), r.scene.world_normals());
-    let steps = r.settings.steps;
+    let (steps, rule) = (r.settings.steps, r.settings.outside_map);
     let cpu = positions
         .iter()
         .zip(&normals)
         .map(|(&x, &n)| match r.settings.mode {
-            Mode::Accurate => accurate_visibility(&maps, x, n),
-            _ => integrated_visibility(&maps, steps, x, n),
+            Mode::Accurate => accurate_visibility(&maps, x, n, rule),
+            _ => integrated_visibility(&maps, steps, x, n, rule),
         })
         .collect();
     (gpu, cpu)
@@ -107,7 +107,10 @@ fn v_ind_estimates_the_fraction_of_covering_vpls_that_see_a_receiver() {
     // is small on average; shadow-map resolution keeps it from being exact at edges.
     let scene = builtin("cornell").unwrap();
     // Maps of 720×405: a texel (and so the normal offset) stays near a centimetre here.
-    let settings = RenderSettings { sm_ratio: 3.0, ..small(Mode::Accurate, 20, 0) };
+    // Under the left-out rule V_ind estimates exactly f (the lit rule would add the
+    // maps that do not cover the vertex, as lit).
+    let settings =
+        RenderSettings { sm_ratio: 3.0, outside_map: OutsideMap::LeftOut, ..small(Mode::Accurate, 20, 0) };
     let (gpu, casters, projections, positions) = with_renderer(scene.clone(), settings, |r| {
         r.render().unwrap();
         let ind = r.indirect_maps();
@@ -157,7 +160,12 @@ fn v_ind_estimates_the_fraction_of_covering_vpls_that_see_a_receiver() {
     );
     assert!(mean(&hidden) < 0.1, "hidden receivers: mean V_ind {}", mean(&hidden));
     assert!((mean(&open) - f_max).abs() < 0.1, "open receivers: f {f_max}, mean V_ind {}", mean(&open));
-    println!("mean |V_ind - f| = {error} over {} floor vertices; hidden {}, open {}", pairs.len(), mean(&hidden), mean(&open));
+    println!(
+        "mean |V_ind - f| = {error} over {} floor vertices; hidden {}, open {}",
+        pairs.len(),
+        mean(&hidden),
+        mean(&open)
+    );
     assert!(error < 0.1, "mean |V_ind - f| = {error} over {} floor vertices", pairs.len());
 }
 
@@ -294,6 +302,7 @@ fn clustered_matches_reference(mode: Mode, maps: u32, steps: u32) {
                     r.vpls(),
                     (x, n),
                     r.d_min,
+                    r.settings.outside_map,
                 )
             })
             .collect();
@@ -322,4 +331,18 @@ fn clustered_matches_reference(mode: Mode, maps: u32, steps: u32) {
 fn clustered_visibility_matches_its_cpu_reference() {
     clustered_matches_reference(Mode::Accurate, 5, 0);
     clustered_matches_reference(Mode::Integrated, 0, 2);
+}
+
+#[test]
+fn more_maps_than_lit_vpls_leaves_the_spare_maps_valid() {
+    // angle 90, K = 1: 5 VPLs, of which only the pole carries light (the four rim rays
+    // lie outside the spot's cone). Asking for 5 maps aims 1; the other 4 are cleared,
+    // never left in an undefined layout the shaders could bind (validation would say).
+    let settings = RenderSettings { angle: 90, vpls_per_ray: 1, ..small(Mode::Accurate, 5, 0) };
+    let (aimed, tests) = with_renderer(builtin("cornell").unwrap(), settings, |r| {
+        r.render().unwrap();
+        (r.indirect_maps().projections.len(), r.read_visibility().unwrap()[0].1)
+    });
+    assert_eq!(aimed, 1);
+    assert_eq!(tests, 1, "only the aimed map is tested");
 }

@@ -1,4 +1,4 @@
-//! `lightwave bench gather`: VPL×vertex evaluations per second of the per-vertex gather,
+//! `lightwave bench --gather`: VPL×vertex evaluations per second of the per-vertex gather,
 //! the GPU compute shader against the rayon CPU reference, side by side in one run.
 //!
 //! * GPU: the GPU timestamps around the "gather" pass of [`Renderer::render`]. A frame

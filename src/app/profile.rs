@@ -1,7 +1,551 @@
-//! `lightwave profile` (being written).
-#[derive(clap::Args, Debug, Clone)]
-pub struct ProfileArgs {}
+//! `lightwave profile`: each pass's GPU time over many frames, as median, p5, p95 and mean.
+//!
+//! The renderer already times every pass (one timestamp query pool per frame in flight,
+//! reset inside the command buffer, read after that frame's fence: `gpu::timestamps`).
+//! This loop keeps two frames in flight with [`Renderer::submit`], takes each frame's
+//! report as it comes back, and drains the rest with [`Renderer::finish`], so reading the
+//! timings never stalls the loop.
+//!
+//! * Dynamic (default), as the seed measured: the light moves 1 mm along x every frame
+//!   (alternately either side of where it was), which recomputes the VPLs, every shadow
+//!   map and the gather. A frame that did not recompute all of it is an error.
+//! * `--static`: one frame computes everything, then nothing moves, so only the final
+//!   raster and the readback run. A frame that recomputed anything is an error.
+//!
+//! FPS = 1000 / the median GPU frame time (the sum of the passes' timestamps). The CPU
+//! frame time is the wall clock of the measured loop over the frames (two in flight).
+use super::render::{load_scene_args, parse_budget, RenderArgs, ValidationReport};
+use super::AppError;
+use crate::gpu::{Gpu, GpuOptions};
+use crate::lightwave::renderer::{pass, FrameReport, Renderer};
+use crate::lightwave::settings::{Mode, RenderSettings};
+use crate::scene::{Scene, SpotLight};
+use glam::Vec3;
+use serde::Serialize;
+use std::time::Instant;
 
-pub fn run(_args: &ProfileArgs) -> Result<(), super::AppError> {
-    Err(super::AppError::Runtime("not built yet".into()))
+/// `--frames` and `--warmup` past these are taken for typos (hours on lavapipe).
+pub const MAX_FRAMES: u32 = 100_000;
+pub const MAX_WARMUP: u32 = 1_000;
+/// How far a dynamic frame moves the light (metres, along x, alternately ±).
+pub const LIGHT_JITTER_M: f32 = 1e-3;
+
+/// The render flags plus `--warmup`, `--static` and `--csv`. `--frames` is the render
+/// flags' own (the length of an `--animate` sequence there), given the default and the
+/// meaning of measured frames here: clap allows one argument per name.
+#[derive(Debug, Clone)]
+pub struct ProfileArgs {
+    pub render: RenderArgs,
+    pub profile: ProfileFlags,
+}
+
+/// The flags `profile` adds to the render flags.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ProfileFlags {
+    /// Frames rendered first and left out of the figures (0..=1000).
+    #[arg(long, default_value_t = 5)]
+    pub warmup: u32,
+    /// Measure frames in which nothing moved (only the final raster and the readback
+    /// run), after one frame that computes everything.
+    #[arg(long = "static")]
+    pub static_frames: bool,
+    /// Print the summary as CSV on stdout (one row per pass, then the GPU and CPU frame).
+    #[arg(long)]
+    pub csv: bool,
+}
+
+/// `--frames` of `profile`, unless given.
+pub const DEFAULT_FRAMES: &str = "100";
+
+impl clap::FromArgMatches for ProfileArgs {
+    fn from_arg_matches(matches: &clap::ArgMatches) -> Result<Self, clap::Error> {
+        Ok(ProfileArgs {
+            render: RenderArgs::from_arg_matches(matches)?,
+            profile: ProfileFlags::from_arg_matches(matches)?,
+        })
+    }
+    fn update_from_arg_matches(&mut self, matches: &clap::ArgMatches) -> Result<(), clap::Error> {
+        self.render.update_from_arg_matches(matches)?;
+        self.profile.update_from_arg_matches(matches)
+    }
+}
+
+impl clap::Args for ProfileArgs {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        ProfileFlags::augment_args(RenderArgs::augment_args(cmd).mut_args(adapt_render_arg))
+    }
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        ProfileFlags::augment_args_for_update(
+            RenderArgs::augment_args_for_update(cmd).mut_args(adapt_render_arg),
+        )
+    }
+}
+
+/// `--frames` counts measured frames here; the render flags that write pictures or
+/// animate are hidden (and refused if given: [`ProfileArgs::check_flags`]).
+fn adapt_render_arg(arg: clap::Arg) -> clap::Arg {
+    match arg.get_id().as_str() {
+        "frames" => arg.default_value(DEFAULT_FRAMES).help(format!("Frames measured (1..={MAX_FRAMES})")),
+        "out" | "out_dir" | "animate" | "compare" => arg.hide(true),
+        _ => arg,
+    }
+}
+
+/// Whether anything moves between the measured frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Motion {
+    /// The light moves every frame: everything is recomputed (the seed's measurements).
+    Dynamic,
+    /// Nothing moves: only the final raster and the readback run.
+    Static,
+}
+
+/// How many frames to render and what moves.
+#[derive(Clone, Copy, Debug)]
+pub struct Run {
+    pub frames: u32,
+    pub warmup: u32,
+    pub motion: Motion,
+}
+
+impl Run {
+    /// Refuses frame counts that measure nothing or would take hours.
+    pub fn validate(&self) -> Result<(), AppError> {
+        if self.frames == 0 || self.frames > MAX_FRAMES {
+            return Err(AppError::Input(format!(
+                "--frames {} is out of range: measure 1..={MAX_FRAMES} frames",
+                self.frames
+            )));
+        }
+        if self.warmup > MAX_WARMUP {
+            return Err(AppError::Input(format!(
+                "--warmup {} is out of range: use 0..={MAX_WARMUP} warm-up frames",
+                self.warmup
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The reports of the measured frames and the wall clock they took.
+#[derive(Clone, Debug)]
+pub struct Measured {
+    pub reports: Vec<FrameReport>,
+    /// From the first measured submit until the last measured frame finished.
+    pub wall_ms: f64,
+    pub motion: Motion,
+    pub mode: Mode,
+}
+
+/// Renders `run.warmup` frames, then measures `run.frames`, two in flight. The light is
+/// back where it was afterwards.
+pub fn measure(renderer: &mut Renderer, run: &Run) -> Result<Measured, AppError> {
+    let base = renderer.scene.light;
+    let mut moves = 0u64;
+    if run.motion == Motion::Static {
+        // The frame that computes what the static frames then reuse.
+        renderer.render()?;
+    }
+    let frames = (|| {
+        frames_in_flight(renderer, run.warmup, run.motion, base, &mut moves)?;
+        let started = Instant::now();
+        let reports = frames_in_flight(renderer, run.frames, run.motion, base, &mut moves)?;
+        Ok::<_, AppError>((reports, started.elapsed().as_secs_f64() * 1e3))
+    })();
+    renderer.scene.light = base;
+    let (reports, wall_ms) = frames?;
+    let measured = Measured { reports, wall_ms, motion: run.motion, mode: renderer.settings.mode };
+    measured.check()?;
+    Ok(measured)
+}
+
+/// Submits `count` frames, collecting each report as its slot comes round again, then
+/// waits for the rest.
+fn frames_in_flight(
+    renderer: &mut Renderer,
+    count: u32,
+    motion: Motion,
+    base: SpotLight,
+    moves: &mut u64,
+) -> Result<Vec<FrameReport>, AppError> {
+    let mut reports = Vec::with_capacity(count as usize);
+    for _ in 0..count {
+        if motion == Motion::Dynamic {
+            renderer.scene.light = jittered(base, *moves);
+            *moves += 1;
+        }
+        reports.extend(renderer.submit()?);
+    }
+    reports.extend(renderer.finish()?);
+    Ok(reports)
+}
+
+/// The light of dynamic frame `n`: 1 mm either side of `base`, alternately, so each
+/// frame's light differs from the last one's (which is all that recomputes everything).
+pub fn jittered(base: SpotLight, n: u64) -> SpotLight {
+    let side = if n % 2 == 0 { 0.5 } else { -0.5 };
+    SpotLight { position: base.position + Vec3::X * (side * LIGHT_JITTER_M), ..base }
+}
+
+/// Whether a frame recomputed everything its mode has (the direct mode has no gather).
+pub fn recomputed_everything(report: &FrameReport, mode: Mode) -> bool {
+    let r = report.recomputed;
+    r.vpls && r.shadow_maps && r.gather == mode.has_indirect()
+}
+
+fn recomputed_nothing(report: &FrameReport) -> bool {
+    let r = report.recomputed;
+    !(r.vpls || r.shadow_maps || r.gather)
+}
+
+impl Measured {
+    /// The frames did what the motion promises, and the queue could time them.
+    fn check(&self) -> Result<(), AppError> {
+        if self.reports.iter().any(|r| r.passes.is_empty()) {
+            return Err(AppError::Runtime(
+                "no GPU timestamps: this device's queue cannot time (timestampValidBits = 0)".into(),
+            ));
+        }
+        let wrong = match self.motion {
+            Motion::Dynamic => self.reports.iter().filter(|r| !recomputed_everything(r, self.mode)).count(),
+            Motion::Static => self.reports.iter().filter(|r| !recomputed_nothing(r)).count(),
+        };
+        if wrong > 0 {
+            return Err(AppError::Runtime(format!(
+                "{wrong} of {} {:?} frame(s) did not recompute what they should have",
+                self.reports.len(),
+                self.motion
+            )));
+        }
+        Ok(())
+    }
+
+    /// The figures: per pass, for the GPU frame and the CPU side.
+    pub fn summary(&self) -> Summary {
+        let passes = pass::ALL
+            .iter()
+            .filter_map(|&name| {
+                let samples: Vec<f64> = self.reports.iter().filter_map(|r| r.pass_ms(name)).collect();
+                Stats::of(&samples).map(|stats| PassSummary {
+                    pass: name.to_owned(),
+                    frames: samples.len(),
+                    stats,
+                })
+            })
+            .collect();
+        let gpu: Vec<f64> = self.reports.iter().map(|r| r.gpu_frame_ms).collect();
+        let cpu: Vec<f64> = self.reports.iter().map(|r| r.cpu_ms).collect();
+        let gpu_frame = Stats::of(&gpu).expect("at least one measured frame");
+        let frames = self.reports.len();
+        Summary {
+            frames,
+            passes,
+            fps: 1000.0 / gpu_frame.median_ms,
+            gpu_frame,
+            cpu_submit: Stats::of(&cpu).expect("at least one measured frame"),
+            cpu_frame_ms: self.wall_ms / frames as f64,
+            recomputed_everything: self
+                .reports
+                .iter()
+                .filter(|r| recomputed_everything(r, self.mode))
+                .count(),
+        }
+    }
+}
+
+/// Median, 5th and 95th percentiles, mean, min and max of a set of timings (ms).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Stats {
+    pub median_ms: f64,
+    pub p5_ms: f64,
+    pub p95_ms: f64,
+    pub mean_ms: f64,
+    pub min_ms: f64,
+    pub max_ms: f64,
+}
+
+impl Stats {
+    /// `None` for no samples. Percentiles interpolate linearly between the closest ranks.
+    pub fn of(samples: &[f64]) -> Option<Stats> {
+        if samples.is_empty() {
+            return None;
+        }
+        let mut s = samples.to_vec();
+        s.sort_by(f64::total_cmp);
+        Some(Stats {
+            median_ms: percentile(&s, 0.5),
+            p5_ms: percentile(&s, 0.05),
+            p95_ms: percentile(&s, 0.95),
+            mean_ms: s.iter().sum::<f64>() / s.len() as f64,
+            min_ms: s[0],
+            max_ms: s[s.len() - 1],
+        })
+    }
+}
+
+/// The `q` quantile of sorted, non-empty `s`.
+fn percentile(s: &[f64], q: f64) -> f64 {
+    let at = q * (s.len() - 1) as f64;
+    let (lo, hi) = (at.floor() as usize, at.ceil() as usize);
+    s[lo] + (s[hi] - s[lo]) * (at - lo as f64)
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PassSummary {
+    pub pass: String,
+    /// Measured frames that ran this pass.
+    pub frames: usize,
+    #[serde(flatten)]
+    pub stats: Stats,
+}
+
+/// What `profile` prints.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub frames: usize,
+    /// The passes that ran, in recording order.
+    pub passes: Vec<PassSummary>,
+    /// The sum of the passes' GPU times, per frame.
+    pub gpu_frame: Stats,
+    /// 1000 / the median GPU frame time.
+    pub fps: f64,
+    /// CPU time to update the inputs, record and submit a frame.
+    pub cpu_submit: Stats,
+    /// Wall clock of the measured loop / frames (two frames in flight).
+    pub cpu_frame_ms: f64,
+    /// Frames that recomputed the VPLs, the shadow maps and (if any) the gather.
+    pub recomputed_everything: usize,
+}
+
+impl Summary {
+    pub fn pass(&self, name: &str) -> Option<&PassSummary> {
+        self.passes.iter().find(|p| p.pass == name)
+    }
+}
+
+/// The JSON of `profile --json`.
+#[derive(Serialize)]
+pub struct ProfileReport {
+    pub scene: String,
+    pub vertices: usize,
+    pub triangles: usize,
+    pub device: String,
+    pub vpl_count: usize,
+    pub num_indirect_shadows: u32,
+    pub settings: RenderSettings,
+    pub motion: Motion,
+    pub warmup: u32,
+    pub summary: Summary,
+    pub validation: ValidationReport,
+    /// Every measured frame's report, oldest first.
+    pub samples: Vec<FrameReport>,
+}
+
+impl ProfileArgs {
+    fn run_spec(&self) -> Run {
+        let motion = if self.profile.static_frames { Motion::Static } else { Motion::Dynamic };
+        // Past u32 is past MAX_FRAMES too: saturate and let validate() refuse it.
+        let frames = u32::try_from(self.render.frames).unwrap_or(u32::MAX);
+        Run { frames, warmup: self.profile.warmup, motion }
+    }
+
+    /// Refuses the render flags that mean nothing here.
+    fn check_flags(&self) -> Result<(), AppError> {
+        if self.render.compare {
+            return Err(AppError::Input("--compare applies to render, not profile".into()));
+        }
+        if self.render.out != std::path::Path::new("lightwave.png") {
+            return Err(AppError::Input(
+                "--out applies to render: profile writes no picture (use --json or --csv for a file)".into(),
+            ));
+        }
+        if self.render.animate.is_some() || self.render.out_dir.is_some() {
+            return Err(AppError::Input(
+                "--animate and --out-dir apply to render: profile moves the light itself (see --static)"
+                    .into(),
+            ));
+        }
+        if self.render.json && self.profile.csv {
+            return Err(AppError::Input("--json and --csv are exclusive: choose one".into()));
+        }
+        self.run_spec().validate()
+    }
+}
+
+pub fn run(args: &ProfileArgs) -> Result<(), AppError> {
+    args.check_flags()?;
+    let settings = args.render.settings()?;
+    settings.validate()?;
+    let budget = parse_budget(&args.render.budget)?;
+    let scene = load_scene_args(&args.render.scene)?.scene;
+    let options = GpuOptions {
+        validate: args.render.validate,
+        device_name: args.render.device.clone(),
+        budget,
+        ..Default::default()
+    };
+    let gpu = Gpu::new(&options)?;
+    let counts = gpu.validation();
+    let device = gpu.name();
+    let measured = profile_on(&gpu, &scene, &settings, &args.run_spec());
+    drop(gpu); // teardown first, so leaks reported at vkDestroyDevice count too
+    let (measured, vpl_count) = measured?;
+    let validation = ValidationReport {
+        enabled: args.render.validate,
+        errors: counts.errors(),
+        warnings: counts.warnings(),
+    };
+    let report = ProfileReport {
+        scene: args.render.scene.scene.clone(),
+        vertices: scene.mesh.vertex_count(),
+        triangles: scene.mesh.triangle_count(),
+        device,
+        vpl_count,
+        num_indirect_shadows: settings.num_indirect_shadows(),
+        settings,
+        motion: measured.motion,
+        warmup: args.profile.warmup,
+        summary: measured.summary(),
+        validation,
+        samples: measured.reports,
+    };
+    if args.render.json {
+        let text = serde_json::to_string_pretty(&report).map_err(|e| AppError::Runtime(e.to_string()))?;
+        println!("{text}");
+    } else if args.profile.csv {
+        print!("{}", summary_csv(&report.summary));
+    } else {
+        print_human(&report);
+    }
+    if validation.errors > 0 {
+        return Err(AppError::Runtime(format!(
+            "{} validation error(s); rerun with RUST_LOG=warn to see them",
+            validation.errors
+        )));
+    }
+    Ok(())
+}
+
+/// Builds the renderer and measures; returns the frames and the VPL count.
+fn profile_on(
+    gpu: &Gpu,
+    scene: &Scene,
+    settings: &RenderSettings,
+    run: &Run,
+) -> Result<(Measured, usize), AppError> {
+    settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
+    if let Some(budget) = gpu.ledger().budget_bytes {
+        crate::lightwave::budget::check(gpu, scene, settings, budget).map_err(AppError::Input)?;
+    }
+    let mut renderer = Renderer::new(gpu, scene.clone(), settings.clone())?;
+    let measured = measure(&mut renderer, run)?;
+    let vpls = if settings.mode.has_indirect() { renderer.vpls().len() } else { 0 };
+    Ok((measured, vpls))
+}
+
+/// The summary as CSV: `metric,frames,median_ms,p5_ms,p95_ms,mean_ms`; the last row,
+/// the wall-clock CPU frame, has only a mean.
+pub fn summary_csv(s: &Summary) -> String {
+    let mut out = String::from("metric,frames,median_ms,p5_ms,p95_ms,mean_ms\n");
+    let mut row = |name: &str, frames: usize, t: &Stats| {
+        out +=
+            &format!("{name},{frames},{:.4},{:.4},{:.4},{:.4}\n", t.median_ms, t.p5_ms, t.p95_ms, t.mean_ms);
+    };
+    for p in &s.passes {
+        row(&p.pass, p.frames, &p.stats);
+    }
+    row("gpu_frame", s.frames, &s.gpu_frame);
+    row("cpu_submit", s.frames, &s.cpu_submit);
+    out += &format!("cpu_frame_wall,{},,,,{:.4}\n", s.frames, s.cpu_frame_ms);
+    out
+}
+
+fn print_human(r: &ProfileReport) {
+    let s = &r.settings;
+    println!(
+        "{} ({} vertices, {} triangles), {}x{} (shadow maps {}x), mode {}, {} VPLs, {} indirect shadows, on {}",
+        r.scene,
+        r.vertices,
+        r.triangles,
+        s.width,
+        s.height,
+        s.sm_ratio,
+        s.mode.as_str(),
+        r.vpl_count,
+        r.num_indirect_shadows,
+        r.device
+    );
+    let sum = &r.summary;
+    match r.motion {
+        Motion::Dynamic => println!(
+            "{} frames after {} warm-up, dynamic: the light moves 1 mm a frame; {}/{} frames recomputed everything",
+            sum.frames, r.warmup, sum.recomputed_everything, sum.frames
+        ),
+        Motion::Static => println!(
+            "{} frames after 1 full frame and {} warm-up, static: nothing moved, nothing was recomputed",
+            sum.frames, r.warmup
+        ),
+    }
+    println!(
+        "{:<24} {:>6} {:>10} {:>10} {:>10} {:>10}",
+        "pass", "frames", "median ms", "p5 ms", "p95 ms", "mean ms"
+    );
+    let line = |name: &str, frames: usize, t: &Stats| {
+        println!(
+            "{name:<24} {frames:>6} {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
+            t.median_ms, t.p5_ms, t.p95_ms, t.mean_ms
+        )
+    };
+    for p in &sum.passes {
+        line(&p.pass, p.frames, &p.stats);
+    }
+    line("GPU frame (sum)", sum.frames, &sum.gpu_frame);
+    line("CPU record+submit", sum.frames, &sum.cpu_submit);
+    let skipped: Vec<&str> = pass::ALL.iter().copied().filter(|p| sum.pass(p).is_none()).collect();
+    if !skipped.is_empty() {
+        println!("not run: {}", skipped.join(", "));
+    }
+    println!(
+        "GPU frame: median {:.3} ms = {:.2} FPS (FPS = 1000 / median GPU frame ms)",
+        sum.gpu_frame.median_ms, sum.fps
+    );
+    println!(
+        "CPU frame: {:.3} ms = {:.2} FPS (wall clock of the frame loop / {} frames, 2 in flight)",
+        sum.cpu_frame_ms,
+        1000.0 / sum.cpu_frame_ms,
+        sum.frames
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_interpolate_between_ranks() {
+        let s = Stats::of(&[4.0, 0.0, 2.0, 1.0, 3.0]).unwrap();
+        assert_eq!((s.median_ms, s.min_ms, s.max_ms, s.mean_ms), (2.0, 0.0, 4.0, 2.0));
+        assert!((s.p5_ms - 0.2).abs() < 1e-12 && (s.p95_ms - 3.8).abs() < 1e-12);
+        assert_eq!(Stats::of(&[7.0]).unwrap().p95_ms, 7.0);
+        assert!(Stats::of(&[]).is_none());
+    }
+
+    #[test]
+    fn jitter_alternates_so_consecutive_lights_differ() {
+        let base = crate::scene::builtin("cornell").unwrap().light;
+        let (a, b, c) = (jittered(base, 0), jittered(base, 1), jittered(base, 2));
+        assert_ne!(a, b);
+        assert_eq!(a, c);
+        assert!((a.position - b.position).length() <= LIGHT_JITTER_M * 1.0001);
+        assert_eq!(a.direction, base.direction);
+    }
+
+    #[test]
+    fn frame_counts_are_checked() {
+        let run = |frames, warmup| Run { frames, warmup, motion: Motion::Dynamic }.validate();
+        assert!(run(1, 0).is_ok());
+        assert_eq!(run(0, 0).unwrap_err().exit_code(), 2);
+        assert_eq!(run(10, MAX_WARMUP + 1).unwrap_err().exit_code(), 2);
+    }
 }

@@ -2,7 +2,7 @@
 use super::AppError;
 use crate::gpu::{Gpu, GpuOptions, LedgerReport, MemoryKind, PassTiming};
 use crate::lightwave::renderer::{FrameReport, Renderer};
-use crate::lightwave::settings::{GatherSchedule, Mode, RenderSettings, Visibility};
+use crate::lightwave::settings::{GatherSchedule, Mode, OutsideMap, RenderSettings, Visibility};
 use crate::scene::{self, Scene};
 use serde::Serialize;
 use std::io::Write;
@@ -46,6 +46,10 @@ pub struct RenderArgs {
     /// thread).
     #[arg(long, value_enum, default_value_t = GatherSchedule::Auto)]
     pub gather_schedule: GatherSchedule,
+    /// What an indirect-shadow test outside its map's frustum counts as: lit (the seed's
+    /// clamp-to-border rule) or left out of the mean.
+    #[arg(long, value_enum, default_value_t = OutsideMap::Lit)]
+    pub outside_map: OutsideMap,
     /// Seed of the accurate mode's random VPL choice.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -110,6 +114,7 @@ impl RenderArgs {
             seed: self.seed,
             visibility: self.visibility,
             gather_schedule: self.gather_schedule,
+            outside_map: self.outside_map,
         })
     }
 }

@@ -12,7 +12,7 @@
 //! passes' barriers order the second frame's writes after the first frame's reads (on
 //! one queue, barriers cover everything submitted earlier).
 use super::scene_gpu::{SceneBuffers, TextureAtlas};
-use super::settings::{Mode, RenderSettings, Visibility};
+use super::settings::{Mode, OutsideMap, RenderSettings, Visibility};
 use super::shading::{self, FrameInputs, FrameUniforms, GatherPass, ShadePass, COLOR_FORMAT, DEPTH_FORMAT};
 use super::shadows::{self, IndirectShadowMaps, LightProjection, ShadowPass, NORMAL_OFFSET_TEXELS};
 use super::visibility::{self, Clusters};
@@ -422,7 +422,7 @@ impl Renderer {
                 s.steps,
                 (s.visibility == Visibility::Clustered) as u32,
             ],
-            indirect_size: [sm_w as f32, sm_h as f32, 0.0, 0.0],
+            indirect_size: [sm_w as f32, sm_h as f32, (s.outside_map == OutsideMap::Lit) as u32 as f32, 0.0],
             clusters: [self.cluster_count, 0, 0, 0],
         }
     }

@@ -56,6 +56,18 @@ impl Mode {
     }
 }
 
+/// What a depth test outside a map's frustum counts as (`--outside-map`): the map knows
+/// nothing there.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum OutsideMap {
+    /// Lit, as a clamp-to-border shadow map answers: the seed's implied rule.
+    #[default]
+    Lit,
+    /// No answer: left out of the mean (V_ind = 1 when no test answers).
+    LeftOut,
+}
+
 /// Which schedule of the gather shader runs (`--gather-schedule`); both compute the same
 /// values (see shaders-glsl/gather.glsl).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
@@ -103,6 +115,7 @@ pub struct RenderSettings {
     pub seed: u64,
     pub visibility: Visibility,
     pub gather_schedule: GatherSchedule,
+    pub outside_map: OutsideMap,
 }
 
 impl Default for RenderSettings {
@@ -120,6 +133,7 @@ impl Default for RenderSettings {
             seed: 1,
             visibility: Visibility::Global,
             gather_schedule: GatherSchedule::Auto,
+            outside_map: OutsideMap::Lit,
         }
     }
 }

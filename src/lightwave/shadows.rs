@@ -190,7 +190,9 @@ impl ShadowPass {
         self.pipeline.bind(cmd);
         set.bind(cmd, vk::PipelineBindPoint::GRAPHICS, &self.layout);
         self.layout.push(cmd, bytemuck::bytes_of(&view_proj.to_cols_array()));
-        gpu::commands::draw_indexed(gpu, cmd, indices, index_count);
+        if index_count > 0 {
+            gpu::commands::draw_indexed(gpu, cmd, indices, index_count);
+        }
         gpu::commands::end_rendering(gpu, cmd);
         gpu::commands::image_barrier(
             gpu,
@@ -269,7 +271,9 @@ impl IndirectShadowMaps {
         NORMAL_OFFSET_TEXELS * self.projections[i].texel_footprint(self.maps[i].height)
     }
 
-    /// Records one depth pass per map.
+    /// Records one depth pass per map. Maps without a VPL (more were asked for than
+    /// VPLs carry light) are cleared to "far" instead, so every map the shaders may bind
+    /// is in a readable layout and answers "lit".
     pub fn record(
         &self,
         pass: &ShadowPass,
@@ -278,8 +282,11 @@ impl IndirectShadowMaps {
         indices: &Buffer,
         index_count: u32,
     ) {
-        for (map, projection) in self.maps.iter().zip(&self.projections) {
-            pass.record(cmd, set, map, projection.view_proj(), indices, index_count);
+        for (i, map) in self.maps.iter().enumerate() {
+            match self.projections.get(i) {
+                Some(projection) => pass.record(cmd, set, map, projection.view_proj(), indices, index_count),
+                None => pass.record(cmd, set, map, Mat4::IDENTITY, indices, 0),
+            }
         }
     }
 }

@@ -5,6 +5,7 @@
 //! follows the rules of `shaders-glsl/visibility.glsl` to the letter, so the GPU's
 //! per-vertex V_ind can be checked against it exactly, up to the tests that sit within
 //! f32 rounding of a texel edge or of the stored depth ([`Test::Ambiguous`]).
+use super::settings::OutsideMap;
 use super::vpl::Vpl;
 use glam::{Mat4, Vec2, Vec3, Vec4Swizzles};
 
@@ -74,6 +75,16 @@ pub enum Test {
     Unanswered,
     /// Within rounding of a texel edge or of the stored depth: any answer is right.
     Ambiguous,
+}
+
+impl Test {
+    /// The test as `rule` counts it: an unanswered test is lit under [`OutsideMap::Lit`].
+    pub fn under(self, rule: OutsideMap) -> Test {
+        match (self, rule) {
+            (Test::Unanswered, OutsideMap::Lit) => Test::Lit,
+            (t, _) => t,
+        }
+    }
 }
 
 /// Margins of ambiguity: a texel edge within 1e-3 texel, a stored depth within 1e-6.
@@ -153,10 +164,13 @@ impl VisibilityBounds {
 }
 
 /// Accurate: one test per map, V_ind their mean.
-pub fn accurate_visibility(maps: &[DepthMap], x: Vec3, n: Vec3) -> VisibilityBounds {
-    VisibilityBounds::from_tests(maps.iter().map(|m| match project(m, x, n) {
-        Some((uv, z)) => depth_test(m, uv, z),
-        None => Test::Unanswered,
+pub fn accurate_visibility(maps: &[DepthMap], x: Vec3, n: Vec3, rule: OutsideMap) -> VisibilityBounds {
+    VisibilityBounds::from_tests(maps.iter().map(|m| {
+        let test = match project(m, x, n) {
+            Some((uv, z)) => depth_test(m, uv, z),
+            None => Test::Unanswered,
+        };
+        test.under(rule)
     }))
 }
 
@@ -164,7 +178,13 @@ pub fn accurate_visibility(maps: &[DepthMap], x: Vec3, n: Vec3) -> VisibilityBou
 /// the vertex's projections into both; the first half (t ≤ ½) tests z_i against map i,
 /// the second z_j against map j. A pair with either projection behind its eye has no
 /// segment: its tests go unanswered.
-pub fn integrated_visibility(maps: &[DepthMap], steps: u32, x: Vec3, n: Vec3) -> VisibilityBounds {
+pub fn integrated_visibility(
+    maps: &[DepthMap],
+    steps: u32,
+    x: Vec3,
+    n: Vec3,
+    rule: OutsideMap,
+) -> VisibilityBounds {
     let projections: Vec<Option<(Vec2, f32)>> = maps.iter().map(|m| project(m, x, n)).collect();
     let mut tests = Vec::new();
     for i in 0..maps.len() {
@@ -186,7 +206,7 @@ pub fn integrated_visibility(maps: &[DepthMap], steps: u32, x: Vec3, n: Vec3) ->
             }
         }
     }
-    VisibilityBounds::from_tests(tests)
+    VisibilityBounds::from_tests(tests.into_iter().map(|t| t.under(rule)))
 }
 
 #[cfg(test)]
@@ -243,7 +263,7 @@ mod tests {
         let depths = [1.0f32; 16];
         let maps: Vec<DepthMap> = (0..5).map(|_| flat_map(&depths)).collect();
         for s in [0, 2, 10] {
-            let v = integrated_visibility(&maps, s, Vec3::new(0.1, 0.2, 0.3), Vec3::Z);
+            let v = integrated_visibility(&maps, s, Vec3::new(0.1, 0.2, 0.3), Vec3::Z, OutsideMap::LeftOut);
             assert_eq!(v.tests, (s + 2) * 10);
             assert_eq!((v.min, v.max), (1.0, 1.0));
         }
@@ -256,7 +276,7 @@ mod tests {
         let dark = [0.0f32; 16];
         let open = [1.0f32; 16];
         let maps: Vec<DepthMap> = (0..5).map(|i| flat_map(if i == 0 { &dark } else { &open })).collect();
-        let v = integrated_visibility(&maps, 2, Vec3::new(0.1, 0.2, 0.3), Vec3::Z);
+        let v = integrated_visibility(&maps, 2, Vec3::new(0.1, 0.2, 0.3), Vec3::Z, OutsideMap::LeftOut);
         // 4 tests per pair: pairs (0, j) have 2 shadowed each, 4 × 2 = 8 of 40.
         assert_eq!(v.min, 32.0 / 40.0);
         assert_eq!(v.max, v.min);
@@ -375,16 +395,20 @@ pub fn clustered_irradiance(
     vpls: &[Vpl],
     (x, n): (glam::Vec3, glam::Vec3),
     d_min: f32,
+    rule: OutsideMap,
 ) -> (glam::Vec3, glam::Vec3) {
     let integrated = clusters.ranges.iter().any(|r| matches!(r.2, ClusterTest::Step { .. }));
-    let global =
-        if integrated { integrated_visibility(maps, steps, x, n) } else { accurate_visibility(maps, x, n) };
+    let global = if integrated {
+        integrated_visibility(maps, steps, x, n, rule)
+    } else {
+        accurate_visibility(maps, x, n, rule)
+    };
     let (mut lo, mut hi) = (glam::Vec3::ZERO, glam::Vec3::ZERO);
     for &(first, count, test) in &clusters.ranges {
         let members = &clusters.order[first as usize..(first + count) as usize];
         let part: glam::Vec3 =
             members.iter().map(|&v| super::reference::vpl_irradiance(&vpls[v], x, n, d_min)).sum();
-        let (a, b) = cluster_answer(one_test(maps, steps, test, x, n), &global);
+        let (a, b) = cluster_answer(one_test(maps, steps, test, x, n).under(rule), &global);
         lo += part * a;
         hi += part * b;
     }

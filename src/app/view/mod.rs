@@ -23,7 +23,7 @@ mod viewer;
 use super::render::{load_scene_args, parse_budget, SceneArgs};
 use super::AppError;
 use crate::gpu::vk;
-use crate::lightwave::settings::{GatherSchedule, Mode, RenderSettings, Visibility};
+use crate::lightwave::settings::{GatherSchedule, Mode, OutsideMap, RenderSettings, Visibility};
 use crate::scene::Scene;
 use script::{Command, Script};
 use std::path::{Path, PathBuf};
@@ -81,6 +81,9 @@ pub struct ViewArgs {
     /// How the gather is scheduled on the GPU (as for `render`).
     #[arg(long, value_enum, default_value_t = GatherSchedule::Auto)]
     pub gather_schedule: GatherSchedule,
+    /// What a test outside its map counts as (as for `render`).
+    #[arg(long, value_enum, default_value_t = OutsideMap::Lit)]
+    pub outside_map: OutsideMap,
     /// Enable VK_LAYER_KHRONOS_validation; the error count is printed at exit, and any
     /// error makes the exit status 1.
     #[arg(long)]
@@ -143,6 +146,7 @@ impl ViewArgs {
             seed: self.seed,
             visibility: self.visibility,
             gather_schedule: self.gather_schedule,
+            outside_map: self.outside_map,
         }
     }
 

@@ -1,0 +1,164 @@
+//! `lightwave profile`: the machinery, not the speed. Every pass gets a non-negative
+//! duration, the durations add up to no more than the frame (and the frames to no more
+//! than the wall clock), dynamic frames recompute everything and static ones nothing,
+//! and the JSON and CSV parse. Tiny frames, validation on.
+mod common;
+
+use common::with_renderer;
+use lightwave::app::profile::{measure, Motion, Run};
+use lightwave::lightwave::renderer::pass;
+use lightwave::lightwave::settings::{Mode, RenderSettings};
+use lightwave::scene::builtin;
+use std::process::Command;
+use std::time::Instant;
+
+/// 80×45, maps 1× the screen, 185 VPLs, 3 accurate maps: every pass runs, quickly.
+fn tiny() -> RenderSettings {
+    RenderSettings {
+        width: 80,
+        height: 45,
+        sm_ratio: 1.0,
+        mode: Mode::Accurate,
+        angle: 30,
+        indirect_shadow_maps: 3,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn every_pass_is_timed_and_the_passes_fit_in_the_frame() {
+    let (measured, single, wall_ms) = with_renderer(builtin("cornell").unwrap(), tiny(), |r| {
+        let measured = measure(r, &Run { frames: 4, warmup: 1, motion: Motion::Dynamic }).unwrap();
+        r.invalidate();
+        let started = Instant::now();
+        let single = r.render().unwrap();
+        (measured, single, started.elapsed().as_secs_f64() * 1e3)
+    });
+    assert_eq!(measured.reports.len(), 4);
+    for report in measured.reports.iter().chain([&single]) {
+        let names: Vec<&str> = report.passes.iter().map(|p| p.pass.as_str()).collect();
+        assert_eq!(names, pass::ALL, "frame {}: every pass runs in a dynamic frame", report.frame);
+        for p in &report.passes {
+            assert!(p.ms.is_finite() && p.ms >= 0.0, "frame {}: {} took {} ms", report.frame, p.pass, p.ms);
+        }
+        let sum: f64 = report.passes.iter().map(|p| p.ms).sum();
+        assert!(sum <= report.gpu_frame_ms + 1e-9, "passes {sum} ms > frame {} ms", report.gpu_frame_ms);
+        assert!(report.gpu_frame_ms > 0.0);
+    }
+    // One queue runs the frames one after another, inside the measured wall clock.
+    let gpu_total: f64 = measured.reports.iter().map(|r| r.gpu_frame_ms).sum();
+    assert!(gpu_total <= measured.wall_ms, "GPU {gpu_total} ms > wall {} ms", measured.wall_ms);
+    assert!(single.gpu_frame_ms <= wall_ms, "GPU {} ms > wall {wall_ms} ms", single.gpu_frame_ms);
+}
+
+#[test]
+fn dynamic_frames_recompute_everything_and_static_ones_only_raster() {
+    let (dynamic, still, light_after, light_before) =
+        with_renderer(builtin("cornell").unwrap(), tiny(), |r| {
+            let before = r.scene.light;
+            let dynamic = measure(r, &Run { frames: 3, warmup: 1, motion: Motion::Dynamic }).unwrap();
+            let still = measure(r, &Run { frames: 3, warmup: 1, motion: Motion::Static }).unwrap();
+            (dynamic, still, r.scene.light, before)
+        });
+    assert_eq!(light_after, light_before, "the light is put back after measuring");
+    let d = dynamic.summary();
+    assert_eq!((d.frames, d.recomputed_everything), (3, 3));
+    assert_eq!(d.passes.len(), pass::ALL.len());
+    let s = still.summary();
+    assert_eq!((s.frames, s.recomputed_everything), (3, 0));
+    let names: Vec<&str> = s.passes.iter().map(|p| p.pass.as_str()).collect();
+    assert_eq!(names, [pass::FINAL, pass::READBACK]);
+    assert!(s.gpu_frame.median_ms < d.gpu_frame.median_ms, "a static frame costs less than a dynamic one");
+    for stats in [d.gpu_frame, s.gpu_frame, d.cpu_submit] {
+        assert!(stats.p5_ms <= stats.median_ms && stats.median_ms <= stats.p95_ms, "{stats:?}");
+        assert!(stats.min_ms <= stats.mean_ms && stats.mean_ms <= stats.max_ms, "{stats:?}");
+    }
+    assert!((d.fps - 1000.0 / d.gpu_frame.median_ms).abs() < 1e-9);
+    assert!(d.cpu_frame_ms > 0.0);
+}
+
+fn lightwave(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_lightwave")).args(args).output().expect("run lightwave");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const TINY_FLAGS: [&str; 16] = [
+    "profile",
+    "--validate",
+    "--width",
+    "64",
+    "--height",
+    "36",
+    "--sm-ratio",
+    "1",
+    "--mode",
+    "accurate",
+    "--indirect-shadow-maps",
+    "2",
+    "--angle",
+    "30",
+    "--warmup",
+    "1",
+];
+
+#[test]
+fn the_json_parses_and_holds_every_frame() {
+    let mut args = TINY_FLAGS.to_vec();
+    args.extend(["--frames", "3", "--json"]);
+    let (code, stdout, stderr) = lightwave(&args);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("profile --json is JSON");
+    assert_eq!(v["summary"]["frames"], 3);
+    assert_eq!(v["samples"].as_array().unwrap().len(), 3);
+    assert_eq!(v["motion"], "dynamic");
+    assert_eq!(v["validation"]["errors"], 0);
+    let passes = v["summary"]["passes"].as_array().unwrap();
+    assert_eq!(passes.len(), pass::ALL.len());
+    for p in passes {
+        for key in ["median_ms", "p5_ms", "p95_ms", "mean_ms"] {
+            assert!(p[key].as_f64().unwrap() >= 0.0, "{p}");
+        }
+    }
+    assert!(v["summary"]["fps"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn the_csv_parses_with_a_row_per_pass_that_ran() {
+    let mut args = TINY_FLAGS.to_vec();
+    args.extend(["--frames", "2", "--static", "--csv"]);
+    let (code, stdout, stderr) = lightwave(&args);
+    assert_eq!(code, 0, "{stderr}");
+    let mut lines = stdout.lines();
+    assert_eq!(lines.next(), Some("metric,frames,median_ms,p5_ms,p95_ms,mean_ms"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let metrics: Vec<&str> = rows.iter().map(|r| r[0]).collect();
+    assert_eq!(metrics, ["final", "readback", "gpu_frame", "cpu_submit", "cpu_frame_wall"]);
+    for row in &rows {
+        assert_eq!(row.len(), 6, "{row:?}");
+        assert_eq!(row[1], "2");
+        let mean: f64 = row[5].parse().unwrap();
+        assert!(mean >= 0.0);
+    }
+}
+
+#[test]
+fn bad_counts_and_flags_are_one_line_exit_2() {
+    for (extra, expect) in [
+        (&["--frames", "0"][..], "--frames 0"),
+        (&["--warmup", "5000"][..], "--warmup 5000"),
+        (&["--json", "--csv"][..], "--json and --csv"),
+        (&["--out", "x.png"][..], "--out"),
+        (&["--compare"][..], "--compare"),
+    ] {
+        let mut args = vec!["profile", "--width", "64", "--height", "36"];
+        args.extend_from_slice(extra);
+        let (code, _, stderr) = lightwave(&args);
+        assert_eq!(code, 2, "{extra:?}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{extra:?}: {stderr}");
+        assert!(stderr.contains(expect), "{extra:?}: {stderr}");
+    }
+}
