@@ -68,11 +68,21 @@ vec2 accurate_test(uint m, vec3 x, vec3 n) {
     return p.w > 0.0 ? depth_test(m, p.xy, p.z) : vec2(0.0);
 }
 
-// Accurate: one test per map.
+// Accurate: one test per map. The calls are written out with constant map numbers, so
+// after inlining every fetch names its texture directly: a loop index would leave the
+// 64-way switch in fetch_depth, which a CPU device executes for all slots.
+#define ACCURATE(M) if (uint(M) < maps) sum += accurate_test(uint(M), x, n);
 vec2 accurate_visibility(vec3 x, vec3 n) {
     uint maps = frame.shadows.y;
     vec2 sum = vec2(0.0);
-    for (uint m = 0u; m < maps; ++m) sum += accurate_test(m, x, n);
+    ACCURATE(0) ACCURATE(1) ACCURATE(2) ACCURATE(3) ACCURATE(4) ACCURATE(5) ACCURATE(6) ACCURATE(7)
+    ACCURATE(8) ACCURATE(9) ACCURATE(10) ACCURATE(11) ACCURATE(12) ACCURATE(13) ACCURATE(14) ACCURATE(15)
+    ACCURATE(16) ACCURATE(17) ACCURATE(18) ACCURATE(19) ACCURATE(20) ACCURATE(21) ACCURATE(22) ACCURATE(23)
+    ACCURATE(24) ACCURATE(25) ACCURATE(26) ACCURATE(27) ACCURATE(28) ACCURATE(29) ACCURATE(30) ACCURATE(31)
+    ACCURATE(32) ACCURATE(33) ACCURATE(34) ACCURATE(35) ACCURATE(36) ACCURATE(37) ACCURATE(38) ACCURATE(39)
+    ACCURATE(40) ACCURATE(41) ACCURATE(42) ACCURATE(43) ACCURATE(44) ACCURATE(45) ACCURATE(46) ACCURATE(47)
+    ACCURATE(48) ACCURATE(49) ACCURATE(50) ACCURATE(51) ACCURATE(52) ACCURATE(53) ACCURATE(54) ACCURATE(55)
+    ACCURATE(56) ACCURATE(57) ACCURATE(58) ACCURATE(59) ACCURATE(60) ACCURATE(61) ACCURATE(62) ACCURATE(63)
     return mean_of_answered(sum, float(maps));
 }
 
@@ -89,21 +99,15 @@ vec2 integrated_test(vec4 pi, vec4 pj, uint i, uint j, uint s, uint steps) {
 // Integrated: for each of the 10 pairs (i, j), S + 2 tests along the segment between the
 // vertex's two projections. Interpolating between two maps' coordinates is the seed's
 // way to get more shadows than maps.
+// The pairs are written out with constant map numbers for the same reason as above.
+#define PAIR(I, J) for (uint s = 0u; s <= steps + 1u; ++s) sum += integrated_test(p##I, p##J, uint(I), uint(J), s, steps);
 vec2 integrated_visibility(vec3 x, vec3 n) {
-    vec4 p[5];
-    for (uint m = 0u; m < 5u; ++m) p[m] = project_into(m, x, n);
+    vec4 p0 = project_into(0u, x, n), p1 = project_into(1u, x, n), p2 = project_into(2u, x, n);
+    vec4 p3 = project_into(3u, x, n), p4 = project_into(4u, x, n);
     uint steps = frame.shadows.z;
     vec2 sum = vec2(0.0);
-    float tests = 0.0;
-    for (uint i = 0u; i < 5u; ++i) {
-        for (uint j = i + 1u; j < 5u; ++j) {
-            for (uint s = 0u; s <= steps + 1u; ++s) {
-                sum += integrated_test(p[i], p[j], i, j, s, steps);
-                tests += 1.0;
-            }
-        }
-    }
-    return mean_of_answered(sum, tests);
+    PAIR(0, 1) PAIR(0, 2) PAIR(0, 3) PAIR(0, 4) PAIR(1, 2) PAIR(1, 3) PAIR(1, 4) PAIR(2, 3) PAIR(2, 4) PAIR(3, 4)
+    return mean_of_answered(sum, float((steps + 2u) * 10u));
 }
 
 // (V_ind, number of tests) for the frame's method.
