@@ -6,8 +6,10 @@
 //!   [`Renderer::invalidate`] first; the frame's other passes (shadow map, raster,
 //!   readback) are not counted. The frame is kept small (160×90,
 //!   shadow map 1×) because its size does not change the per-vertex work.
-//! * CPU: [`reference::gather_cpu`] (rayon over vertices, f64 sums) on the same
-//!   positions, normals, VPLs and d_min, timed by the wall clock.
+//! * CPU, two ways, on the same positions, normals, VPLs and d_min, by the wall clock:
+//!   the oracle [`reference::gather_cpu`] (rayon over vertices, f64 sums, written to be
+//!   obviously right), and [`reference::gather_cpu_fast`] (rayon, the shaders' algebra
+//!   and early-out, f32 sums): the fair opponent, and the ratio the README reports.
 //!
 //! Each side gets one warm-up and then `--runs` timed repetitions; the report gives the
 //! median with min and max, and the throughput vertices × VPLs / median. Before a scene's
@@ -140,12 +142,18 @@ pub struct SceneResult {
     pub vertices: usize,
     pub vpls: usize,
     pub gpu: Stats,
+    /// The f64 oracle.
     pub cpu: Stats,
+    /// The same algebra as the shader, f32.
+    pub cpu_fast: Stats,
     /// Billions of VPL×vertex evaluations per second at the median.
     pub gpu_gevals_per_s: f64,
     pub cpu_gevals_per_s: f64,
-    /// GPU throughput over CPU throughput (= CPU median / GPU median).
+    pub cpu_fast_gevals_per_s: f64,
+    /// GPU throughput over the oracle's (= CPU median / GPU median).
     pub gpu_over_cpu: f64,
+    /// GPU throughput over the fast CPU gather's: the fair ratio.
+    pub gpu_over_cpu_fast: f64,
     pub agreement: Agreement,
 }
 
@@ -298,9 +306,26 @@ fn bench_scene(
         cpu_irradiance = reference::gather_cpu(positions, normals, &vpls, d_min);
         cpu_samples.push(start.elapsed().as_secs_f64() * 1e3);
     }
+    let mut fast_irradiance = reference::gather_cpu_fast(positions, normals, &vpls, d_min);
+    let mut fast_samples = Vec::with_capacity(runs as usize);
+    for _ in 0..runs {
+        let start = Instant::now();
+        fast_irradiance = reference::gather_cpu_fast(positions, normals, &vpls, d_min);
+        fast_samples.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    // The fast CPU side is checked like the GPU: an opponent that is fast and wrong
+    // would make the ratio meaningless.
+    let fast_agreement = compare(&fast_irradiance, &cpu_irradiance);
+    if !fast_agreement.passes() {
+        return Err(AppError::Runtime(format!(
+            "the fast CPU gather disagrees with the oracle (worst relative error {:.2e})",
+            fast_agreement.worst_relative_error
+        )));
+    }
 
     let (vertices, vpl_count) = (positions.len(), vpls.len());
-    let (gpu_stats, cpu_stats) = (Stats::of(&gpu_samples), Stats::of(&cpu_samples));
+    let (gpu_stats, cpu_stats, fast_stats) =
+        (Stats::of(&gpu_samples), Stats::of(&cpu_samples), Stats::of(&fast_samples));
     let gevals = |ms: f64| (vertices * vpl_count) as f64 / (ms * 1e-3) / 1e9;
     Ok(SceneResult {
         scene: name,
@@ -308,9 +333,12 @@ fn bench_scene(
         vpls: vpl_count,
         gpu: gpu_stats,
         cpu: cpu_stats,
+        cpu_fast: fast_stats,
         gpu_gevals_per_s: gevals(gpu_stats.median_ms),
         cpu_gevals_per_s: gevals(cpu_stats.median_ms),
+        cpu_fast_gevals_per_s: gevals(fast_stats.median_ms),
         gpu_over_cpu: cpu_stats.median_ms / gpu_stats.median_ms,
+        gpu_over_cpu_fast: fast_stats.median_ms / gpu_stats.median_ms,
         agreement: compare(&gpu_irradiance, &cpu_irradiance),
     })
 }
@@ -328,20 +356,22 @@ fn print_table(r: &GatherBenchReport) {
     );
     println!();
     println!(
-        "| scene | vertices | VPLs | GPU median ms [min, max] | CPU median ms [min, max] | GPU Gevals/s | CPU Gevals/s | GPU/CPU | worst rel. err |"
+        "| scene | vertices | VPLs | GPU median ms [min, max] | CPU oracle median ms | CPU fast median ms | GPU Gevals/s | CPU fast Gevals/s | GPU / CPU fast | GPU / CPU oracle | worst rel. err |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for s in &r.scenes {
         let ms = |t: &Stats| format!("{:.2} [{:.2}, {:.2}]", t.median_ms, t.min_ms, t.max_ms);
         println!(
-            "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.2}× | {:.2e}{} |",
+            "| {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.2}× | {:.2}× | {:.2e}{} |",
             s.scene,
             s.vertices,
             s.vpls,
             ms(&s.gpu),
             ms(&s.cpu),
+            ms(&s.cpu_fast),
             s.gpu_gevals_per_s,
-            s.cpu_gevals_per_s,
+            s.cpu_fast_gevals_per_s,
+            s.gpu_over_cpu_fast,
             s.gpu_over_cpu,
             s.agreement.worst_relative_error,
             if s.agreement.passes() { "" } else { " FAIL" }
