@@ -69,9 +69,8 @@ pub struct DepthMap<'a> {
 pub enum Test {
     Lit,
     Shadowed,
-    /// Outside the map or behind its eye: the map has no answer, and the test is left
-    /// out of the mean (counting it as lit would brighten every receiver behind a VPL's
-    /// frustum).
+    /// Outside the map or behind its eye: the map has no answer. [`OutsideMap`] decides:
+    /// counted as lit (the default), or left out of the mean.
     Unanswered,
     /// Within rounding of a texel edge or of the stored depth: any answer is right.
     Ambiguous,
