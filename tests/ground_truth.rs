@@ -399,29 +399,3 @@ fn compare_refuses_bad_input_in_one_line() {
     }
     let _ = std::fs::remove_file(&file);
 }
-
-#[test]
-#[ignore = "timing: run with --ignored --nocapture"]
-fn reference_speed_on_cornell_full_wave() {
-    let scene = builtin("cornell").unwrap();
-    let (vpls, d_min) = wave(&scene, 5, 5);
-    let started = std::time::Instant::now();
-    let (_, stats) = reference_irradiance_with_stats(
-        &scene.mesh,
-        &scene.mesh.positions,
-        &scene.mesh.normals,
-        &vpls,
-        d_min,
-    );
-    let seconds = started.elapsed().as_secs_f64();
-    println!(
-        "cornell, {} VPLs x {} vertices: {} pairs, {} rays cast, {} blocked, {seconds:.2} s: {:.2} M rays/s on {} threads",
-        vpls.len(),
-        scene.mesh.vertex_count(),
-        stats.pairs,
-        stats.rays,
-        stats.occluded,
-        stats.rays as f64 / seconds / 1e6,
-        rayon::current_num_threads()
-    );
-}
