@@ -21,7 +21,7 @@ pub mod shape;
 use super::bench_gather::GatherBenchArgs;
 use super::profile::{measure, Motion, Run, Summary};
 use super::AppError;
-use crate::gpu::{Gpu, GpuOptions};
+use crate::gpu::Gpu;
 use crate::lightwave::renderer::{pass, Renderer};
 use crate::lightwave::settings::{Mode, RenderSettings};
 use crate::scene::Scene;
@@ -639,11 +639,10 @@ pub fn run(args: &BenchArgs) -> Result<(), AppError> {
     }
     let plan = args.plan()?;
     let g = &args.gather_args;
-    if g.validate {
+    if g.gpu.validate {
         eprintln!("note: --validate slows every pass; these timings are not representative");
     }
-    let gpu =
-        Gpu::new(&GpuOptions { validate: g.validate, device_name: g.device.clone(), ..Default::default() })?;
+    let gpu = Gpu::new(&g.gpu.options(None))?;
     let counts = gpu.validation();
     let outcomes = run_plan(&gpu, &plan, g.json);
     drop(gpu); // teardown first, so leaks reported at vkDestroyDevice count too

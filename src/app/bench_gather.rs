@@ -15,9 +15,10 @@
 //! median with min and max, and the throughput vertices × VPLs / median. Before a scene's
 //! figures count, the GPU's irradiance is checked against the CPU's to 1e-3 relative
 //! ([`compare`]): a fast wrong kernel is not a result, so a mismatch fails the run.
+use super::flags::GpuArgs;
 use super::render::load_scene;
 use super::AppError;
-use crate::gpu::{Gpu, GpuOptions};
+use crate::gpu::Gpu;
 use crate::lightwave::reference;
 use crate::lightwave::renderer::{pass, Renderer};
 use crate::lightwave::settings::{Mode, RenderSettings};
@@ -48,12 +49,9 @@ pub struct GatherBenchArgs {
     /// VPLs per ray (stacked hemispherical shells), 1..=16.
     #[arg(long, default_value_t = 5)]
     pub vpls_per_ray: u32,
-    /// Pick the Vulkan device whose name contains this.
-    #[arg(long)]
-    pub device: Option<String>,
-    /// Enable VK_LAYER_KHRONOS_validation (slows the GPU side: timings are then not representative).
-    #[arg(long)]
-    pub validate: bool,
+    /// --validate slows the GPU side: timings are then not representative.
+    #[command(flatten)]
+    pub gpu: GpuArgs,
     /// Print a JSON object on stdout instead of the Markdown table.
     #[arg(long)]
     pub json: bool,
@@ -205,12 +203,10 @@ fn parse(args: &GatherBenchArgs) -> Result<(RenderSettings, Vec<(String, Scene)>
 
 pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
     let (settings, scenes) = parse(args)?;
-    if args.validate {
+    if args.gpu.validate {
         eprintln!("note: --validate slows the GPU side; these timings are not representative");
     }
-    let options =
-        GpuOptions { validate: args.validate, device_name: args.device.clone(), ..Default::default() };
-    let gpu = Gpu::new(&options)?;
+    let gpu = Gpu::new(&args.gpu.options(None))?;
     let counts = gpu.validation();
     let (device, device_type) = (gpu.name(), gpu.device_type());
     let results = (|| -> Result<Vec<SceneResult>, AppError> {
@@ -230,7 +226,7 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
         angle: args.angle,
         vpls_per_ray: args.vpls_per_ray,
         runs: args.runs,
-        validation: args.validate,
+        validation: args.gpu.validate,
         relative_tolerance: REL_TOLERANCE,
         scenes: results?,
     };
@@ -415,8 +411,7 @@ mod tests {
             runs: 7,
             angle: 5,
             vpls_per_ray: 5,
-            device: None,
-            validate: false,
+            gpu: GpuArgs { device: None, validate: false },
             json: false,
         };
         assert!(parse(&args).is_ok());

@@ -2,10 +2,11 @@
 //! (every allocation, its driver requirements, memory type and heap), subtotals by kind,
 //! and the seed's memory analysis beside the driver's figures. With `--plan --budget`,
 //! lists the configurations that fit a budget instead (as a Markdown table).
+use super::flags::{FrameArgs, GpuArgs};
 use super::render::{load_scene_args, parse_budget, SceneArgs, ValidationReport};
 use super::AppError;
 use crate::gpu::context::HeapInfo;
-use crate::gpu::{Gpu, GpuOptions, LedgerEntry, LedgerReport, MemoryKind};
+use crate::gpu::{Gpu, LedgerEntry, LedgerReport, MemoryKind};
 use crate::lightwave::budget::{self, grouped, mib, Assessment, Candidate, Estimator};
 use crate::lightwave::renderer::Renderer;
 use crate::lightwave::settings::{Mode, RenderSettings};
@@ -19,68 +20,24 @@ pub struct MemoryArgs {
     pub scene: SceneArgs,
     #[arg(long, value_enum, default_value_t = Mode::Accurate)]
     pub mode: Mode,
-    #[arg(long, default_value_t = 1280)]
-    pub width: u32,
-    #[arg(long, default_value_t = 720)]
-    pub height: u32,
-    /// Shadow-map size as a multiple of the screen: 0.5, 1, 2 or 3.
-    #[arg(long, default_value_t = 3.0)]
-    pub sm_ratio: f32,
-    /// Accurate mode: shadow maps from N VPLs, 0..=64 [default: 20].
-    #[arg(long)]
-    pub indirect_shadow_maps: Option<u32>,
-    /// Integrated mode: steps between each pair's projections [default: 2]; changes the
-    /// shadow count, not the memory.
-    #[arg(long)]
-    pub steps: Option<u32>,
-    /// VPL angle step in degrees (sizes the VPL buffer).
-    #[arg(long, default_value_t = 5)]
-    pub angle: u32,
-    /// VPLs per ray (sizes the VPL buffer).
-    #[arg(long, default_value_t = 5)]
-    pub vpls_per_ray: u32,
-    /// Refuse a configuration that does not fit: bytes, or KB/MB/GB (powers of 1000,
-    /// 1 MB = 1,000,000 B) or KiB/MiB/GiB (powers of 1024, 1 MiB = 1,048,576 B).
-    #[arg(long, allow_hyphen_values = true)]
-    pub budget: Option<String>,
+    /// The configuration whose resources are created (integrated's --steps changes the
+    /// shadow count, not the memory), and --budget, the one it must fit.
+    #[command(flatten)]
+    pub frame: FrameArgs,
+    #[command(flatten)]
+    pub gpu: GpuArgs,
     /// List the best configurations that fit --budget (Markdown table), best first.
     #[arg(long)]
     pub plan: bool,
     /// Print the report as JSON on stdout (documented in the README).
     #[arg(long)]
     pub json: bool,
-    /// Enable VK_LAYER_KHRONOS_validation with synchronization validation.
-    #[arg(long)]
-    pub validate: bool,
-    /// Pick the Vulkan device whose name contains this.
-    #[arg(long)]
-    pub device: Option<String>,
 }
 
 impl MemoryArgs {
     /// The configuration; flags of the other method are refused, not ignored.
     fn settings(&self) -> Result<RenderSettings, AppError> {
-        let misplaced = |flag: &str, mode: &str| {
-            AppError::Input(format!("{flag} applies to --mode {mode} only, not {}", self.mode.as_str()))
-        };
-        if self.steps.is_some() && self.mode != Mode::Integrated {
-            return Err(misplaced("--steps", "integrated"));
-        }
-        if self.indirect_shadow_maps.is_some() && self.mode != Mode::Accurate {
-            return Err(misplaced("--indirect-shadow-maps", "accurate"));
-        }
-        let d = RenderSettings::default();
-        let settings = RenderSettings {
-            width: self.width,
-            height: self.height,
-            sm_ratio: self.sm_ratio,
-            mode: self.mode,
-            angle: self.angle,
-            vpls_per_ray: self.vpls_per_ray,
-            indirect_shadow_maps: self.indirect_shadow_maps.unwrap_or(d.indirect_shadow_maps),
-            steps: self.steps.unwrap_or(d.steps),
-            ..d
-        };
+        let settings = self.frame.settings_for_one_mode(self.mode)?;
         settings.validate()?;
         Ok(settings)
     }
@@ -207,18 +164,12 @@ pub struct SeedRow {
 
 pub fn run(args: &MemoryArgs) -> Result<(), AppError> {
     let settings = args.settings()?;
-    let budget = parse_budget(&args.budget)?;
+    let budget = parse_budget(&args.frame.budget)?;
     if args.plan && budget.is_none() {
         return Err(AppError::Input("--plan needs --budget SIZE (e.g. --budget 256MiB)".into()));
     }
     let loaded = load_scene_args(&args.scene)?;
-    let options = GpuOptions {
-        validate: args.validate,
-        device_name: args.device.clone(),
-        budget,
-        ..Default::default()
-    };
-    let gpu = Gpu::new(&options)?;
+    let gpu = Gpu::new(&args.gpu.options(budget))?;
     settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
     let counts = gpu.validation();
     if let (true, Some(b)) = (args.plan, budget) {
@@ -227,7 +178,7 @@ pub fn run(args: &MemoryArgs) -> Result<(), AppError> {
     let mut report = measure(&gpu, &args.scene.scene, loaded.scene, &settings, budget, args.json)?;
     drop(gpu);
     report.validation =
-        ValidationReport { enabled: args.validate, errors: counts.errors(), warnings: counts.warnings() };
+        ValidationReport { enabled: args.gpu.validate, errors: counts.errors(), warnings: counts.warnings() };
     super::emit(args.json, &report, print_report)?;
     super::check_validation(report.validation.errors)
 }

@@ -6,6 +6,7 @@ pub mod animate;
 pub mod bench;
 pub mod bench_gather;
 pub mod compare;
+pub mod flags;
 pub mod font;
 pub mod memory;
 pub mod profile;

@@ -16,7 +16,7 @@
 //! frame time is the wall clock of the measured loop over the frames (two in flight).
 use super::render::{load_scene_args, parse_budget, RenderArgs, ValidationReport};
 use super::AppError;
-use crate::gpu::{Gpu, GpuOptions};
+use crate::gpu::Gpu;
 use crate::lightwave::renderer::{pass, FrameReport, Renderer};
 use crate::lightwave::settings::{Mode, RenderSettings};
 use crate::scene::{Scene, SpotLight};
@@ -377,14 +377,9 @@ pub fn run(args: &ProfileArgs) -> Result<(), AppError> {
     args.check_flags()?;
     let settings = args.render.settings()?;
     settings.validate()?;
-    let budget = parse_budget(&args.render.budget)?;
+    let budget = parse_budget(&args.render.frame.budget)?;
     let scene = load_scene_args(&args.render.scene)?.scene;
-    let options = GpuOptions {
-        validate: args.render.validate,
-        device_name: args.render.device.clone(),
-        budget,
-        ..Default::default()
-    };
+    let options = args.render.gpu.options(budget);
     let gpu = Gpu::new(&options)?;
     let counts = gpu.validation();
     let device = gpu.name();
@@ -392,7 +387,7 @@ pub fn run(args: &ProfileArgs) -> Result<(), AppError> {
     drop(gpu); // teardown first, so leaks reported at vkDestroyDevice count too
     let (measured, vpl_count) = measured?;
     let validation = ValidationReport {
-        enabled: args.render.validate,
+        enabled: args.render.gpu.validate,
         errors: counts.errors(),
         warnings: counts.warnings(),
     };

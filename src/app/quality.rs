@@ -16,10 +16,11 @@
 pub mod flip;
 mod plot;
 
+use super::flags::GpuArgs;
 use super::font;
 use super::render::{load_scene_args, SceneArgs};
 use super::AppError;
-use crate::gpu::{Gpu, GpuOptions};
+use crate::gpu::Gpu;
 use crate::lightwave::renderer::Renderer;
 use crate::lightwave::settings::{Mode, RenderSettings, Visibility};
 use crate::scene::Scene;
@@ -58,12 +59,8 @@ pub struct CompareArgs {
     /// redoes the shadow maps and the gather, as a frame in which the light moved.
     #[arg(long, default_value_t = 3)]
     pub frames: u32,
-    /// Enable VK_LAYER_KHRONOS_validation with synchronization validation.
-    #[arg(long)]
-    pub validate: bool,
-    /// Pick the Vulkan device whose name contains this.
-    #[arg(long)]
-    pub device: Option<String>,
+    #[command(flatten)]
+    pub gpu: GpuArgs,
     /// Fewer modes (N = 5, S = 2 and their clustered twins) and a smaller default frame.
     #[arg(long)]
     pub quick: bool,
@@ -463,9 +460,7 @@ pub fn run(args: &CompareArgs) -> Result<(), AppError> {
     }
     let scene = load_scene_args(&args.scene)?.scene;
     create_out_dir(&args.out)?;
-    let options =
-        GpuOptions { validate: args.validate, device_name: args.device.clone(), ..Default::default() };
-    let gpu = Gpu::new(&options)?;
+    let gpu = Gpu::new(&args.gpu.options(None))?;
     let counts = gpu.validation();
     eprintln!(
         "{} ({} vertices), {}x{}, {} VPLs, on {}",

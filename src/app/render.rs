@@ -1,8 +1,9 @@
 //! `lightwave render`: one headless frame to a PNG, with an optional JSON report.
+use super::flags::{FrameArgs, GpuArgs};
 use super::AppError;
 use crate::gpu::{Gpu, GpuOptions, LedgerReport, MemoryKind, PassTiming};
 use crate::lightwave::renderer::{FrameReport, Renderer};
-use crate::lightwave::settings::{GatherSchedule, Mode, OutsideMap, RenderSettings, Visibility};
+use crate::lightwave::settings::{Mode, RenderSettings};
 use crate::scene::{self, Scene};
 use serde::Serialize;
 use std::io::Write;
@@ -12,59 +13,15 @@ use std::path::{Path, PathBuf};
 pub struct RenderArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Refuse a configuration that needs more device memory than this (e.g. 256MiB,
-    /// 512MB, 1GiB, or bytes; MiB = 1024² bytes, MB = 1000² bytes).
-    #[arg(long, allow_hyphen_values = true)]
-    pub budget: Option<String>,
-    #[arg(long, default_value_t = 1280)]
-    pub width: u32,
-    #[arg(long, default_value_t = 720)]
-    pub height: u32,
-    /// Shadow-map size as a multiple of the screen: 0.5, 1, 2 or 3.
-    #[arg(long, default_value_t = 3.0)]
-    pub sm_ratio: f32,
     #[arg(long, value_enum, default_value_t = Mode::IndirectNoShadows)]
     pub mode: Mode,
-    /// VPL angle step in degrees; must divide 90.
-    #[arg(long, default_value_t = 5)]
-    pub angle: u32,
-    /// VPLs per ray (stacked hemispherical shells), 1..=16.
-    #[arg(long, default_value_t = 5)]
-    pub vpls_per_ray: u32,
-    /// Accurate mode: shadow maps from N randomly chosen VPLs, 0..=64 [default: 20].
-    #[arg(long)]
-    pub indirect_shadow_maps: Option<u32>,
-    /// Integrated mode: steps between each pair's projections, 0..=64 [default: 2].
-    #[arg(long)]
-    pub steps: Option<u32>,
-    /// How shadow tests become visibility: the seed's one V_ind per vertex (global), or
-    /// per VPL from its nearest shadow-mapped or interpolated VPL (clustered).
-    #[arg(long, value_enum, default_value_t = Visibility::Global)]
-    pub visibility: Visibility,
-    /// The gather shader's schedule: auto (blocked on CPU devices, tiled on GPUs),
-    /// tiled (shared-memory VPL tiles, one vertex per thread) or blocked (8 vertices per
-    /// thread).
-    #[arg(long, value_enum, default_value_t = GatherSchedule::Auto)]
-    pub gather_schedule: GatherSchedule,
-    /// What an indirect-shadow test outside its map's frustum counts as: lit (the seed's
-    /// clamp-to-border rule) or left out of the mean.
-    #[arg(long, value_enum, default_value_t = OutsideMap::Lit)]
-    pub outside_map: OutsideMap,
-    /// Seed of the accurate mode's random VPL choice.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Evaluate direct light per vertex, as the seed does (default: per fragment).
-    #[arg(long)]
-    pub direct_per_vertex: bool,
+    #[command(flatten)]
+    pub frame: FrameArgs,
+    #[command(flatten)]
+    pub gpu: GpuArgs,
     /// Output PNG (8-bit sRGB).
     #[arg(long, default_value = "lightwave.png")]
     pub out: PathBuf,
-    /// Enable VK_LAYER_KHRONOS_validation with synchronization validation.
-    #[arg(long)]
-    pub validate: bool,
-    /// Pick the Vulkan device whose name contains this.
-    #[arg(long)]
-    pub device: Option<String>,
     /// Print a JSON report on stdout.
     #[arg(long)]
     pub json: bool,
@@ -85,37 +42,9 @@ pub struct RenderArgs {
 }
 
 impl RenderArgs {
-    /// The frame's settings; flags that do not apply to the chosen mode are refused
-    /// rather than silently ignored.
+    /// The frame's settings; flags that do not apply to the chosen mode are refused.
     pub fn settings(&self) -> Result<RenderSettings, AppError> {
-        if self.steps.is_some() && self.mode != Mode::Integrated {
-            return Err(AppError::Input(format!(
-                "--steps applies to --mode integrated only, not {} (remove it, or use --indirect-shadow-maps for accurate)",
-                self.mode.as_str()
-            )));
-        }
-        if self.indirect_shadow_maps.is_some() && self.mode != Mode::Accurate {
-            return Err(AppError::Input(format!(
-                "--indirect-shadow-maps applies to --mode accurate only, not {} (integrated always uses 5 maps)",
-                self.mode.as_str()
-            )));
-        }
-        let defaults = RenderSettings::default();
-        Ok(RenderSettings {
-            width: self.width,
-            height: self.height,
-            sm_ratio: self.sm_ratio,
-            mode: self.mode,
-            angle: self.angle,
-            vpls_per_ray: self.vpls_per_ray,
-            direct_per_vertex: self.direct_per_vertex,
-            indirect_shadow_maps: self.indirect_shadow_maps.unwrap_or(defaults.indirect_shadow_maps),
-            steps: self.steps.unwrap_or(defaults.steps),
-            seed: self.seed,
-            visibility: self.visibility,
-            gather_schedule: self.gather_schedule,
-            outside_map: self.outside_map,
-        })
+        self.frame.settings_for_one_mode(self.mode)
     }
 }
 
@@ -283,15 +212,10 @@ impl RenderReport {
 pub fn run(args: &RenderArgs) -> Result<(), AppError> {
     let settings = args.settings()?;
     settings.validate()?;
-    let budget = parse_budget(&args.budget)?;
+    let budget = parse_budget(&args.frame.budget)?;
     let loaded = load_scene_args(&args.scene)?;
     let scene = loaded.scene;
-    let options = GpuOptions {
-        validate: args.validate,
-        device_name: args.device.clone(),
-        budget,
-        ..Default::default()
-    };
+    let options = args.gpu.options(budget);
     if let Some(what) = args.animate {
         return super::animate::run(args, what, scene, settings, &options);
     }
@@ -307,7 +231,7 @@ pub fn run(args: &RenderArgs) -> Result<(), AppError> {
     };
     let image = if args.compare { super::compare::grid_image(&frames) } else { frames[0].image.clone() };
     out.write_png(&image)?;
-    let validation = ValidationReport { enabled: args.validate, errors, warnings };
+    let validation = ValidationReport { enabled: args.gpu.validate, errors, warnings };
     if args.compare {
         let reports: Vec<RenderReport> = frames
             .iter()

@@ -252,18 +252,25 @@ pub fn begin_rendering(gpu: &Gpu, cmd: vk::CommandBuffer, color: Option<(&Image,
         .layer_count(1)
         .color_attachments(&colors)
         .depth_attachment(&depth_attachment);
+    start_rendering(gpu, cmd, &info);
+}
+
+/// Begins `info` and sets the viewport and scissor to its render area (depth 0..1): the
+/// pipelines take both as dynamic state.
+pub(crate) fn start_rendering(gpu: &Gpu, cmd: vk::CommandBuffer, info: &vk::RenderingInfo) {
+    let area = info.render_area;
     let viewport = vk::Viewport {
-        x: 0.0,
-        y: 0.0,
-        width: depth.width as f32,
-        height: depth.height as f32,
+        x: area.offset.x as f32,
+        y: area.offset.y as f32,
+        width: area.extent.width as f32,
+        height: area.extent.height as f32,
         min_depth: 0.0,
         max_depth: 1.0,
     };
     let device = gpu.device();
-    // SAFETY: recording state; the attachments are in the layouts named above.
+    // SAFETY: recording state; the caller put the attachments in the layouts `info` names.
     unsafe {
-        device.cmd_begin_rendering(cmd, &info);
+        device.cmd_begin_rendering(cmd, info);
         device.cmd_set_viewport(cmd, 0, &[viewport]);
         device.cmd_set_scissor(cmd, 0, &[area]);
     }
@@ -293,6 +300,40 @@ pub fn copy_buffer(gpu: &Gpu, cmd: vk::CommandBuffer, src: &Buffer, dst: &Buffer
     let region = vk::BufferCopy::default().size(src.size.min(dst.size));
     // SAFETY: recording state; both buffers outlive the submission.
     unsafe { gpu.device().cmd_copy_buffer(cmd, src.handle, dst.handle, &[region]) };
+}
+
+/// Records a texture upload: `staging` (tightly packed) replaces all of `image`, whose
+/// old contents in `old_layout` are not needed, and the image ends in
+/// SHADER_READ_ONLY_OPTIMAL for fragment shaders. Overwriting what `last_reader` read is
+/// write after read, so an execution dependency on that stage is all the first barrier
+/// needs (NONE when nothing read it).
+pub fn upload_texture(
+    gpu: &Gpu,
+    cmd: vk::CommandBuffer,
+    staging: &Buffer,
+    image: &Image,
+    old_layout: vk::ImageLayout,
+    last_reader: vk::PipelineStageFlags2,
+) {
+    let to_transfer = ImageBarrier {
+        src_stage: last_reader,
+        src_access: vk::AccessFlags2::NONE,
+        dst_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
+        dst_access: vk::AccessFlags2::TRANSFER_WRITE,
+        old_layout,
+        new_layout: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+    };
+    image_barrier(gpu, cmd, image, to_transfer);
+    copy_buffer_to_image(gpu, cmd, staging, image);
+    let to_shader = ImageBarrier {
+        src_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
+        src_access: vk::AccessFlags2::TRANSFER_WRITE,
+        dst_stage: vk::PipelineStageFlags2::FRAGMENT_SHADER,
+        dst_access: vk::AccessFlags2::SHADER_SAMPLED_READ,
+        old_layout: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+        new_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    };
+    image_barrier(gpu, cmd, image, to_shader);
 }
 
 /// Records a copy of a tightly packed buffer into a whole image in TRANSFER_DST_OPTIMAL.

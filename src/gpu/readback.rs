@@ -92,33 +92,8 @@ pub fn read_depth_image(gpu: &Gpu, image: &Image) -> GpuResult<Vec<f32>> {
 pub fn upload_image(gpu: &Gpu, image: &Image, texels: &[u8]) -> GpuResult<()> {
     let host = upload_staging(gpu, "image upload", texels)?;
     commands::one_shot(gpu, |cmd| {
-        commands::image_barrier(
-            gpu,
-            cmd,
-            image,
-            ImageBarrier {
-                src_stage: vk::PipelineStageFlags2::NONE,
-                src_access: vk::AccessFlags2::NONE,
-                dst_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
-                dst_access: vk::AccessFlags2::TRANSFER_WRITE,
-                old_layout: vk::ImageLayout::UNDEFINED,
-                new_layout: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-            },
-        );
-        commands::copy_buffer_to_image(gpu, cmd, &host, image);
-        commands::image_barrier(
-            gpu,
-            cmd,
-            image,
-            ImageBarrier {
-                src_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
-                src_access: vk::AccessFlags2::TRANSFER_WRITE,
-                dst_stage: vk::PipelineStageFlags2::FRAGMENT_SHADER,
-                dst_access: vk::AccessFlags2::SHADER_SAMPLED_READ,
-                old_layout: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                new_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            },
-        );
+        let nothing_read_it = vk::PipelineStageFlags2::NONE;
+        commands::upload_texture(gpu, cmd, &host, image, vk::ImageLayout::UNDEFINED, nothing_read_it);
     })
 }
 

@@ -18,8 +18,8 @@ use crate::gpu::pipeline::Binding;
 use crate::gpu::swapchain::composite;
 use crate::gpu::GraphicsPipeline;
 use crate::gpu::{
-    self, shaders, vk, Buffer, BufferDesc, DescriptorSet, Gpu, GpuResult, Image, ImageBarrier, ImageDesc,
-    MemoryKind, MemoryLocation, SetLayout,
+    self, shaders, vk, Buffer, BufferDesc, DescriptorSet, Gpu, GpuResult, Image, ImageDesc, MemoryKind,
+    MemoryLocation, SetLayout,
 };
 
 /// sRGB, so the panel's colours (sRGB bytes) are blended in linear light like the frame's.
@@ -123,27 +123,9 @@ impl OverlayPass {
             vk::ImageLayout::UNDEFINED
         };
         let gpu = &self.gpu;
-        // The previous frame's draw read the texture: write after read, so an execution
-        // dependency on its fragment shader is all the first barrier needs.
-        let to_transfer = ImageBarrier {
-            src_stage: vk::PipelineStageFlags2::FRAGMENT_SHADER,
-            src_access: vk::AccessFlags2::NONE,
-            dst_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
-            dst_access: vk::AccessFlags2::TRANSFER_WRITE,
-            old_layout,
-            new_layout: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-        };
-        gpu::commands::image_barrier(gpu, cmd, &self.texture, to_transfer);
-        gpu::commands::copy_buffer_to_image(gpu, cmd, &self.staging[slot], &self.texture);
-        let to_shader = ImageBarrier {
-            src_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
-            src_access: vk::AccessFlags2::TRANSFER_WRITE,
-            dst_stage: vk::PipelineStageFlags2::FRAGMENT_SHADER,
-            dst_access: vk::AccessFlags2::SHADER_SAMPLED_READ,
-            old_layout: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-            new_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        };
-        gpu::commands::image_barrier(gpu, cmd, &self.texture, to_shader);
+        // The previous frame's draw read the texture in its fragment shader.
+        let last_reader = vk::PipelineStageFlags2::FRAGMENT_SHADER;
+        gpu::commands::upload_texture(gpu, cmd, &self.staging[slot], &self.texture, old_layout, last_reader);
         self.uploaded = true;
     }
 

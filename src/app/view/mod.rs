@@ -20,10 +20,11 @@ pub mod script;
 pub mod ui;
 mod viewer;
 
+use super::flags::{FrameArgs, GpuArgs};
 use super::render::{load_scene_args, parse_budget, SceneArgs};
 use super::AppError;
 use crate::gpu::vk;
-use crate::lightwave::settings::{GatherSchedule, Mode, OutsideMap, RenderSettings, Visibility};
+use crate::lightwave::settings::{Mode, RenderSettings};
 use crate::scene::Scene;
 use script::{Command, Script};
 use std::path::{Path, PathBuf};
@@ -43,54 +44,14 @@ pub enum PresentMode {
 pub struct ViewArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Refuse a configuration (at start and on every live change) that needs more device
-    /// memory than this (e.g. 256MiB, 512MB, 1GiB, or bytes).
-    #[arg(long)]
-    pub budget: Option<String>,
-    /// Window width; the renderer renders at the window's size.
-    #[arg(long, default_value_t = 1280)]
-    pub width: u32,
-    #[arg(long, default_value_t = 720)]
-    pub height: u32,
-    /// Shadow-map size as a multiple of the screen: 0.5, 1, 2 or 3.
-    #[arg(long, default_value_t = 3.0)]
-    pub sm_ratio: f32,
     #[arg(long, value_enum, default_value_t = Mode::IndirectNoShadows)]
     pub mode: Mode,
-    /// VPL angle step in degrees; must divide 90.
-    #[arg(long, default_value_t = 5)]
-    pub angle: u32,
-    /// VPLs per ray (stacked hemispherical shells), 1..=16.
-    #[arg(long, default_value_t = 5)]
-    pub vpls_per_ray: u32,
-    /// Accurate mode's N: shadow maps from N random VPLs, 0..=64 (kept for mode switches).
-    #[arg(long, default_value_t = 20)]
-    pub indirect_shadow_maps: u32,
-    /// Integrated mode's steps between each pair's projections, 0..=64.
-    #[arg(long, default_value_t = 2)]
-    pub steps: u32,
-    /// How shadow tests become visibility: global (the seed's) or clustered.
-    #[arg(long, value_enum, default_value_t = Visibility::Global)]
-    pub visibility: Visibility,
-    /// Seed of the accurate mode's random VPL choice.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Evaluate direct light per vertex, as the seed does (default: per fragment).
-    #[arg(long)]
-    pub direct_per_vertex: bool,
-    /// How the gather is scheduled on the GPU (as for `render`).
-    #[arg(long, value_enum, default_value_t = GatherSchedule::Auto)]
-    pub gather_schedule: GatherSchedule,
-    /// What a test outside its map counts as (as for `render`).
-    #[arg(long, value_enum, default_value_t = OutsideMap::Lit)]
-    pub outside_map: OutsideMap,
-    /// Enable VK_LAYER_KHRONOS_validation; the error count is printed at exit, and any
-    /// error makes the exit status 1.
-    #[arg(long)]
-    pub validate: bool,
-    /// Pick the Vulkan device whose name contains this.
-    #[arg(long)]
-    pub device: Option<String>,
+    /// The starting configuration (the window's size, every mode's parameters, since the
+    /// mode changes live) and --budget, checked at start and on every live change.
+    #[command(flatten)]
+    pub frame: FrameArgs,
+    #[command(flatten)]
+    pub gpu: GpuArgs,
     /// Present mode [default: fifo, i.e. vsync].
     #[arg(long, value_enum, conflicts_with = "no_vsync")]
     pub present: Option<PresentMode>,
@@ -133,21 +94,7 @@ pub struct ViewConfig {
 
 impl ViewArgs {
     pub fn settings(&self) -> RenderSettings {
-        RenderSettings {
-            width: self.width,
-            height: self.height,
-            sm_ratio: self.sm_ratio,
-            mode: self.mode,
-            angle: self.angle,
-            vpls_per_ray: self.vpls_per_ray,
-            direct_per_vertex: self.direct_per_vertex,
-            indirect_shadow_maps: self.indirect_shadow_maps,
-            steps: self.steps,
-            seed: self.seed,
-            visibility: self.visibility,
-            gather_schedule: self.gather_schedule,
-            outside_map: self.outside_map,
-        }
+        self.frame.settings(self.mode)
     }
 
     fn present_modes(&self) -> Vec<vk::PresentModeKHR> {
@@ -208,7 +155,7 @@ fn report(o: &viewer::Outcome, validate: bool) {
 fn check_inputs(args: &ViewArgs) -> Result<(ViewConfig, Script), AppError> {
     let settings = args.settings();
     settings.validate()?;
-    let budget = parse_budget(&args.budget)?;
+    let budget = parse_budget(&args.frame.budget)?;
     let scene = load_scene_args(&args.scene)?.scene;
     if args.frames == Some(0) {
         return Err(AppError::Input("--frames 0 draws nothing: use 1 or more".into()));
@@ -245,8 +192,8 @@ fn check_inputs(args: &ViewArgs) -> Result<(ViewConfig, Script), AppError> {
         show_help: args.show_help,
         frames: args.frames,
         screenshot: args.screenshot.clone(),
-        validate: args.validate,
-        device: args.device.clone(),
+        validate: args.gpu.validate,
+        device: args.gpu.device.clone(),
     };
     Ok((config, script))
 }

@@ -3,6 +3,7 @@
 //! their memory), the scaling blit, the alpha-blended overlay pipeline and its rendering
 //! scope (which loads what the blit wrote instead of clearing), and a copy out for
 //! screenshots.
+use crate::gpu::commands;
 use crate::gpu::pipeline::SetLayout;
 use crate::gpu::{Buffer, Gpu, GpuResult, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageBarrier};
 use ash::vk;
@@ -97,21 +98,7 @@ pub fn begin_rendering(gpu: &Gpu, cmd: vk::CommandBuffer, view: vk::ImageView, a
         .load_op(vk::AttachmentLoadOp::LOAD)
         .store_op(vk::AttachmentStoreOp::STORE)];
     let info = vk::RenderingInfo::default().render_area(area).layer_count(1).color_attachments(&colors);
-    let viewport = vk::Viewport {
-        x: area.offset.x as f32,
-        y: area.offset.y as f32,
-        width: area.extent.width as f32,
-        height: area.extent.height as f32,
-        min_depth: 0.0,
-        max_depth: 1.0,
-    };
-    let device = gpu.device();
-    // SAFETY: recording state; the attachment is in the layout named above.
-    unsafe {
-        device.cmd_begin_rendering(cmd, &info);
-        device.cmd_set_viewport(cmd, 0, &[viewport]);
-        device.cmd_set_scissor(cmd, 0, &[area]);
-    }
+    commands::start_rendering(gpu, cmd, &info);
 }
 
 /// Draws `vertex_count` vertices with no vertex or index buffer (the vertex shader makes

@@ -1,0 +1,115 @@
+//! The flags several commands share, declared once so that `render`, `profile`, `memory`,
+//! `view`, `bench` and `compare` spell, default and document them alike.
+use super::AppError;
+use crate::gpu::GpuOptions;
+use crate::lightwave::settings::{GatherSchedule, Mode, OutsideMap, RenderSettings, Visibility};
+
+/// Which device runs the command, and whether the validation layer watches it.
+#[derive(clap::Args, Debug, Clone)]
+pub struct GpuArgs {
+    /// Enable VK_LAYER_KHRONOS_validation with synchronization validation; any error
+    /// makes the exit status 1.
+    #[arg(long)]
+    pub validate: bool,
+    /// Pick the Vulkan device whose name contains this.
+    #[arg(long)]
+    pub device: Option<String>,
+}
+
+impl GpuArgs {
+    /// The device options, with the ledger's budget (bytes) if there is one.
+    pub fn options(&self, budget: Option<u64>) -> GpuOptions {
+        GpuOptions { validate: self.validate, device_name: self.device.clone(), budget, ..Default::default() }
+    }
+}
+
+/// A frame's configuration, every mode's parameters included, and the budget it must fit.
+/// The mode itself is each command's own flag, since their defaults differ.
+#[derive(clap::Args, Debug, Clone)]
+pub struct FrameArgs {
+    /// Refuse a configuration that needs more device memory than this: bytes, or KB/MB/GB
+    /// (powers of 1000, 1 MB = 1,000,000 B) or KiB/MiB/GiB (powers of 1024,
+    /// 1 MiB = 1,048,576 B).
+    #[arg(long, allow_hyphen_values = true)]
+    pub budget: Option<String>,
+    /// Frame width (the viewer's window width).
+    #[arg(long, default_value_t = 1280)]
+    pub width: u32,
+    #[arg(long, default_value_t = 720)]
+    pub height: u32,
+    /// Shadow-map size as a multiple of the screen: 0.5, 1, 2 or 3.
+    #[arg(long, default_value_t = 3.0)]
+    pub sm_ratio: f32,
+    /// VPL angle step in degrees; must divide 90.
+    #[arg(long, default_value_t = 5)]
+    pub angle: u32,
+    /// VPLs per ray (stacked hemispherical shells), 1..=16.
+    #[arg(long, default_value_t = 5)]
+    pub vpls_per_ray: u32,
+    /// Accurate mode: shadow maps from N randomly chosen VPLs, 0..=64 [default: 20].
+    #[arg(long)]
+    pub indirect_shadow_maps: Option<u32>,
+    /// Integrated mode: steps between each pair's projections, 0..=64 [default: 2].
+    #[arg(long)]
+    pub steps: Option<u32>,
+    /// How shadow tests become visibility: the seed's one V_ind per vertex (global), or
+    /// per VPL from its nearest shadow-mapped or interpolated VPL (clustered).
+    #[arg(long, value_enum, default_value_t = Visibility::Global)]
+    pub visibility: Visibility,
+    /// The gather shader's schedule: auto (blocked on CPU devices, tiled on GPUs),
+    /// tiled (shared-memory VPL tiles, one vertex per thread) or blocked (8 vertices per
+    /// thread).
+    #[arg(long, value_enum, default_value_t = GatherSchedule::Auto)]
+    pub gather_schedule: GatherSchedule,
+    /// What an indirect-shadow test outside its map's frustum counts as: lit (the seed's
+    /// clamp-to-border rule) or left out of the mean.
+    #[arg(long, value_enum, default_value_t = OutsideMap::Lit)]
+    pub outside_map: OutsideMap,
+    /// Seed of the accurate mode's random VPL choice.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Evaluate direct light per vertex, as the seed does (default: per fragment).
+    #[arg(long)]
+    pub direct_per_vertex: bool,
+}
+
+impl FrameArgs {
+    /// Every parameter as given, for a viewer whose mode changes live: accurate's N and
+    /// integrated's steps both stay meaningful there.
+    pub fn settings(&self, mode: Mode) -> RenderSettings {
+        let defaults = RenderSettings::default();
+        RenderSettings {
+            width: self.width,
+            height: self.height,
+            sm_ratio: self.sm_ratio,
+            mode,
+            angle: self.angle,
+            vpls_per_ray: self.vpls_per_ray,
+            direct_per_vertex: self.direct_per_vertex,
+            indirect_shadow_maps: self.indirect_shadow_maps.unwrap_or(defaults.indirect_shadow_maps),
+            steps: self.steps.unwrap_or(defaults.steps),
+            seed: self.seed,
+            visibility: self.visibility,
+            gather_schedule: self.gather_schedule,
+            outside_map: self.outside_map,
+        }
+    }
+
+    /// The settings of a command that renders one mode: a flag of another mode is refused
+    /// rather than silently ignored.
+    pub fn settings_for_one_mode(&self, mode: Mode) -> Result<RenderSettings, AppError> {
+        if self.steps.is_some() && mode != Mode::Integrated {
+            return Err(AppError::Input(format!(
+                "--steps applies to --mode integrated only, not {} (remove it, or use --indirect-shadow-maps for accurate)",
+                mode.as_str()
+            )));
+        }
+        if self.indirect_shadow_maps.is_some() && mode != Mode::Accurate {
+            return Err(AppError::Input(format!(
+                "--indirect-shadow-maps applies to --mode accurate only, not {} (integrated always uses 5 maps)",
+                mode.as_str()
+            )));
+        }
+        Ok(self.settings(mode))
+    }
+}
