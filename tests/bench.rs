@@ -85,16 +85,18 @@ fn a_tiny_sweep_gives_the_seeds_rows_and_parseable_files() {
 fn the_shape_table_derives_its_ratios_in_one_run() {
     let options = BenchOptions { frames: 1, warmup: 0, ..TINY };
     let r = with_bench(options, |b| shape::run(b).unwrap());
-    assert_eq!(r.measurements.len(), 10, "2 methods (accurate twice), 5 more K, 2 more scenes");
+    assert_eq!(r.measurements.len(), 11, "2 methods (accurate three times), 5 more K, 2 more scenes");
     assert!(r.measurements.iter().all(|m| m.gpu_frame_ms > 0.0 && m.fps > 0.0));
     let (ia, sd) = (&r.integrated_over_accurate, &r.static_over_dynamic);
     assert!(ia.ratio > 0.0 && ia.ratio.is_finite() && (ia.seed.unwrap() - 55.0 / 34.0).abs() < 1e-12);
     assert!(sd.ratio > 0.0 && sd.ratio < 1.0, "a static frame is cheaper: {sd:?}");
+    let cd = &r.camera_over_dynamic;
+    assert!(cd.ratio > sd.ratio && cd.ratio < 1.0, "the raster costs more than nothing: {cd:?}");
     assert_eq!(r.vpls.points.len(), 6);
     assert_eq!(r.vertices.points.len(), 3);
     assert!(r.vpls.frame_fit.r2 <= 1.0 + 1e-12 && r.vertices.count_ratio > 9.0);
     let rows = markdown_rows(&shape::markdown(&r));
-    assert_eq!(rows.len(), 2 + 4 + 2 + 10, "the figures, then every measurement");
+    assert_eq!(rows.len(), 2 + 5 + 2 + 11, "the figures, then every measurement");
     let csv = shape::csv(&r);
     let lines: Vec<usize> = csv.lines().map(|l| l.split(',').count()).collect();
     assert!(lines.iter().all(|&n| n == lines[0]), "{csv}");

@@ -21,8 +21,10 @@ fn small(mode: Mode) -> RenderSettings {
     }
 }
 
-const EVERYTHING: Recomputed = Recomputed { vpls: true, shadow_maps: true, gather: true };
-const NOTHING: Recomputed = Recomputed { vpls: false, shadow_maps: false, gather: false };
+const EVERYTHING: Recomputed = Recomputed { vpls: true, shadow_maps: true, gather: true, shading: true };
+const NOTHING: Recomputed = Recomputed { vpls: false, shadow_maps: false, gather: false, shading: false };
+/// Only the camera moved: the lighting is reused, the picture is shaded again.
+const RASTER_ONLY: Recomputed = Recomputed { shading: true, ..NOTHING };
 
 #[test]
 fn a_moving_light_recomputes_everything_every_frame_with_two_frames_in_flight() {
@@ -55,14 +57,40 @@ fn a_static_frame_recomputes_nothing_and_leaves_the_maps_untouched() {
         let image_before = r.read_color();
         let second = r.render().unwrap();
         assert_eq!(second.recomputed, NOTHING);
-        // Only the raster and the readback ran: no shadow-map or gather timestamps at all.
+        // Only the readback ran: the colour target still holds the same picture.
         let ran: Vec<&str> = second.passes.iter().map(|p| p.pass.as_str()).collect();
-        assert_eq!(ran, [pass::FINAL, pass::READBACK]);
+        assert_eq!(ran, [pass::READBACK]);
         assert_eq!(
             (r.read_direct_shadow_map().unwrap(), r.read_indirect_shadow_maps().unwrap()),
             maps_before
         );
         assert_eq!(r.read_color(), image_before, "the same inputs give the same picture");
+    });
+}
+
+#[test]
+fn a_moving_camera_reshades_with_the_lighting_it_had_and_back_again_gives_the_same_picture() {
+    with_renderer(builtin("cornell").unwrap(), small(Mode::Accurate), |r| {
+        r.render().unwrap();
+        let (maps, irradiance, picture) =
+            (r.read_indirect_shadow_maps().unwrap(), r.read_irradiance().unwrap(), r.read_color());
+        let home = r.scene.camera;
+        // Sideways by 10 cm, target too: the whole picture shifts, the lighting cannot.
+        r.scene.camera.position.x += 0.1;
+        r.scene.camera.target.x += 0.1;
+        let moved = r.render().unwrap();
+        assert_eq!(moved.recomputed, RASTER_ONLY);
+        let ran: Vec<&str> = moved.passes.iter().map(|p| p.pass.as_str()).collect();
+        assert_eq!(ran, [pass::FINAL, pass::READBACK]);
+        assert_ne!(r.read_color(), picture, "a camera 10 cm to the side sees another picture");
+        assert_eq!(
+            (r.read_indirect_shadow_maps().unwrap(), r.read_irradiance().unwrap()),
+            (maps, irradiance)
+        );
+        r.scene.camera = home;
+        let back = r.render().unwrap();
+        assert_eq!(back.recomputed, RASTER_ONLY);
+        assert_eq!(r.read_color(), picture, "the same camera over the same lighting: the same picture");
     });
 }
 
@@ -80,7 +108,7 @@ fn moving_the_light_changes_the_maps_and_moving_an_object_keeps_the_vpls() {
         let maps_before = r.read_indirect_shadow_maps().unwrap();
         r.scene.objects[tall].transform = Mat4::from_translation(Vec3::new(0.3, 0.0, 0.2));
         let slid = r.render().unwrap();
-        assert_eq!(slid.recomputed, Recomputed { vpls: false, shadow_maps: true, gather: true });
+        assert_eq!(slid.recomputed, Recomputed { vpls: false, ..EVERYTHING });
         assert_ne!(r.read_indirect_shadow_maps().unwrap(), maps_before, "the maps see the box elsewhere");
     });
 }

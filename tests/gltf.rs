@@ -1133,6 +1133,9 @@ fn an_animated_sequence_recomputes_only_what_moved() {
         recomputed,
         [everything, everything, object_only, everything, object_only, (false, false, false)]
     );
+    let shaded: Vec<bool> =
+        frames.as_array().unwrap().iter().map(|f| f["recomputed"]["shading"].as_bool().unwrap()).collect();
+    assert_eq!(shaded, [true, true, true, true, true, false], "the repeated frame reuses its picture");
     for f in 0..6 {
         let png = image::open(out.join(format!("frame_{f:03}.png"))).unwrap();
         assert_eq!((png.width(), png.height()), (96, 54));

@@ -1,7 +1,7 @@
 //! `lightwave profile`: the machinery, not the speed. Every pass gets a non-negative
 //! duration, the durations add up to no more than the frame (and the frames to no more
-//! than the wall clock), dynamic frames recompute everything and static ones nothing,
-//! and the JSON and CSV parse. Tiny frames, validation on.
+//! than the wall clock), dynamic frames recompute everything, camera-only ones the raster
+//! and static ones nothing, and the JSON and CSV parse. Tiny frames, validation on.
 mod common;
 
 use common::with_renderer;
@@ -52,23 +52,27 @@ fn every_pass_is_timed_and_the_passes_fit_in_the_frame() {
 }
 
 #[test]
-fn dynamic_frames_recompute_everything_and_static_ones_only_raster() {
-    let (dynamic, still, light_after, light_before) =
-        with_renderer(builtin("cornell").unwrap(), tiny(), |r| {
-            let before = r.scene.light;
-            let dynamic = measure(r, &Run { frames: 3, warmup: 1, motion: Motion::Dynamic }).unwrap();
-            let still = measure(r, &Run { frames: 3, warmup: 1, motion: Motion::Static }).unwrap();
-            (dynamic, still, r.scene.light, before)
-        });
-    assert_eq!(light_after, light_before, "the light is put back after measuring");
+fn dynamic_frames_recompute_everything_camera_frames_only_raster_and_static_ones_nothing() {
+    let (dynamic, flying, still, after, before) = with_renderer(builtin("cornell").unwrap(), tiny(), |r| {
+        let before = (r.scene.light, r.scene.camera);
+        let dynamic = measure(r, &Run { frames: 3, warmup: 1, motion: Motion::Dynamic }).unwrap();
+        let flying = measure(r, &Run { frames: 3, warmup: 1, motion: Motion::Camera }).unwrap();
+        let still = measure(r, &Run { frames: 3, warmup: 1, motion: Motion::Static }).unwrap();
+        (dynamic, flying, still, (r.scene.light, r.scene.camera), before)
+    });
+    assert_eq!(after, before, "the light and the camera are put back after measuring");
     let d = dynamic.summary();
     assert_eq!((d.frames, d.recomputed_everything), (3, 3));
     assert_eq!(d.passes.len(), pass::ALL.len());
+    let c = flying.summary();
+    assert_eq!((c.frames, c.recomputed_everything), (3, 0));
+    let names: Vec<&str> = c.passes.iter().map(|p| p.pass.as_str()).collect();
+    assert_eq!(names, [pass::FINAL, pass::READBACK]);
+    assert!(c.gpu_frame.median_ms < d.gpu_frame.median_ms, "reusing the lighting costs less");
     let s = still.summary();
     assert_eq!((s.frames, s.recomputed_everything), (3, 0));
     let names: Vec<&str> = s.passes.iter().map(|p| p.pass.as_str()).collect();
-    assert_eq!(names, [pass::FINAL, pass::READBACK]);
-    assert!(s.gpu_frame.median_ms < d.gpu_frame.median_ms, "a static frame costs less than a dynamic one");
+    assert_eq!(names, [pass::READBACK]);
     for stats in [d.gpu_frame, s.gpu_frame, d.cpu_submit] {
         assert!(stats.p5_ms <= stats.median_ms && stats.median_ms <= stats.p95_ms, "{stats:?}");
         assert!(stats.min_ms <= stats.mean_ms && stats.mean_ms <= stats.max_ms, "{stats:?}");
@@ -129,7 +133,7 @@ fn the_json_parses_and_holds_every_frame() {
 #[test]
 fn the_csv_parses_with_a_row_per_pass_that_ran() {
     let mut args = TINY_FLAGS.to_vec();
-    args.extend(["--frames", "2", "--static", "--csv"]);
+    args.extend(["--frames", "2", "--camera-moves", "--csv"]);
     let (code, stdout, stderr) = lightwave(&args);
     assert_eq!(code, 0, "{stderr}");
     let mut lines = stdout.lines();
@@ -153,6 +157,7 @@ fn bad_counts_and_flags_are_one_line_exit_2() {
         (&["--json", "--csv"][..], "--json and --csv"),
         (&["--out", "x.png"][..], "--out"),
         (&["--compare"][..], "--compare"),
+        (&["--static", "--camera-moves"][..], "'--static' cannot be used with '--camera-moves'"),
     ] {
         let mut args = vec!["profile", "--width", "64", "--height", "36"];
         args.extend_from_slice(extra);

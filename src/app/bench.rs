@@ -250,7 +250,8 @@ pub fn estimate_ms(scene: &Scene, s: &RenderSettings, options: &BenchOptions, mo
         .iter()
         .map(|m| match m {
             Motion::Dynamic => frames * (gather + maps + raster),
-            Motion::Static => (frames + 1.0) * raster + gather + maps,
+            Motion::Camera => (frames + 1.0) * raster + gather + maps,
+            Motion::Static => raster + gather + maps,
         })
         .sum();
     (per_motion + 800.0) as u64 // + building the renderer (pipelines, scene upload)

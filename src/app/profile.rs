@@ -9,8 +9,13 @@
 //! * Dynamic (default), as the seed measured: the light moves 1 mm along x every frame
 //!   (alternately either side of where it was), which recomputes the VPLs, every shadow
 //!   map and the gather. A frame that did not recompute all of it is an error.
-//! * `--static`: one frame computes everything, then nothing moves, so only the final
-//!   raster and the readback run. A frame that recomputed anything is an error.
+//! * `--static`: one frame computes everything, then nothing moves, so the picture in the
+//!   colour target is still right and only the readback runs. A frame that recomputed
+//!   anything is an error.
+//! * `--camera-moves`: the lighting is static but the camera moves 1 mm a frame (the
+//!   viewer's frame while flying): the maps and the gather are reused, the final raster
+//!   and the readback run. A frame that recomputed lighting or skipped the raster is an
+//!   error.
 //!
 //! FPS = 1000 / the median GPU frame time (the sum of the passes' timestamps). The CPU
 //! frame time is the wall clock of the measured loop over the frames (two in flight).
@@ -19,7 +24,7 @@ use super::AppError;
 use crate::gpu::Gpu;
 use crate::lightwave::renderer::{pass, FrameReport, Renderer};
 use crate::lightwave::settings::{Mode, RenderSettings};
-use crate::scene::{Scene, SpotLight};
+use crate::scene::{Camera, Scene, SpotLight};
 use glam::Vec3;
 use serde::Serialize;
 use std::time::Instant;
@@ -27,8 +32,9 @@ use std::time::Instant;
 /// `--frames` and `--warmup` past these are taken for typos (hours on lavapipe).
 pub const MAX_FRAMES: u32 = 100_000;
 pub const MAX_WARMUP: u32 = 1_000;
-/// How far a dynamic frame moves the light (metres, along x, alternately ±).
-pub const LIGHT_JITTER_M: f32 = 1e-3;
+/// How far a dynamic frame moves the light, or a `--camera-moves` frame the camera
+/// (metres, along x, alternately ±).
+pub const JITTER_M: f32 = 1e-3;
 
 /// The render flags plus `--warmup`, `--static` and `--csv`. `--frames` is the render
 /// flags' own (the length of an `--animate` sequence there), given the default and the
@@ -47,8 +53,12 @@ pub struct ProfileFlags {
     pub warmup: u32,
     /// Measure frames in which nothing moved (only the final raster and the readback
     /// run), after one frame that computes everything.
-    #[arg(long = "static")]
+    #[arg(long = "static", conflicts_with = "camera_moves")]
     pub static_frames: bool,
+    /// Measure frames in which only the camera moves (1 mm a frame): the shadow maps and
+    /// the gather are reused, the final raster and the readback run.
+    #[arg(long)]
+    pub camera_moves: bool,
     /// Print the summary as CSV on stdout (one row per pass, then the GPU and CPU frame).
     #[arg(long)]
     pub csv: bool,
@@ -97,7 +107,9 @@ fn adapt_render_arg(arg: clap::Arg) -> clap::Arg {
 pub enum Motion {
     /// The light moves every frame: everything is recomputed (the seed's measurements).
     Dynamic,
-    /// Nothing moves: only the final raster and the readback run.
+    /// Only the camera moves: the lighting is reused, the final raster runs.
+    Camera,
+    /// Nothing moves: the picture is reused, only the readback runs.
     Static,
 }
 
@@ -138,13 +150,13 @@ pub struct Measured {
     pub mode: Mode,
 }
 
-/// Renders `run.warmup` frames, then measures `run.frames`, two in flight. The light is
-/// back where it was afterwards.
+/// Renders `run.warmup` frames, then measures `run.frames`, two in flight. The light and
+/// the camera are back where they were afterwards.
 pub fn measure(renderer: &mut Renderer, run: &Run) -> Result<Measured, AppError> {
-    let base = renderer.scene.light;
+    let base = Poses { light: renderer.scene.light, camera: renderer.scene.camera };
     let mut moves = 0u64;
-    if run.motion == Motion::Static {
-        // The frame that computes what the static frames then reuse.
+    if run.motion != Motion::Dynamic {
+        // The frame that computes what the frames measured then reuse.
         renderer.render()?;
     }
     let frames = (|| {
@@ -153,7 +165,7 @@ pub fn measure(renderer: &mut Renderer, run: &Run) -> Result<Measured, AppError>
         let reports = frames_in_flight(renderer, run.frames, run.motion, base, &mut moves)?;
         Ok::<_, AppError>((reports, started.elapsed().as_secs_f64() * 1e3))
     })();
-    renderer.scene.light = base;
+    (renderer.scene.light, renderer.scene.camera) = (base.light, base.camera);
     let (reports, wall_ms) = frames?;
     let measured = Measured { reports, wall_ms, motion: run.motion, mode: renderer.settings.mode };
     measured.check()?;
@@ -166,26 +178,45 @@ fn frames_in_flight(
     renderer: &mut Renderer,
     count: u32,
     motion: Motion,
-    base: SpotLight,
+    base: Poses,
     moves: &mut u64,
 ) -> Result<Vec<FrameReport>, AppError> {
     let mut reports = Vec::with_capacity(count as usize);
     for _ in 0..count {
-        if motion == Motion::Dynamic {
-            renderer.scene.light = jittered(base, *moves);
-            *moves += 1;
+        match motion {
+            Motion::Dynamic => renderer.scene.light = jittered(base.light, *moves),
+            Motion::Camera => renderer.scene.camera = jittered_camera(base.camera, *moves),
+            Motion::Static => {}
         }
+        *moves += 1;
         reports.extend(renderer.submit()?);
     }
     reports.extend(renderer.finish()?);
     Ok(reports)
 }
 
-/// The light of dynamic frame `n`: 1 mm either side of `base`, alternately, so each
-/// frame's light differs from the last one's (which is all that recomputes everything).
-pub fn jittered(base: SpotLight, n: u64) -> SpotLight {
+/// Where the light and the camera were before measuring.
+#[derive(Clone, Copy)]
+struct Poses {
+    light: SpotLight,
+    camera: Camera,
+}
+
+/// Frame `n`'s offset: 1 mm either side, alternately, so that each frame's pose differs
+/// from the last one's (which is all it takes to redo what depends on it).
+fn jitter(n: u64) -> Vec3 {
     let side = if n % 2 == 0 { 0.5 } else { -0.5 };
-    SpotLight { position: base.position + Vec3::X * (side * LIGHT_JITTER_M), ..base }
+    Vec3::X * (side * JITTER_M)
+}
+
+/// The light of dynamic frame `n`.
+pub fn jittered(base: SpotLight, n: u64) -> SpotLight {
+    SpotLight { position: base.position + jitter(n), ..base }
+}
+
+/// The camera of `--camera-moves` frame `n`, moved with what it looks at.
+fn jittered_camera(base: Camera, n: u64) -> Camera {
+    Camera { position: base.position + jitter(n), target: base.target + jitter(n), ..base }
 }
 
 /// Whether a frame recomputed everything its mode has (the direct mode has no gather).
@@ -194,9 +225,19 @@ pub fn recomputed_everything(report: &FrameReport, mode: Mode) -> bool {
     r.vpls && r.shadow_maps && r.gather == mode.has_indirect()
 }
 
-fn recomputed_nothing(report: &FrameReport) -> bool {
+/// Whether a frame reused the lighting (VPLs, maps and gather).
+fn reused_lighting(report: &FrameReport) -> bool {
     let r = report.recomputed;
     !(r.vpls || r.shadow_maps || r.gather)
+}
+
+/// Whether a frame did what its motion promises.
+fn recomputed_as_promised(report: &FrameReport, motion: Motion, mode: Mode) -> bool {
+    match motion {
+        Motion::Dynamic => recomputed_everything(report, mode),
+        Motion::Camera => reused_lighting(report) && report.recomputed.shading,
+        Motion::Static => reused_lighting(report) && !report.recomputed.shading,
+    }
 }
 
 impl Measured {
@@ -207,10 +248,8 @@ impl Measured {
                 "no GPU timestamps: this device's queue cannot time (timestampValidBits = 0)".into(),
             ));
         }
-        let wrong = match self.motion {
-            Motion::Dynamic => self.reports.iter().filter(|r| !recomputed_everything(r, self.mode)).count(),
-            Motion::Static => self.reports.iter().filter(|r| !recomputed_nothing(r)).count(),
-        };
+        let wrong =
+            self.reports.iter().filter(|r| !recomputed_as_promised(r, self.motion, self.mode)).count();
         if wrong > 0 {
             return Err(AppError::Runtime(format!(
                 "{wrong} of {} {:?} frame(s) did not recompute what they should have",
@@ -344,7 +383,11 @@ pub struct ProfileReport {
 
 impl ProfileArgs {
     fn run_spec(&self) -> Run {
-        let motion = if self.profile.static_frames { Motion::Static } else { Motion::Dynamic };
+        let motion = match (self.profile.static_frames, self.profile.camera_moves) {
+            (true, _) => Motion::Static,
+            (_, true) => Motion::Camera,
+            _ => Motion::Dynamic,
+        };
         // Past u32 is past MAX_FRAMES too: saturate and let validate() refuse it.
         let frames = u32::try_from(self.render.frames).unwrap_or(u32::MAX);
         Run { frames, warmup: self.profile.warmup, motion }
@@ -477,6 +520,10 @@ fn print_human(r: &ProfileReport) {
             "{} frames after {} warm-up, dynamic: the light moves 1 mm a frame; {}/{} frames recomputed everything",
             sum.frames, r.warmup, sum.recomputed_everything, sum.frames
         ),
+        Motion::Camera => println!(
+            "{} frames after 1 full frame and {} warm-up, camera moves: the camera moves 1 mm a frame, the lighting is reused",
+            sum.frames, r.warmup
+        ),
         Motion::Static => println!(
             "{} frames after 1 full frame and {} warm-up, static: nothing moved, nothing was recomputed",
             sum.frames, r.warmup
@@ -532,7 +579,7 @@ mod tests {
         let (a, b, c) = (jittered(base, 0), jittered(base, 1), jittered(base, 2));
         assert_ne!(a, b);
         assert_eq!(a, c);
-        assert!((a.position - b.position).length() <= LIGHT_JITTER_M * 1.0001);
+        assert!((a.position - b.position).length() <= JITTER_M * 1.0001);
         assert_eq!(a.direction, base.direction);
     }
 

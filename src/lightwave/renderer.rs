@@ -47,6 +47,9 @@ pub struct Recomputed {
     pub vpls: bool,
     pub shadow_maps: bool,
     pub gather: bool,
+    /// The final raster: whenever anything it reads changed (the camera, the light, an
+    /// object, a parameter); otherwise the colour target still holds this very picture.
+    pub shading: bool,
 }
 
 /// What one frame did and how long it took.
@@ -125,6 +128,8 @@ pub struct Renderer {
     buffers: SceneBuffers,
     wave: WaveCache,
     computed_for: Option<Pose>,
+    /// The uniforms the colour target was last shaded with.
+    shaded_with: Option<FrameUniforms>,
     clusters: Option<Clusters>,
     cluster_count: u32,
     next_slot: usize,
@@ -172,6 +177,7 @@ impl Renderer {
             buffers,
             wave: WaveCache::new(),
             computed_for: None,
+            shaded_with: None,
             clusters: None,
             cluster_count: 0,
             next_slot: 0,
@@ -264,6 +270,7 @@ impl Renderer {
     /// Forces the next frame to recompute everything.
     pub fn invalidate(&mut self) {
         self.computed_for = None;
+        self.shaded_with = None;
     }
 
     /// Decides what this frame recomputes and writes the slot's inputs. Runs after the
@@ -288,10 +295,16 @@ impl Renderer {
         }
         let uniforms = self.frame_uniforms(self.wave.vpls().len() as u32);
         self.slots[index].uniforms.write(0, bytemuck::bytes_of(&uniforms));
+        // The uniforms carry the camera and every parameter the raster reads; with the
+        // pose unchanged as well, shading again would write the same picture.
+        let same_picture = !moved
+            && self.shaded_with.is_some_and(|u| bytemuck::bytes_of(&u) == bytemuck::bytes_of(&uniforms));
+        self.shaded_with = Some(uniforms);
         Ok(Recomputed {
             vpls: vpls_recomputed,
             shadow_maps: moved,
             gather: moved && self.settings.mode.has_indirect(),
+            shading: !same_picture,
         })
     }
 
@@ -381,10 +394,12 @@ impl Renderer {
                 self.gather.record(cmd, layout, &slot.frame_set, b.vertex_count)
             });
         }
-        stamps.scope(cmd, pass::FINAL, || {
-            let set = (&self.frame_layout, &slot.frame_set);
-            self.shade.record(cmd, set, &t.color, &t.camera_depth, &b.indices, b.index_count)
-        });
+        if recomputed.shading {
+            stamps.scope(cmd, pass::FINAL, || {
+                let set = (&self.frame_layout, &slot.frame_set);
+                self.shade.record(cmd, set, &t.color, &t.camera_depth, &b.indices, b.index_count)
+            });
+        }
         let gpu = &self.gpu;
         stamps.scope(cmd, pass::READBACK, || {
             // The previous frame's copy into the same buffer must land first (WAW).

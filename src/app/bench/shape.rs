@@ -2,7 +2,8 @@
 //! run on one device, so their ratios compare like with like:
 //! * integrated at 10 steps (120 shadows) against accurate with 20 maps (the seed: 1.6×
 //!   slower for integrated, 55 against 34 FPS; the target: ≤ 0.6×);
-//! * a static frame against a dynamic one, accurate with 20 maps (target: ≤ 5%);
+//! * a static frame against a dynamic one, accurate with 20 maps (target: ≤ 5%), and a
+//!   frame in which only the camera moved (the lighting reused, the raster re-run);
 //! * the frame time against the VPL count (K = 1..6 VPLs per ray, a = 5°) and against the
 //!   vertex count (cornell, a refined cornell, cornell-dense): least-squares lines, called
 //!   near-linear when R² ≥ [`NEAR_LINEAR_R2`].
@@ -69,7 +70,7 @@ fn plan(options: &BenchOptions) -> Vec<Step> {
             "accurate 20 maps",
             "cornell",
             accurate(options, 5),
-            &[Motion::Dynamic, Motion::Static],
+            &[Motion::Dynamic, Motion::Static, Motion::Camera],
         ),
         step("methods", "integrated 10 steps", "cornell", integrated, &[Motion::Dynamic]),
     ];
@@ -205,6 +206,8 @@ pub struct ShapeResult {
     pub measurements: Vec<Measurement>,
     pub integrated_over_accurate: Ratio,
     pub static_over_dynamic: Ratio,
+    /// Held to the same target, though the raster it re-runs is the frame's whole cost.
+    pub camera_over_dynamic: Ratio,
     pub vpls: Scaling,
     pub vertices: Scaling,
 }
@@ -258,6 +261,7 @@ fn derive(bench: &Bench, m: Vec<Measurement>) -> Result<ShapeResult, AppError> {
     };
     let accurate = find("accurate 20 maps", Motion::Dynamic)?;
     let still = find("accurate 20 maps", Motion::Static)?;
+    let flying = find("accurate 20 maps", Motion::Camera)?;
     let integrated = find("integrated 10 steps", Motion::Dynamic)?;
     let point = |x: &Measurement, count: f64| (count, x.gpu_frame_ms, x.gather_ms);
     let vpl_points = m
@@ -283,6 +287,12 @@ fn derive(bench: &Bench, m: Vec<Measurement>) -> Result<ShapeResult, AppError> {
         ),
         static_over_dynamic: Ratio::new(
             still.gpu_frame_ms,
+            accurate.gpu_frame_ms,
+            None,
+            TARGET_STATIC_OVER_DYNAMIC,
+        ),
+        camera_over_dynamic: Ratio::new(
+            flying.gpu_frame_ms,
             accurate.gpu_frame_ms,
             None,
             TARGET_STATIC_OVER_DYNAMIC,
@@ -327,15 +337,9 @@ pub fn markdown(r: &ShapeResult) -> String {
         "| integrated 10 steps / accurate 20 maps, GPU frame time | {:.2}× ({:.1} / {:.1} ms) | {:.2}× (55 / 34 FPS) | ≤ {}× | {} |\n",
         ia.ratio, ia.numerator_ms, ia.denominator_ms, ia.seed.unwrap_or(f64::NAN), ia.target, yes(ia.met)
     );
-    let sd = &r.static_over_dynamic;
-    md += &format!(
-        "| static / dynamic frame, accurate 20 maps | {:.1}% ({:.2} / {:.1} ms) | – | ≤ {:.0}% | {} |\n",
-        100.0 * sd.ratio,
-        sd.numerator_ms,
-        sd.denominator_ms,
-        100.0 * sd.target,
-        yes(sd.met)
-    );
+    md += &percent_row("static / dynamic frame (nothing moved: readback only)", &r.static_over_dynamic);
+    md +=
+        &percent_row("camera moves / dynamic frame (lighting reused, raster re-run)", &r.camera_over_dynamic);
     md += &scaling_row("frame time against VPL count (K = 1..6)", &r.vpls, 1000.0, "VPLs");
     md += &scaling_row("frame time against vertex count (3 scenes)", &r.vertices, 10_000.0, "vertices");
     md += "\n### Every measurement\n\n| group | label | scene | vertices | mode | screen | K | VPLs | shadows | motion \
@@ -361,6 +365,17 @@ pub fn markdown(r: &ShapeResult) -> String {
         );
     }
     md
+}
+
+fn percent_row(what: &str, r: &Ratio) -> String {
+    format!(
+        "| {what}, accurate 20 maps | {:.1}% ({:.2} / {:.1} ms) | – | ≤ {:.0}% | {} |\n",
+        100.0 * r.ratio,
+        r.numerator_ms,
+        r.denominator_ms,
+        100.0 * r.target,
+        yes(r.met)
+    )
 }
 
 fn scaling_row(what: &str, s: &Scaling, per: f64, unit: &str) -> String {
@@ -415,6 +430,7 @@ pub fn csv(r: &ShapeResult) -> String {
     let ratios = [
         ("integrated_over_accurate", r.integrated_over_accurate.ratio),
         ("static_over_dynamic", r.static_over_dynamic.ratio),
+        ("camera_over_dynamic", r.camera_over_dynamic.ratio),
         ("vpls_frame_r2", r.vpls.frame_fit.r2),
         ("vpls_frame_ms_per_vpl", r.vpls.frame_fit.slope),
         ("vertices_frame_r2", r.vertices.frame_fit.r2),
