@@ -4,6 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+# rustup puts cargo in ~/.cargo/bin, which a fresh shell may not have on PATH yet.
+export PATH="$HOME/.cargo/bin:$PATH"
 mkdir -p out
 cargo run --quiet -- render --scene cornell --mode indirect-no-shadows --validate --out out/cornell.png "$@"
 echo "PNG: $(pwd)/out/cornell.png"

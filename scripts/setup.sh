@@ -16,11 +16,19 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}" >&2
 fi
-if ! command -v cargo >/dev/null 2>&1; then
-  if [ -x "$HOME/.cargo/bin/cargo" ]; then
-    echo "setup: cargo is in ~/.cargo/bin; add it to PATH (source ~/.cargo/env)" >&2
-  else
-    echo "setup: no Rust toolchain; install one (e.g. apt-get install cargo, or rustup), then rerun" >&2
-  fi
+# Rust: Debian 12's own cargo (1.63) is too old for the dependencies, so the toolchain
+# comes from rustup (stable, with rustfmt and clippy) when none is on PATH or in ~/.cargo.
+if ! command -v cargo >/dev/null 2>&1 && [ ! -x "$HOME/.cargo/bin/cargo" ]; then
+  echo "setup: no Rust toolchain; installing stable with rustup" >&2
+  command -v curl >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq --no-install-recommends curl ca-certificates >&2; }
+  curl --proto '=https' --tlsv1.2 -sSf https://sh.rustup.rs \
+    | sh -s -- -y --profile minimal --component rustfmt,clippy >&2 \
+    || { echo "setup: rustup failed; install Rust (https://rustup.rs), then rerun" >&2; exit 1; }
+fi
+export PATH="$HOME/.cargo/bin:$PATH"
+need=1.80.0
+have=$(cargo --version | awk '{print $2}')
+if [ "$(printf '%s\n%s\n' "$need" "$have" | sort -V | head -1)" != "$need" ]; then
+  echo "setup: cargo $have is older than $need (Debian's own is); install Rust with rustup (https://rustup.rs), then rerun" >&2
   exit 1
 fi
