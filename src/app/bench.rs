@@ -516,13 +516,7 @@ pub fn table_chart(t: &TableResult, param: Param) -> plot::Chart {
         x_label: param.axis_label().to_owned(),
         y_label: if complexity { "FPS (LOG)".into() } else { "FPS".into() },
         series: vec![
-            plot::Series {
-                name: "MEASURED HERE".into(),
-                color: plot::MEASURED,
-                dashed: false,
-                markers: true,
-                points: measured,
-            },
+            plot::Series::measured_here(measured),
             plot::Series {
                 name: format!("SEED GTX 465 X {scale:.3}"),
                 color: plot::SEED,

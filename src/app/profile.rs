@@ -36,7 +36,7 @@ pub const MAX_WARMUP: u32 = 1_000;
 /// (metres, along x, alternately ±).
 pub const JITTER_M: f32 = 1e-3;
 
-/// The render flags plus `--warmup`, `--static` and `--csv`. `--frames` is the render
+/// The render flags plus `--warmup`, `--static`, `--camera-moves` and `--csv`. `--frames` is the render
 /// flags' own (the length of an `--animate` sequence there), given the default and the
 /// meaning of measured frames here: clap allows one argument per name.
 #[derive(Debug, Clone)]

@@ -37,6 +37,13 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
+impl Series {
+    /// What this device measured: solid, with dots.
+    pub fn measured_here(points: Vec<(f64, f64)>) -> Series {
+        Series { name: "MEASURED HERE".into(), color: MEASURED, dashed: false, markers: true, points }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct Chart {
     pub title: String,

@@ -465,13 +465,7 @@ fn scaling_chart(title: &str, x_label: &str, s: &Scaling) -> plot::Chart {
         x_label: x_label.to_owned(),
         y_label: "GPU FRAME MS".into(),
         series: vec![
-            plot::Series {
-                name: "MEASURED HERE".into(),
-                color: plot::MEASURED,
-                dashed: false,
-                markers: true,
-                points: measured,
-            },
+            plot::Series::measured_here(measured),
             plot::Series {
                 name: format!("LINEAR FIT, R2 {:.3}", s.frame_fit.r2),
                 color: [120, 120, 120],
