@@ -36,9 +36,9 @@ pub const MAX_WARMUP: u32 = 1_000;
 /// (metres, along x, alternately ±).
 pub const JITTER_M: f32 = 1e-3;
 
-/// The render flags plus `--warmup`, `--static`, `--camera-moves` and `--csv`. `--frames` is the render
-/// flags' own (the length of an `--animate` sequence there), given the default and the
-/// meaning of measured frames here: clap allows one argument per name.
+/// The render flags plus `--warmup`, `--static`, `--camera-moves` and `--csv`. `--frames`
+/// is the render flags' own (the length of an `--animate` sequence there), given the
+/// default and the meaning of measured frames here: clap allows one argument per name.
 #[derive(Debug, Clone)]
 pub struct ProfileArgs {
     pub render: RenderArgs,
@@ -51,8 +51,8 @@ pub struct ProfileFlags {
     /// Frames rendered first and left out of the figures (0..=1000).
     #[arg(long, default_value_t = 5)]
     pub warmup: u32,
-    /// Measure frames in which nothing moved (only the final raster and the readback
-    /// run), after one frame that computes everything.
+    /// Measure frames in which nothing moved (the picture is reused: only the readback
+    /// runs), after one frame that computes everything.
     #[arg(long = "static", conflicts_with = "camera_moves")]
     pub static_frames: bool,
     /// Measure frames in which only the camera moves (1 mm a frame): the shadow maps and
@@ -216,7 +216,8 @@ pub fn jittered(base: SpotLight, n: u64) -> SpotLight {
 
 /// The camera of `--camera-moves` frame `n`, moved with what it looks at.
 fn jittered_camera(base: Camera, n: u64) -> Camera {
-    Camera { position: base.position + jitter(n), target: base.target + jitter(n), ..base }
+    let offset = jitter(n);
+    Camera { position: base.position + offset, target: base.target + offset, ..base }
 }
 
 /// Whether a frame recomputed everything its mode has (the direct mode has no gather).
