@@ -1,6 +1,7 @@
-// The LightWave per-vertex gather (DESIGN §2): for every vertex, the sum over all VPLs of
-//   I_v * max(0, n.d^) * O(chi) / max(|d|^2, d_min^2),  d = p_v - x,  O = (1 + cos chi)/2,
-// where cos chi = omega_v . (-d^) is the seed's "extended viewable range", then times the
+// The LightWave per-vertex gather: for every vertex, the sum over all VPLs of
+//   I_v * max(0, n.d^) * e(chi) / max(|d|^2, d_min^2),  d = p_v - x,  cos chi = omega_v . (-d^),
+// where the VPL's lobe e is the thesis's "extended viewable range" (1 + cos chi)/2 for the
+// volume wave, or a diffuse surface's max(0, cos chi) for the surface wave, then times the
 // vertex's indirect visibility. Two schedules of the same math share this file:
 // gather_tiled.comp for GPUs, gather_blocked.comp for CPU devices (lavapipe).
 #include "common.glsl"
@@ -17,14 +18,16 @@ layout(std430, set = 0, binding = 10) writeonly buffer Visibility { vec4 visibil
 // VPLs behind the receiver's plane (n.d <= 0: half of them for a typical wall) skip the
 // rest. Neighbouring vertices share a wall, so the branch is coherent across a SIMD
 // group and really skips work. n.d <= 0 also covers |d| = 0, so there is no 0/0.
-vec3 vpl_irradiance(vec3 x, vec3 n, vec3 p, vec3 omega, vec3 intensity, float d_min2) {
+// intensity.w is the lobe's code w: e = max(0, a + b cos chi), a = (1 - w)/2, b = (1 + w)/2,
+// so both lobes cost the same two multiply-adds and no branch.
+vec3 vpl_irradiance(vec3 x, vec3 n, vec3 p, vec3 omega, vec4 intensity, float d_min2) {
     vec3 d = p - x;
     float nd = dot(n, d);
     if (nd <= 0.0) return vec3(0.0);
     float dist2 = dot(d, d);
     float inv = inversesqrt(dist2);
-    float obliquity = 0.5 - 0.5 * dot(omega, d) * inv;
-    return intensity * (nd * inv * obliquity / max(dist2, d_min2));
+    float emission = max(0.0, (0.5 - 0.5 * intensity.w) - (0.5 + 0.5 * intensity.w) * dot(omega, d) * inv);
+    return intensity.rgb * (nd * inv * emission / max(dist2, d_min2));
 }
 
 // Writes both outputs. With global visibility V_ind multiplies the whole gather (the
@@ -43,7 +46,7 @@ vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
         float vis = cluster_visibility(c, x, n, global_v);
         vec3 part = vec3(0.0);
         for (uint j = cl.x; j < cl.x + cl.y; ++j) {
-            part += vpl_irradiance(x, n, vpls[j].position.xyz, vpls[j].normal.xyz, vpls[j].intensity.rgb, d_min2);
+            part += vpl_irradiance(x, n, vpls[j].position.xyz, vpls[j].normal.xyz, vpls[j].intensity, d_min2);
         }
         sum += vis * part;
     }

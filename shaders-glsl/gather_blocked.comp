@@ -35,7 +35,7 @@ void main() {
         for (uint j = range.x; j < range.x + range.y; ++j) {
             vec3 p = vpls[j].position.xyz;
             vec3 omega = vpls[j].normal.xyz;
-            vec3 intensity = vpls[j].intensity.rgb;
+            vec4 intensity = vpls[j].intensity;
             for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
                 part[k] += vpl_irradiance(x[k], n[k], p, omega, intensity, d_min2);
             }

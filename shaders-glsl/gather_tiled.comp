@@ -41,7 +41,7 @@ void main() {
         }
         barrier();
         for (uint j = 0u; j < TILE; ++j) {
-            sum += vpl_irradiance(x, n, tile_position[j].xyz, tile_normal[j].xyz, tile_intensity[j].rgb, d_min2);
+            sum += vpl_irradiance(x, n, tile_position[j].xyz, tile_normal[j].xyz, tile_intensity[j], d_min2);
         }
         barrier();
     }

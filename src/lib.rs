@@ -9,3 +9,4 @@ pub mod app;
 pub mod gpu;
 pub mod lightwave;
 pub mod scene;
+pub mod truth;

@@ -23,7 +23,7 @@ use super::profile::{measure, Motion, Run, Summary};
 use super::AppError;
 use crate::gpu::Gpu;
 use crate::lightwave::renderer::{pass, Renderer};
-use crate::lightwave::settings::{Mode, RenderSettings};
+use crate::lightwave::settings::{Mode, RenderSettings, Wave};
 use crate::scene::Scene;
 use indicatif::{ProgressBar, ProgressStyle};
 use seed::{Param, SeedRow, SeedTable};
@@ -304,12 +304,15 @@ pub struct TableResult {
 }
 
 /// The settings of a seed row, at the sweep's screen size.
+/// The thesis's rows run the thesis's own wave (`--wave volume`): its VPL counts are
+/// the tables' columns, which the surface wave, tracing only lit rays, does not keep.
 pub fn row_settings(row: &SeedRow, options: &BenchOptions) -> RenderSettings {
     let (width, height) = options.screen((row.width, row.height));
     RenderSettings {
         width,
         height,
         mode: row.mode,
+        wave: Wave::Volume,
         angle: row.angle,
         vpls_per_ray: row.vpls_per_ray,
         indirect_shadow_maps: if row.mode == Mode::Accurate { row.maps } else { 20 },

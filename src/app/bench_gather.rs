@@ -21,7 +21,7 @@ use super::AppError;
 use crate::gpu::Gpu;
 use crate::lightwave::reference;
 use crate::lightwave::renderer::{pass, Renderer};
-use crate::lightwave::settings::{Mode, RenderSettings};
+use crate::lightwave::settings::{Mode, RenderSettings, Wave};
 use crate::scene::Scene;
 use glam::Vec3;
 use serde::Serialize;
@@ -176,6 +176,8 @@ fn bench_settings(args: &GatherBenchArgs) -> RenderSettings {
         height: 90,
         sm_ratio: 1.0,
         mode: Mode::IndirectNoShadows,
+        // The volume wave has exactly the thesis's VPL count, which is this benchmark's axis.
+        wave: Wave::Volume,
         angle: args.angle,
         vpls_per_ray: args.vpls_per_ray,
         ..Default::default()

@@ -2,7 +2,7 @@
 //! `view`, `bench` and `compare` spell, default and document them alike.
 use super::AppError;
 use crate::gpu::GpuOptions;
-use crate::lightwave::settings::{GatherSchedule, Mode, OutsideMap, RenderSettings, Visibility};
+use crate::lightwave::settings::{GatherSchedule, Mode, OutsideMap, RenderSettings, Visibility, Wave};
 
 /// Which device runs the command, and whether the validation layer watches it.
 #[derive(clap::Args, Debug, Clone)]
@@ -40,10 +40,16 @@ pub struct FrameArgs {
     /// Shadow-map size as a multiple of the screen: 0.5, 1, 2 or 3.
     #[arg(long, default_value_t = 3.0)]
     pub sm_ratio: f32,
+    /// Where the VPLs sit: surface (the wave's rays traced into the scene; VPL k where a
+    /// ray lands after k − 1 bounces, in the surface's colour) or volume (the thesis's
+    /// shells in the air around the light).
+    #[arg(long, value_enum, default_value_t = Wave::Surface)]
+    pub wave: Wave,
     /// VPL angle step in degrees; must divide 90.
     #[arg(long, default_value_t = 5)]
     pub angle: u32,
-    /// VPLs per ray (stacked hemispherical shells), 1..=16.
+    /// VPLs per ray, 1..=16: bounces of light for the surface wave, stacked shells for the
+    /// volume wave.
     #[arg(long, default_value_t = 5)]
     pub vpls_per_ray: u32,
     /// Accurate mode: shadow maps from N randomly chosen VPLs, 0..=64 [default: 20].
@@ -83,6 +89,7 @@ impl FrameArgs {
             height: self.height,
             sm_ratio: self.sm_ratio,
             mode,
+            wave: self.wave,
             angle: self.angle,
             vpls_per_ray: self.vpls_per_ray,
             direct_per_vertex: self.direct_per_vertex,

@@ -276,6 +276,8 @@ impl Measured {
             .collect();
         let gpu: Vec<f64> = self.reports.iter().map(|r| r.gpu_frame_ms).collect();
         let cpu: Vec<f64> = self.reports.iter().map(|r| r.cpu_ms).collect();
+        let waves: Vec<f64> =
+            self.reports.iter().filter(|r| r.recomputed.vpls).map(|r| r.vpl_cpu_ms).collect();
         let gpu_frame = Stats::of(&gpu).expect("at least one measured frame");
         let frames = self.reports.len();
         Summary {
@@ -284,6 +286,7 @@ impl Measured {
             fps: 1000.0 / gpu_frame.median_ms,
             gpu_frame,
             cpu_submit: Stats::of(&cpu).expect("at least one measured frame"),
+            cpu_wave: Stats::of(&waves),
             cpu_frame_ms: self.wall_ms / frames as f64,
             recomputed_everything: self
                 .reports
@@ -352,6 +355,9 @@ pub struct Summary {
     pub fps: f64,
     /// CPU time to update the inputs, record and submit a frame.
     pub cpu_submit: Stats,
+    /// Of that, recomputing the VPLs, over the frames that did (none when the light
+    /// stood still): for the surface wave, tracing its rays through the scene.
+    pub cpu_wave: Option<Stats>,
     /// Wall clock of the measured loop / frames (two frames in flight).
     pub cpu_frame_ms: f64,
     /// Frames that recomputed the VPLs, the shadow maps and (if any) the gather.
@@ -496,6 +502,9 @@ pub fn summary_csv(s: &Summary) -> String {
     }
     row("gpu_frame", s.frames, &s.gpu_frame);
     row("cpu_submit", s.frames, &s.cpu_submit);
+    if let Some(wave) = &s.cpu_wave {
+        row("cpu_wave", s.frames, wave);
+    }
     out += &format!("cpu_frame_wall,{},,,,{:.4}\n", s.frames, s.cpu_frame_ms);
     out
 }
@@ -503,7 +512,7 @@ pub fn summary_csv(s: &Summary) -> String {
 fn print_human(r: &ProfileReport) {
     let s = &r.settings;
     println!(
-        "{} ({} vertices, {} triangles), {}x{} (shadow maps {}x), mode {}, {} VPLs, {} indirect shadows, on {}",
+        "{} ({} vertices, {} triangles), {}x{} (shadow maps {}x), mode {}, {} wave, {} VPLs, {} indirect shadows, on {}",
         r.scene,
         r.vertices,
         r.triangles,
@@ -511,6 +520,7 @@ fn print_human(r: &ProfileReport) {
         s.height,
         s.sm_ratio,
         s.mode.as_str(),
+        s.wave.as_str(),
         r.vpl_count,
         r.num_indirect_shadows,
         r.device
@@ -545,6 +555,9 @@ fn print_human(r: &ProfileReport) {
     }
     line("GPU frame (sum)", sum.frames, &sum.gpu_frame);
     line("CPU record+submit", sum.frames, &sum.cpu_submit);
+    if let Some(wave) = &sum.cpu_wave {
+        line(&format!("  of it, {} wave", s.wave.as_str()), sum.frames, wave);
+    }
     let skipped: Vec<&str> = pass::ALL.iter().copied().filter(|p| sum.pass(p).is_none()).collect();
     if !skipped.is_empty() {
         println!("not run: {}", skipped.join(", "));

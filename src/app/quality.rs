@@ -1,8 +1,16 @@
-//! `lightwave compare`: one view in every mode against the exact-visibility reference.
+//! `lightwave compare`: one view in every mode, scored against a truth (`--truth`).
 //!
-//! Every mode renders the same view with the same VPLs; the reference (`--mode
-//! reference`) replaces the GPU gather with the CPU's ray-cast one, so the differences are
-//! the visibility approximations alone. Written into `--out`:
+//! - `--truth vpl` (the default): against the exact-visibility reference of the same
+//!   wave. Every mode renders the same view with the same VPLs; the reference (`--mode
+//!   reference`) replaces the GPU gather with the CPU's ray-cast one, so the differences
+//!   are the visibility approximations alone.
+//! - `--truth path`: against an independent CPU path tracer ([`crate::truth`]), for every
+//!   mode of both waves. This judges the whole light model, not only visibility; each
+//!   row keeps its error against its own wave's VPL reference beside it, as the yardstick
+//!   of the visibility approximations. The truth is written as `truth.png` and, linear,
+//!   as `truth.pfm`, so others can score against it too.
+//!
+//! Written into `--out`:
 //! - `grid.png`: the frames, labelled;
 //! - `heat/<mode>.png` and `heatmaps.png`: each mode's per-pixel FLIP error against the
 //!   reference (black 0 → yellow 1);
@@ -11,10 +19,11 @@
 //!
 //! Errors: RMSE and PSNR on the 8-bit sRGB frames (the renderer reads back only those),
 //! FLIP ([`flip`]) on the same, and the relative RMSE of the per-vertex indirect
-//! irradiance V·E_ind (read back from the renderer), which isolates the visibility
-//! estimate from rasterization and from the direct light that all modes share.
+//! irradiance V·E_ind (read back from the renderer), which isolates the indirect light
+//! from rasterization and from the direct light that all modes share.
 pub mod flip;
 mod plot;
+mod truth;
 
 use super::flags::GpuArgs;
 use super::font;
@@ -22,7 +31,7 @@ use super::render::{load_scene_args, SceneArgs};
 use super::AppError;
 use crate::gpu::Gpu;
 use crate::lightwave::renderer::Renderer;
-use crate::lightwave::settings::{Mode, RenderSettings, Visibility};
+use crate::lightwave::settings::{Mode, RenderSettings, Visibility, Wave};
 use crate::scene::Scene;
 use glam::Vec3;
 use image::{Rgba, RgbaImage};
@@ -46,12 +55,32 @@ pub struct CompareArgs {
     /// Folder to write into (created if missing).
     #[arg(long, default_value = "cmp")]
     pub out: PathBuf,
+    /// What every mode is scored against: vpl (the same wave's VPLs with exact ray-cast
+    /// visibility: the visibility approximations alone) or path (an independent CPU path
+    /// tracer: the whole light model, for every mode of both waves).
+    #[arg(long, value_enum, default_value_t = Truth::Vpl)]
+    pub truth: Truth,
+    /// The wave compared with --truth vpl (--truth path compares both).
+    #[arg(long, value_enum)]
+    pub wave: Option<Wave>,
+    /// --truth path: the diffuse bounces the path tracer follows (1 = direct light plus
+    /// one bounce), 1..=16 [default: 1].
+    #[arg(long)]
+    pub bounces: Option<u32>,
+    /// --truth path: paths per pixel, 1..=65536 [default: 16].
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// --truth path: cosine-distributed rays per vertex for the per-vertex truth,
+    /// 1..=65536 [default: 1024].
+    #[arg(long)]
+    pub vertex_samples: Option<u32>,
     /// VPL angle step in degrees; must divide 90.
     #[arg(long, default_value_t = 5)]
     pub angle: u32,
-    /// VPLs per ray (stacked hemispherical shells), 1..=16.
-    #[arg(long, default_value_t = 5)]
-    pub vpls_per_ray: u32,
+    /// VPLs per ray, 1..=16 [default: 5; for the surface wave against --truth path,
+    /// --bounces, so that both follow the same number of bounces].
+    #[arg(long)]
+    pub vpls_per_ray: Option<u32>,
     /// Seed of the accurate modes' random VPL choice.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -66,19 +95,71 @@ pub struct CompareArgs {
     pub quick: bool,
 }
 
+/// What `compare` scores against (`--truth`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Truth {
+    /// The same VPLs with exact visibility, ray-cast on the CPU.
+    Vpl,
+    /// An independent CPU path tracer.
+    Path,
+}
+
 impl CompareArgs {
-    /// The settings every mode shares.
-    fn base(&self) -> RenderSettings {
+    /// The waves compared: both against the path tracer, one against its VPL reference.
+    fn waves(&self) -> Vec<Wave> {
+        match self.truth {
+            Truth::Path => vec![Wave::Surface, Wave::Volume],
+            Truth::Vpl => vec![self.wave.unwrap_or_default()],
+        }
+    }
+
+    fn bounces(&self) -> u32 {
+        self.bounces.unwrap_or(1)
+    }
+
+    /// The settings every mode of `wave` shares.
+    fn base(&self, wave: Wave) -> RenderSettings {
         let (w, h) = if self.quick { (320, 180) } else { (640, 360) };
+        let same_bounces = wave == Wave::Surface && self.truth == Truth::Path;
+        let vpls_per_ray = self.vpls_per_ray.unwrap_or(if same_bounces { self.bounces() } else { 5 });
         RenderSettings {
             width: self.width.unwrap_or(w),
             height: self.height.unwrap_or(h),
             sm_ratio: self.sm_ratio,
+            wave,
             angle: self.angle,
-            vpls_per_ray: self.vpls_per_ray,
+            vpls_per_ray,
             seed: self.seed,
             ..Default::default()
         }
+    }
+
+    /// Refuses flags that the chosen truth would ignore, and out-of-range truth flags.
+    fn check_truth_flags(&self) -> Result<(), AppError> {
+        let path_only =
+            [("--bounces", self.bounces), ("--spp", self.spp), ("--vertex-samples", self.vertex_samples)];
+        for (flag, value) in path_only {
+            match (self.truth, value) {
+                (Truth::Vpl, Some(_)) => {
+                    return Err(AppError::Input(format!(
+                        "{flag} applies to --truth path only (add --truth path)"
+                    )))
+                }
+                (Truth::Path, Some(v)) if !(1..=truth::max_of(flag)).contains(&v) => {
+                    return Err(AppError::Input(format!(
+                        "{flag} {v} is out of range: use 1..={}",
+                        truth::max_of(flag)
+                    )))
+                }
+                _ => {}
+            }
+        }
+        if self.truth == Truth::Path && self.wave.is_some() {
+            return Err(AppError::Input(
+                "--wave applies to --truth vpl only: --truth path compares both waves".into(),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -112,17 +193,18 @@ fn clustered(s: &RenderSettings) -> bool {
     has_shadows(s) && s.visibility == Visibility::Clustered
 }
 
-/// A file-name-safe name: `accurate-n20`, `integrated-s2-clustered`, …
+/// A file-name-safe name: `surface-accurate-n20`, `volume-integrated-s2-clustered`, …
 pub fn slug(s: &RenderSettings) -> String {
     let base = match s.mode {
         Mode::Accurate => format!("accurate-n{}", s.indirect_shadow_maps),
         Mode::Integrated => format!("integrated-s{}", s.steps),
         m => m.as_str().to_owned(),
     };
+    let wave = s.wave.as_str();
     if clustered(s) {
-        format!("{base}-clustered")
+        format!("{wave}-{base}-clustered")
     } else {
-        base
+        format!("{wave}-{base}")
     }
 }
 
@@ -145,6 +227,11 @@ fn visibility_name(s: &RenderSettings) -> &'static str {
 
 /// A panel's label, in the bitmap font's upper case.
 fn label(s: &RenderSettings) -> String {
+    let wave = s.wave.as_str().to_uppercase();
+    format!("{wave}: {}", mode_label(s))
+}
+
+fn mode_label(s: &RenderSettings) -> String {
     let shadows = s.num_indirect_shadows();
     let prefix = if clustered(s) { "CLUSTERED " } else { "" };
     match s.mode {
@@ -156,16 +243,21 @@ fn label(s: &RenderSettings) -> String {
     }
 }
 
-/// A short tag for the plot: D, NS, A20, CI6, REF.
+/// A short tag for the plot: S:D, S:NS, V:A20, S:CI6, V:REF (S surface, V volume).
 fn tag(s: &RenderSettings) -> String {
     let c = if clustered(s) { "C" } else { "" };
-    match s.mode {
+    let mode = match s.mode {
         Mode::Direct => "D".into(),
         Mode::IndirectNoShadows => "NS".into(),
         Mode::Accurate => format!("{c}A{}", s.indirect_shadow_maps),
         Mode::Integrated => format!("{c}I{}", s.steps),
         Mode::Reference => "REF".into(),
-    }
+    };
+    let wave = match s.wave {
+        Wave::Surface => "S",
+        Wave::Volume => "V",
+    };
+    format!("{wave}:{mode}")
 }
 
 fn family(s: &RenderSettings) -> Family {
@@ -247,13 +339,29 @@ fn measure_all(
     Ok(measured)
 }
 
-/// One mode's errors against the reference.
+/// What a mode is scored against: a picture and the per-vertex indirect irradiance.
+pub struct Yardstick<'a> {
+    pub image: &'a RgbaImage,
+    pub irradiance: &'a [Vec3],
+}
+
+impl<'a> Yardstick<'a> {
+    fn of(m: &'a Measured) -> Self {
+        Yardstick { image: &m.image, irradiance: &m.irradiance }
+    }
+}
+
+/// One mode's errors against the truth, and against its own wave's VPL reference.
 struct Row {
     rmse: f64,
     psnr: f64,
     flip: f64,
     flip_map: Vec<f32>,
     vertex_rel_rmse: f64,
+    /// Per-vertex relative RMSE against the same wave's exact-visibility reference: the
+    /// visibility approximation's share of the error (the same as `vertex_rel_rmse` with
+    /// `--truth vpl`).
+    visibility_rel_rmse: f64,
 }
 
 /// RMSE over the RGB channels of two 8-bit images, on [0, 1].
@@ -278,15 +386,16 @@ pub fn relative_rmse(a: &[Vec3], r: &[Vec3]) -> f64 {
 }
 
 impl Row {
-    fn new(m: &Measured, reference: &Measured) -> Row {
-        let rmse = image_rmse(&m.image, &reference.image);
-        let flip_map = flip::flip_map(&reference.image, &m.image, flip::default_pixels_per_degree());
+    fn new(m: &Measured, truth: &Yardstick, vpl_reference: &Measured) -> Row {
+        let rmse = image_rmse(&m.image, truth.image);
+        let flip_map = flip::flip_map(truth.image, &m.image, flip::default_pixels_per_degree());
         Row {
             rmse,
             psnr: if rmse == 0.0 { f64::INFINITY } else { -20.0 * rmse.log10() },
             flip: flip::mean(&flip_map),
             flip_map,
-            vertex_rel_rmse: relative_rmse(&m.irradiance, &reference.irradiance),
+            vertex_rel_rmse: relative_rmse(&m.irradiance, truth.irradiance),
+            visibility_rel_rmse: relative_rmse(&m.irradiance, &vpl_reference.irradiance),
         }
     }
 }
@@ -296,7 +405,8 @@ fn mib(bytes: u64) -> f64 {
 }
 
 const CSV_HEADER: &str =
-    "variant,mode,visibility,maps,shadows,cost_ms,cost_clock,memory_mib,rmse,psnr_db,flip,vertex_rel_rmse";
+    "variant,wave,mode,visibility,maps,shadows,cost_ms,cost_clock,memory_mib,rmse,psnr_db,flip,\
+vertex_rel_rmse,visibility_rel_rmse";
 
 fn csv_table(results: &[(Measured, Row)]) -> String {
     let mut out = format!("{CSV_HEADER}\n");
@@ -305,8 +415,9 @@ fn csv_table(results: &[(Measured, Row)]) -> String {
         let clock = if s.mode == Mode::Reference { "cpu" } else { "gpu" };
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{:.3},{clock},{:.3},{:.6},{:.3},{:.6},{:.6}",
+            "{},{},{},{},{},{},{:.3},{clock},{:.3},{:.6},{:.3},{:.6},{:.6},{:.6}",
             slug(s),
+            s.wave.as_str(),
             s.mode.as_str(),
             visibility_name(s),
             s.indirect_map_count(),
@@ -316,7 +427,8 @@ fn csv_table(results: &[(Measured, Row)]) -> String {
             r.rmse,
             r.psnr,
             r.flip,
-            r.vertex_rel_rmse
+            r.vertex_rel_rmse,
+            r.visibility_rel_rmse
         );
     }
     out
@@ -324,8 +436,9 @@ fn csv_table(results: &[(Measured, Row)]) -> String {
 
 fn markdown_table(results: &[(Measured, Row)]) -> String {
     let mut out = String::from(
-        "| Mode | Visibility | Shadow maps | Shadows | ms / frame | Memory (MiB) | RMSE | PSNR (dB) | FLIP | Per-vertex rel. RMSE |\n\
-         |---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| Wave | Mode | Visibility | Shadow maps | Shadows | ms / frame | Memory (MiB) | RMSE | PSNR (dB) | FLIP | \
+         Per-vertex rel. RMSE | vs own VPL reference |\n\
+         |---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for (m, r) in results {
         let s = &m.settings;
@@ -337,7 +450,8 @@ fn markdown_table(results: &[(Measured, Row)]) -> String {
         let psnr = if r.psnr.is_finite() { format!("{:.2}", r.psnr) } else { "inf".into() };
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {cost} | {:.1} | {:.4} | {psnr} | {:.4} | {:.4} |",
+            "| {} | {} | {} | {} | {} | {cost} | {:.1} | {:.4} | {psnr} | {:.4} | {:.4} | {:.4} |",
+            s.wave.as_str(),
             mode_name(s),
             visibility_name(s),
             s.shadow_map_count(),
@@ -345,7 +459,8 @@ fn markdown_table(results: &[(Measured, Row)]) -> String {
             mib(m.memory_bytes),
             r.rmse,
             r.flip,
-            r.vertex_rel_rmse
+            r.vertex_rel_rmse,
+            r.visibility_rel_rmse
         );
     }
     out
@@ -408,10 +523,16 @@ fn create_out_dir(dir: &Path) -> Result<(), AppError> {
 type Labelled = Vec<(String, RgbaImage)>;
 
 /// Writes each mode's FLIP map as a heat map; returns the labelled maps and the paths.
-fn write_heat_maps(dir: &Path, results: &[(Measured, Row)]) -> Result<(Labelled, Vec<PathBuf>), AppError> {
+/// The VPL reference has one too when it is not itself the truth.
+fn write_heat_maps(
+    dir: &Path,
+    results: &[(Measured, Row)],
+    truth: Truth,
+) -> Result<(Labelled, Vec<PathBuf>), AppError> {
     let (w, h) = results[0].0.image.dimensions();
     let (mut maps, mut written) = (Vec::new(), Vec::new());
-    for (m, r) in results.iter().filter(|(m, _)| m.settings.mode != Mode::Reference) {
+    let scored = results.iter().filter(|(m, _)| truth == Truth::Path || m.settings.mode != Mode::Reference);
+    for (m, r) in scored {
         let img = heat_map(&r.flip_map, w, h);
         let path = dir.join("heat").join(format!("{}.png", slug(&m.settings)));
         write_png(&img, &path)?;
@@ -434,10 +555,17 @@ fn plot_points(results: &[(Measured, Row)]) -> Vec<Point> {
         .collect()
 }
 
-/// Writes every output file; returns their paths.
-fn write_outputs(dir: &Path, results: &[(Measured, Row)]) -> Result<Vec<PathBuf>, AppError> {
-    let (heat, mut written) = write_heat_maps(dir, results)?;
-    let frames: Labelled = results.iter().map(|(m, _)| (label(&m.settings), m.image.clone())).collect();
+/// Writes every output file; returns their paths. `truth_panel` leads the grid when the
+/// truth is a picture of its own.
+fn write_outputs(
+    dir: &Path,
+    results: &[(Measured, Row)],
+    truth: Truth,
+    truth_panel: Option<(String, RgbaImage)>,
+) -> Result<Vec<PathBuf>, AppError> {
+    let (heat, mut written) = write_heat_maps(dir, results, truth)?;
+    let mut frames: Labelled = truth_panel.into_iter().collect();
+    frames.extend(results.iter().map(|(m, _)| (label(&m.settings), m.image.clone())));
     let plot = plot::cost_error_plot(&plot_points(results)).map_err(AppError::Runtime)?;
     let mut path = |name: &str| {
         let p = dir.join(name);
@@ -452,32 +580,59 @@ fn write_outputs(dir: &Path, results: &[(Measured, Row)]) -> Result<Vec<PathBuf>
     Ok(written)
 }
 
+/// Scores every mode: against the path tracer's truth if there is one, else against its
+/// own wave's VPL reference, and always against that reference for the visibility share.
+fn score(measured: Vec<Measured>, path_truth: Option<&truth::PathTruth>) -> Vec<(Measured, Row)> {
+    let rows: Vec<Row> = measured
+        .iter()
+        .map(|m| {
+            let own_reference = measured
+                .iter()
+                .find(|r| r.settings.mode == Mode::Reference && r.settings.wave == m.settings.wave)
+                .expect("every wave has its reference");
+            let yardstick = match path_truth {
+                Some(t) => t.yardstick(),
+                None => Yardstick::of(own_reference),
+            };
+            Row::new(m, &yardstick, own_reference)
+        })
+        .collect();
+    measured.into_iter().zip(rows).collect()
+}
+
 pub fn run(args: &CompareArgs) -> Result<(), AppError> {
-    let base = args.base();
-    let all = variants(&base, args.quick);
+    args.check_truth_flags()?;
+    let all: Vec<RenderSettings> =
+        args.waves().into_iter().flat_map(|wave| variants(&args.base(wave), args.quick)).collect();
     for s in &all {
         s.validate()?;
     }
     let scene = load_scene_args(&args.scene)?.scene;
     create_out_dir(&args.out)?;
+    let base = &all[0];
+    let path_truth = match args.truth {
+        Truth::Path => Some(truth::PathTruth::compute(&scene, base, &truth::options(args))?),
+        Truth::Vpl => None,
+    };
     let gpu = Gpu::new(&args.gpu.options(None))?;
     let counts = gpu.validation();
     eprintln!(
-        "{} ({} vertices), {}x{}, {} VPLs, on {}",
+        "{} ({} vertices), {}x{}, on {}",
         scene.name,
         scene.mesh.vertex_count(),
         base.width,
         base.height,
-        crate::lightwave::vpl::vpl_count(base.angle, base.vpls_per_ray),
         gpu.name()
     );
     let measured = measure_all(&gpu, &scene, &all, args.frames);
     drop(gpu);
-    let measured = measured?;
-    let reference = measured.iter().find(|m| m.settings.mode == Mode::Reference).expect("the reference ran");
-    let rows: Vec<Row> = measured.iter().map(|m| Row::new(m, reference)).collect();
-    let results: Vec<(Measured, Row)> = measured.into_iter().zip(rows).collect();
-    let written = write_outputs(&args.out, &results)?;
+    let results = score(measured?, path_truth.as_ref());
+    let mut written = match &path_truth {
+        Some(t) => t.write(&args.out)?,
+        None => Vec::new(),
+    };
+    let panel = path_truth.as_ref().map(|t| (t.label(), t.srgb.clone()));
+    written.extend(write_outputs(&args.out, &results, args.truth, panel)?);
     print!("{}", markdown_table(&results));
     for path in written {
         println!("wrote {}", path.display());
@@ -501,10 +656,10 @@ mod tests {
         let slugs: Vec<String> = all.iter().map(slug).collect();
         assert_eq!(slugs.len(), 2 + 2 * 7 + 1);
         for s in ["direct", "indirect-no-shadows", "accurate-n1", "accurate-n20", "integrated-s10"] {
-            assert!(slugs.contains(&s.to_string()), "{s}");
+            assert!(slugs.contains(&format!("surface-{s}")), "{s}");
         }
-        assert!(slugs.contains(&"integrated-s6-clustered".to_string()));
-        assert_eq!(slugs.last().unwrap(), "reference");
+        assert!(slugs.contains(&"surface-integrated-s6-clustered".to_string()));
+        assert_eq!(slugs.last().unwrap(), "surface-reference");
         assert_eq!(variants(&RenderSettings::default(), true).len(), 7);
     }
 
@@ -542,7 +697,7 @@ mod tests {
             .into_iter()
             .map(|mode| {
                 let (a, b) = (m(mode), m(Mode::Reference));
-                let row = Row::new(&a, &b);
+                let row = Row::new(&a, &Yardstick::of(&b), &b);
                 (a, row)
             })
             .collect();
@@ -551,7 +706,7 @@ mod tests {
         assert!(csv.lines().all(|l| l.split(',').count() == CSV_HEADER.split(',').count()));
         let md = markdown_table(&results);
         assert!(
-            md.contains("| reference | - | 1 | 0 | 2 (CPU) | 1.0 | 0.0000 | inf | 0.0000 | 0.0000 |"),
+            md.contains("| surface | reference | - | 1 | 0 | 2 (CPU) | 1.0 | 0.0000 | inf | 0.0000 | 0.0000 | 0.0000 |"),
             "{md}"
         );
     }

@@ -1,5 +1,7 @@
 //! The LightWave technique, one file per idea:
-//! - [`vpl`]: the wave of virtual point lights (pure math);
+//! - [`vpl`]: the wave of virtual point lights (pure math), and the thesis's volume wave;
+//! - [`surface_wave`]: the wave traced into the scene, its VPLs on the surfaces;
+//! - [`wave`]: the current wave, recomputed only when what it depends on moved;
 //! - [`reference`]: the CPU reference of the per-vertex math (the tests' oracle);
 //! - [`settings`]: what a frame is asked to do, validated before any Vulkan object;
 //! - [`budget`]: the memory a configuration needs, checked before it is allocated;
@@ -21,5 +23,7 @@ pub mod scene_gpu;
 pub mod settings;
 pub mod shading;
 pub mod shadows;
+pub mod surface_wave;
 pub mod visibility;
 pub mod vpl;
+pub mod wave;

@@ -7,7 +7,7 @@
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
-use super::vpl::{obliquity, Vpl};
+use super::vpl::Vpl;
 use crate::scene::{Aabb, SpotLight};
 
 /// d_min as a fraction of the scene's bounding-box diagonal (see [`default_d_min`]).
@@ -16,8 +16,11 @@ pub const D_MIN_FRACTION: f32 = 0.03;
 /// Irradiance (rgb, W/m²) at point `x` with unit normal `n` from one VPL (DESIGN §2):
 ///
 /// ```text
-/// I_v · max(0, n·d̂) · O(χ) / max(|d|², d_min²),   d = p_v − x,  cos χ = ω_v·(−d̂),  O = (1 + cos χ)/2
+/// I_v · max(0, n·d̂) · e(χ) / max(|d|², d_min²),   d = p_v − x,  cos χ = ω_v·(−d̂)
 /// ```
+///
+/// where e is the VPL's lobe: the volume wave's obliquity (1 + cos χ)/2, or a surface
+/// VPL's max(0, cos χ).
 ///
 /// A receiver at the VPL itself (|d| = 0) gets nothing rather than NaN: its direction
 /// is undefined, and the d_min clamp already caps what any nearby receiver gets.
@@ -29,7 +32,7 @@ pub fn vpl_irradiance(vpl: &Vpl, x: Vec3, n: Vec3, d_min: f32) -> Vec3 {
     let cos_receiver = n.dot(to_vpl).max(0.0);
     let cos_chi = vpl.direction().dot(-to_vpl);
     let falloff = d.length_squared().max(d_min * d_min);
-    vpl.radiant_intensity() * (cos_receiver * obliquity(cos_chi) / falloff)
+    vpl.radiant_intensity() * (cos_receiver * vpl.emission(cos_chi) / falloff)
 }
 
 /// Indirect irradiance at one vertex: the sum over all VPLs. Accumulated in f64 so the
@@ -54,15 +57,21 @@ pub fn gather_cpu(positions: &[Vec3], normals: &[Vec3], vpls: &[Vpl], d_min: f32
 pub fn gather_cpu_fast(positions: &[Vec3], normals: &[Vec3], vpls: &[Vpl], d_min: f32) -> Vec<Vec3> {
     assert_eq!(positions.len(), normals.len(), "one normal per position");
     let d_min2 = d_min * d_min;
-    // Unpacked once: the hot loop then reads plain vectors.
-    let unpacked: Vec<(Vec3, Vec3, Vec3)> =
-        vpls.iter().map(|v| (v.position(), v.direction(), v.radiant_intensity())).collect();
+    // Unpacked once: the hot loop then reads plain vectors, and the lobe as the two
+    // coefficients of max(0, a + b·cos χ) that the shaders derive from its code.
+    let unpacked: Vec<(Vec3, Vec3, Vec3, f32, f32)> = vpls
+        .iter()
+        .map(|v| {
+            let w = v.intensity[3];
+            (v.position(), v.direction(), v.radiant_intensity(), 0.5 * (1.0 - w), 0.5 * (1.0 + w))
+        })
+        .collect();
     positions
         .par_iter()
         .zip(normals.par_iter())
         .map(|(&x, &n)| {
             let mut sum = Vec3::ZERO;
-            for &(p, omega, intensity) in &unpacked {
+            for &(p, omega, intensity, a, b) in &unpacked {
                 let d = p - x;
                 let nd = n.dot(d);
                 if nd <= 0.0 {
@@ -70,8 +79,8 @@ pub fn gather_cpu_fast(positions: &[Vec3], normals: &[Vec3], vpls: &[Vpl], d_min
                 }
                 let dist2 = d.length_squared();
                 let inv = dist2.sqrt().recip();
-                let obliquity = 0.5 - 0.5 * omega.dot(d) * inv;
-                sum += intensity * (nd * inv * obliquity / dist2.max(d_min2));
+                let emission = (a - b * omega.dot(d) * inv).max(0.0);
+                sum += intensity * (nd * inv * emission / dist2.max(d_min2));
             }
             sum
         })

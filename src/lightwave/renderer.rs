@@ -16,7 +16,8 @@ use super::settings::{Mode, OutsideMap, RenderSettings, Visibility};
 use super::shading::{self, FrameInputs, FrameUniforms, GatherPass, ShadePass, COLOR_FORMAT, DEPTH_FORMAT};
 use super::shadows::{self, IndirectShadowMaps, LightProjection, ShadowPass, NORMAL_OFFSET_TEXELS};
 use super::visibility::{self, Clusters};
-use super::vpl::{Vpl, WaveCache, WaveParams};
+use super::vpl::{Vpl, WaveParams};
+use super::wave::WaveCache;
 use crate::gpu::image::Sampler;
 use crate::gpu::readback::{read_buffer, read_depth_image};
 use crate::gpu::{
@@ -62,6 +63,9 @@ pub struct FrameReport {
     pub gpu_frame_ms: f64,
     /// CPU time to update the inputs, record and submit the frame.
     pub cpu_ms: f64,
+    /// Of `cpu_ms`, the time spent recomputing the VPLs (0 when they were reused): for the
+    /// surface wave, tracing its rays through the scene.
+    pub vpl_cpu_ms: f64,
     pub recomputed: Recomputed,
 }
 
@@ -81,6 +85,7 @@ struct Pose {
 struct Submitted {
     frame: u64,
     cpu_ms: f64,
+    vpl_cpu_ms: f64,
     recomputed: Recomputed,
 }
 
@@ -235,7 +240,8 @@ impl Renderer {
         let frame = self.frames_submitted;
         self.frames_submitted += 1;
         let cpu_ms = started.elapsed().as_secs_f64() * 1e3;
-        self.slots[index].submitted = Some(Submitted { frame, cpu_ms, recomputed });
+        let vpl_cpu_ms = if recomputed.vpls { self.wave.last_cpu_ms } else { 0.0 };
+        self.slots[index].submitted = Some(Submitted { frame, cpu_ms, vpl_cpu_ms, recomputed });
         Ok(earlier)
     }
 
@@ -263,6 +269,7 @@ impl Renderer {
             passes,
             gpu_frame_ms,
             cpu_ms: done.cpu_ms,
+            vpl_cpu_ms: done.vpl_cpu_ms,
             recomputed: done.recomputed,
         }))
     }
@@ -277,12 +284,12 @@ impl Renderer {
     /// slot's fence, so the GPU no longer reads any of them.
     fn update_inputs(&mut self, index: usize) -> GpuResult<Recomputed> {
         let params = self.wave_params();
-        let vpls_recomputed = self.wave.get(&self.scene.light, &params).1;
+        let vpls_recomputed = self.wave.get_wave(self.settings.wave, &self.scene, &params).1;
         let pose = Pose { light: self.scene.light, transforms: self.object_transforms() };
         let moved = self.computed_for.as_ref() != Some(&pose);
         self.slots[index].transforms.write(0, bytemuck::cast_slice(&pose.transforms));
         if moved {
-            let chosen = shadow_casting_vpls(&self.settings, self.wave.vpls(), &params);
+            let chosen = shadow_casting_vpls(&self.settings, self.wave.vpls(), &self.scene.light);
             self.write_vpls(index, &chosen);
             let infos = self.targets.indirect.aim(self.wave.vpls(), &chosen, &self.world_bounds());
             if !infos.is_empty() {
@@ -492,12 +499,12 @@ impl Renderer {
 }
 
 /// The VPLs that get indirect shadow maps in this mode.
-fn shadow_casting_vpls(settings: &RenderSettings, vpls: &[Vpl], params: &WaveParams) -> Vec<usize> {
+fn shadow_casting_vpls(settings: &RenderSettings, vpls: &[Vpl], light: &SpotLight) -> Vec<usize> {
     match settings.mode {
         Mode::Accurate => {
             visibility::accurate_shadow_vpls(vpls, settings.indirect_shadow_maps, settings.seed)
         }
-        Mode::Integrated => super::vpl::integrated_shadow_vpls(params).to_vec(),
+        Mode::Integrated => super::vpl::integrated_shadow_vpls_among(vpls, light, settings.angle),
         Mode::Direct | Mode::IndirectNoShadows | Mode::Reference => Vec::new(),
     }
 }

@@ -18,6 +18,29 @@ pub enum Mode {
     Reference,
 }
 
+/// Where the wave's VPLs sit (`--wave`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Wave {
+    /// Ours: the wave's rays traced into the scene; VPL k where a ray lands after k − 1
+    /// diffuse bounces, Lambertian, carrying the surfaces' colours (see surface_wave.rs).
+    /// The default: it is the one that matches a path-traced truth.
+    #[default]
+    Surface,
+    /// The thesis's: VPLs on shells in the air around the light, facing outward, with the
+    /// "extended viewable range" (see vpl.rs).
+    Volume,
+}
+
+impl Wave {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Wave::Surface => "surface",
+            Wave::Volume => "volume",
+        }
+    }
+}
+
 /// How the shadow tests become visibility (`--visibility`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
@@ -101,6 +124,8 @@ pub struct RenderSettings {
     pub height: u32,
     pub sm_ratio: f32,
     pub mode: Mode,
+    /// Where the VPLs sit: on the surfaces the wave's rays reach, or in the air.
+    pub wave: Wave,
     /// VPL angle step `a` in degrees.
     pub angle: u32,
     /// VPLs per ray `K`.
@@ -125,6 +150,7 @@ impl Default for RenderSettings {
             height: 720,
             sm_ratio: 3.0,
             mode: Mode::Direct,
+            wave: Wave::Surface,
             angle: 5,
             vpls_per_ray: 5,
             direct_per_vertex: false,

@@ -1,8 +1,9 @@
 //! Shadow maps: depth-only renders of the scene from a light.
 //!
-//! This only map is the direct one, from the primary spot; the indirect-shadow
-//! maps (from VPLs) reuse the same pass with another projection. Every map is its own
+//! The direct map looks from the primary spot; the indirect-shadow maps (from VPLs) reuse
+//! the same pass with another projection, which depends on the VPL's lobe. Every map is its own
 //! `D32_SFLOAT` image with a dedicated allocation (DESIGN §3–4).
+use super::vpl::Lobe;
 use crate::gpu::{
     self, vk, Buffer, Gpu, GpuResult, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, MemoryKind,
     SetLayout,
@@ -13,6 +14,8 @@ use glam::{Mat4, Vec3, Vec4Swizzles};
 pub const SHADOW_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 /// Vertical field of view of an indirect (VPL) shadow map.
 pub const VPL_FOV_Y: f32 = 120.0 * std::f32::consts::PI / 180.0;
+/// Vertical field of view of a surface VPL's shadow map (see [`LightProjection::surface_vpl`]).
+pub const SURFACE_VPL_FOV_Y: f32 = 140.0 * std::f32::consts::PI / 180.0;
 /// Normal offset in texel footprints at the far plane: enough to clear acne everywhere
 /// in the frustum, small enough not to lift shadows off their casters.
 pub const NORMAL_OFFSET_TEXELS: f32 = 1.5;
@@ -61,6 +64,17 @@ impl LightProjection {
         let fov_y = if distance > radius { 2.0 * (radius / distance).asin() * 1.05 } else { VPL_FOV_Y };
         let fov_y = fov_y.min(VPL_FOV_Y);
         Self::looking(position, to_center / distance, bounds, fov_y, aspect)
+    }
+
+    /// A surface VPL's frustum. Such a VPL lights only the hemisphere its normal faces,
+    /// with cos θ, so its map looks along the normal, as wide as a perspective map can
+    /// usefully be: [`SURFACE_VPL_FOV_Y`] vertically, and wider across on a landscape
+    /// map. A cone of half angle α holds sin²α of a cosine lobe's power: 88% at 70°. A
+    /// paraboloid map would cover the whole hemisphere, but it bends straight edges, so
+    /// coarse triangles would need tessellating before its depth could be trusted; the
+    /// missing rim is where the VPL's light is weakest, and receivers there count as lit.
+    pub fn surface_vpl(position: Vec3, normal: Vec3, bounds: &Aabb, aspect: f32) -> LightProjection {
+        Self::looking(position, normal, bounds, SURFACE_VPL_FOV_Y, aspect)
     }
 
     /// A frustum from `eye` along `axis` with its depth range fitted to `bounds`.
@@ -255,7 +269,11 @@ impl IndirectShadowMaps {
             .zip(&self.maps)
             .map(|(&v, map)| {
                 let aspect = map.width as f32 / map.height as f32;
-                LightProjection::vpl(vpls[v].position(), vpls[v].direction(), bounds, aspect)
+                let (position, normal) = (vpls[v].position(), vpls[v].direction());
+                match vpls[v].lobe() {
+                    Lobe::Obliquity => LightProjection::vpl(position, normal, bounds, aspect),
+                    Lobe::Lambertian => LightProjection::surface_vpl(position, normal, bounds, aspect),
+                }
             })
             .collect();
         (0..self.projections.len())

@@ -9,7 +9,7 @@
 //! obliquity factor O(χ) = (1 + cos χ)/2 over the whole sphere.
 //!
 //! Pure math, no Vulkan: the renderer uploads [`Vpl`]s as a std430 storage buffer, and
-//! [`WaveCache`] keeps it from redoing the work while the light is still.
+//! `wave::WaveCache` keeps it from redoing the work while the light is still.
 
 use std::f64::consts::PI;
 
@@ -113,30 +113,91 @@ fn assert_valid(params: &WaveParams) {
     }
 }
 
+/// How a VPL spreads its light over directions: the emission is I₀·max(0, a + b·cos χ),
+/// χ from the VPL's normal. Stored per VPL (in `intensity.w`), so one gather serves both
+/// waves with no branch: the lobe is two multiply-adds either way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lobe {
+    /// The thesis's "extended viewable range" of a free-floating VPL: (1 + cos χ)/2
+    /// over the whole sphere (a = b = ½).
+    Obliquity,
+    /// A diffuse surface's: cos θ over the hemisphere its normal faces (a = 0, b = 1).
+    Lambertian,
+}
+
+impl Lobe {
+    /// The value stored in `Vpl::intensity[3]`, which the shaders read as w in
+    /// a = (1 − w)/2, b = (1 + w)/2.
+    fn code(self) -> f32 {
+        match self {
+            Lobe::Obliquity => 0.0,
+            Lobe::Lambertian => 1.0,
+        }
+    }
+    /// ∫ of the lobe over the sphere (sr): 2π for the obliquity, π for cos θ. A VPL of
+    /// power P stores I₀ = P / this, which conserves energy.
+    pub fn integral(self) -> f32 {
+        match self {
+            Lobe::Obliquity => OBLIQUITY_INTEGRAL,
+            Lobe::Lambertian => std::f32::consts::PI,
+        }
+    }
+}
+
 /// GPU-ready layout (std430): 3 vec4 per VPL, 48 bytes.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Vpl {
-    /// xyz; w = shell index k (1..=K) as f32.
+    /// xyz; w = shell index k (1..=K) as f32 (for the surface wave: the bounce).
     pub position: [f32; 4],
-    /// xyz = unit ray direction ω (outward); w = ray index as f32.
+    /// xyz = unit normal: the ray direction ω (outward) for the volume wave, the surface's
+    /// normal for the surface wave; w = ray index as f32.
     pub normal: [f32; 4],
-    /// rgb = radiant intensity at χ = 0 in W/sr (power / 2π); w = 0.
+    /// rgb = radiant intensity at χ = 0 in W/sr (power / the lobe's integral); w = the
+    /// lobe's code (0 obliquity, 1 Lambertian).
     pub intensity: [f32; 4],
 }
 
 impl Vpl {
+    /// A volume-wave VPL: it faces along its ray and emits through the obliquity.
     pub fn new(position: Vec3, direction: Vec3, radiant_intensity: Vec3, shell: u32, ray: usize) -> Self {
+        Self::with_lobe(position, direction, radiant_intensity, shell, ray, Lobe::Obliquity)
+    }
+
+    /// A VPL with any lobe (the surface wave's are [`Lobe::Lambertian`]).
+    pub fn with_lobe(
+        position: Vec3,
+        normal: Vec3,
+        radiant_intensity: Vec3,
+        shell: u32,
+        ray: usize,
+        lobe: Lobe,
+    ) -> Self {
         Self {
             position: position.extend(shell as f32).to_array(),
-            normal: direction.extend(ray as f32).to_array(),
-            intensity: radiant_intensity.extend(0.0).to_array(),
+            normal: normal.extend(ray as f32).to_array(),
+            intensity: radiant_intensity.extend(lobe.code()).to_array(),
         }
+    }
+
+    pub fn lobe(&self) -> Lobe {
+        if self.intensity[3] == 0.0 {
+            Lobe::Obliquity
+        } else {
+            Lobe::Lambertian
+        }
+    }
+
+    /// The emission factor at angle χ from the normal: (1 + cos χ)/2 or max(0, cos χ),
+    /// as the shaders compute it from the stored code.
+    pub fn emission(&self, cos_chi: f32) -> f32 {
+        let w = self.intensity[3];
+        (0.5 * (1.0 - w) + 0.5 * (1.0 + w) * cos_chi).max(0.0)
     }
     pub fn position(&self) -> Vec3 {
         Vec3::from_slice(&self.position[..3])
     }
-    /// The outward ray direction ω, which is also the VPL's normal.
+    /// The VPL's normal: the outward ray direction ω (volume) or the surface's normal.
     pub fn direction(&self) -> Vec3 {
         Vec3::from_slice(&self.normal[..3])
     }
@@ -146,7 +207,7 @@ impl Vpl {
     }
     /// Total power radiated over the sphere (W).
     pub fn power(&self) -> Vec3 {
-        self.radiant_intensity() * OBLIQUITY_INTEGRAL
+        self.radiant_intensity() * self.lobe().integral()
     }
     pub fn shell(&self) -> u32 {
         self.position[3] as u32
@@ -273,7 +334,7 @@ fn shell_shares(vpls_per_ray: u32, lambda: f32) -> Vec<f32> {
 }
 
 /// The light's power in the ray's cell: I·color·S(ω)·ΔΩ (W).
-fn ray_power(light: &SpotLight, ray: &Ray) -> Vec3 {
+pub fn ray_power(light: &SpotLight, ray: &Ray) -> Vec3 {
     light.color * (light.intensity * light.angular_falloff(ray.direction) * ray.solid_angle)
 }
 
@@ -338,38 +399,27 @@ pub fn integrated_shadow_vpls(params: &WaveParams) -> [usize; 5] {
     [vpl_index(0, shell, k_count), side(0), side(90), side(180), side(270)]
 }
 
-/// Keeps the last wave, so the VPLs are recomputed only when the light or the
-/// parameters change (seed: "CPU Responsibilities").
-#[derive(Debug, Default)]
-pub struct WaveCache {
-    key: Option<(SpotLight, WaveParams)>,
-    vpls: Vec<Vpl>,
-    /// Bumped on every recomputation, so that GPU uploads can tell a stale buffer.
-    pub generation: u64,
-}
-
-impl WaveCache {
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// The wave for `light` and `params`, and whether it was recomputed by this call.
-    /// Any change, however small, recomputes: exact comparison cannot miss a move.
-    pub fn get(&mut self, light: &SpotLight, params: &WaveParams) -> (&[Vpl], bool) {
-        let key = Some((*light, *params));
-        let recomputed = self.key != key;
-        if recomputed {
-            self.vpls = generate_wave(light, params);
-            self.key = key;
-            self.generation += 1;
-        }
-        (&self.vpls, recomputed)
-    }
-
-    /// The last wave computed (empty before the first [`get`](Self::get)).
-    pub fn vpls(&self) -> &[Vpl] {
-        &self.vpls
-    }
+/// The integrated method's 5 VPLs in a wave that may lack some rays (the surface wave
+/// traces only lit rays, and a ray that leaves the scene makes no VPL): for each of the
+/// five rays [`integrated_shadow_vpls`] names, the VPL on [`INTEGRATED_SHELL`] of that ray,
+/// or, where it has none, the one on that shell whose ray is nearest in direction.
+/// Indices into `vpls`; empty when no VPL is on that shell. For the volume wave, which has
+/// every ray, this is exactly [`integrated_shadow_vpls`].
+pub fn integrated_shadow_vpls_among(vpls: &[Vpl], light: &SpotLight, angle_deg: u32) -> Vec<usize> {
+    assert_valid_angle(angle_deg);
+    let rays = rays(light, angle_deg);
+    let ring = ring_nearest_45(angle_deg);
+    let side = |phi: u32| ray_index(angle_deg, ring, phi / angle_deg);
+    let wanted = [0, side(0), side(90), side(180), side(270)];
+    let on_shell: Vec<usize> = (0..vpls.len()).filter(|&i| vpls[i].shell() == INTEGRATED_SHELL).collect();
+    let nearest = |target: usize| {
+        let along = rays[target].direction;
+        on_shell.iter().copied().max_by(|&a, &b| {
+            let cos = |i: usize| rays[vpls[i].ray()].direction.dot(along);
+            cos(a).total_cmp(&cos(b)).then(b.cmp(&a)) // ties: the lower index
+        })
+    };
+    wanted.iter().filter_map(|&target| nearest(target)).collect()
 }
 
 #[cfg(test)]
@@ -614,26 +664,6 @@ mod tests {
     }
 
     #[test]
-    fn wave_cache_recomputes_only_on_change() {
-        let (mut l, mut p) = (light(), WaveParams::new(30, 5, 3.0));
-        let mut cache = WaveCache::new();
-        assert!(cache.vpls().is_empty());
-        let (first, recomputed) = cache.get(&l, &p);
-        assert!(recomputed && first.len() == 185);
-        assert_eq!(cache.generation, 1);
-        assert!(!cache.get(&l, &p).1);
-        assert_eq!(cache.generation, 1);
-        l.position.x += 0.01;
-        assert!(cache.get(&l, &p).1);
-        p.vpls_per_ray = 4;
-        let (vpls, recomputed) = cache.get(&l, &p);
-        assert!(recomputed && vpls.len() == 148);
-        assert!(!cache.get(&l, &p).1);
-        assert_eq!(cache.generation, 3);
-        assert_eq!(cache.vpls(), generate_wave(&l, &p).as_slice());
-    }
-
-    #[test]
     fn integrated_shadow_vpls_pick_the_pole_and_four_rays_near_45() {
         let l = light();
         // (a, K, expected ring θ, expected shell)
@@ -649,6 +679,44 @@ mod tests {
                 let r = rays[v.ray()];
                 assert_eq!((r.elevation_deg, r.azimuth_deg), (theta, phi), "a = {a}");
             }
+        }
+    }
+
+    #[test]
+    fn picking_among_a_full_wave_gives_the_fixed_choice_and_a_gap_takes_the_nearest_ray() {
+        let l = light();
+        for (a, k) in [(5, 5), (10, 2), (45, 1), (90, 3)] {
+            let p = WaveParams::new(a, k, 3.0);
+            let wave = generate_wave(&l, &p);
+            assert_eq!(integrated_shadow_vpls_among(&wave, &l, a), integrated_shadow_vpls(&p).to_vec());
+        }
+        // Without the pole's VPLs, the first pick is the innermost VPL of a ray on ring 1.
+        let p = WaveParams::new(10, 2, 3.0);
+        let wave: Vec<Vpl> = generate_wave(&l, &p).into_iter().filter(|v| v.ray() != 0).collect();
+        let picked = integrated_shadow_vpls_among(&wave, &l, 10);
+        assert_eq!(picked.len(), 5);
+        assert_eq!(rays(&l, 10)[wave[picked[0]].ray()].elevation_deg, 10);
+        assert!(picked.iter().all(|&i| wave[i].shell() == INTEGRATED_SHELL));
+        assert!(integrated_shadow_vpls_among(&[], &l, 10).is_empty());
+    }
+
+    #[test]
+    fn lobes_emit_by_their_formula_and_conserve_their_power() {
+        let v = Vpl::new(Vec3::ZERO, Vec3::Y, Vec3::ONE, 1, 0);
+        let s = Vpl::with_lobe(Vec3::ZERO, Vec3::Y, Vec3::ONE, 1, 0, Lobe::Lambertian);
+        assert_eq!((v.lobe(), s.lobe()), (Lobe::Obliquity, Lobe::Lambertian));
+        for c in [-1.0, -0.5, 0.0, 0.3, 1.0] {
+            assert!((v.emission(c) - obliquity(c)).abs() < 1e-7);
+            assert!((s.emission(c) - f32::max(c, 0.0)).abs() < 1e-7);
+        }
+        // Numerically: ∫ e(χ) dΩ = 2π ∫ e(c) dc over c in [-1, 1] is the lobe's integral.
+        for vpl in [v, s] {
+            let n = 20_000;
+            let sum: f64 =
+                (0..n).map(|i| f64::from(vpl.emission(-1.0 + 2.0 * (i as f32 + 0.5) / n as f32))).sum();
+            let integral = 2.0 * PI * sum * 2.0 / n as f64;
+            assert!(close(integral, f64::from(vpl.lobe().integral()), 1e-4), "{integral}");
+            assert!(close(f64::from(vpl.power().x), f64::from(vpl.lobe().integral()), 1e-7));
         }
     }
 

@@ -9,6 +9,7 @@
 pub mod cornell;
 pub mod export;
 pub mod gltf;
+pub mod material;
 pub mod raycast;
 pub mod refine;
 

@@ -15,7 +15,7 @@ use super::{estimate_ms as row_estimate_ms, markdown_preamble, plot, Bench, Benc
 use crate::app::profile::{Motion, Summary};
 use crate::app::AppError;
 use crate::lightwave::renderer::pass;
-use crate::lightwave::settings::{Mode, RenderSettings};
+use crate::lightwave::settings::{Mode, RenderSettings, Wave};
 use crate::lightwave::vpl::vpl_count;
 use crate::scene::Scene;
 use serde::Serialize;
@@ -50,9 +50,12 @@ struct Step {
 }
 
 /// The accurate default (20 maps) at the sweep's screen.
+/// The thesis's configuration, its volume wave included, so that the shapes compare
+/// with its tables.
 fn accurate(options: &BenchOptions, vpls_per_ray: u32) -> RenderSettings {
     let (width, height) = options.screen((1280, 720));
-    RenderSettings { width, height, mode: Mode::Accurate, vpls_per_ray, ..RenderSettings::default() }
+    let wave = Wave::Volume;
+    RenderSettings { width, height, mode: Mode::Accurate, wave, vpls_per_ray, ..RenderSettings::default() }
 }
 
 fn plan(options: &BenchOptions) -> Vec<Step> {

@@ -4,7 +4,7 @@ use super::panel::Params;
 use super::script::Command;
 use super::viewer::Viewer;
 use crate::app::AppError;
-use crate::lightwave::settings::ALL_MODES;
+use crate::lightwave::settings::{Wave, ALL_MODES};
 use crate::scene::Camera;
 use glam::Vec3;
 use winit::dpi::PhysicalSize;
@@ -77,6 +77,13 @@ impl Viewer {
                     .position(|&k| k == key)
                     .expect("one of the four");
                 return self.apply_params(Params { mode: ALL_MODES[i], ..Params::of(&self.settings) });
+            }
+            KeyCode::KeyV => {
+                let wave = match self.settings.wave {
+                    Wave::Surface => Wave::Volume,
+                    Wave::Volume => Wave::Surface,
+                };
+                return self.apply_params(Params { wave, ..Params::of(&self.settings) });
             }
             KeyCode::Tab => self.toggle_panel(true, false),
             KeyCode::F1 => self.toggle_panel(false, true),
@@ -272,6 +279,7 @@ impl Viewer {
                 controls::move_object(self.scene_mut(), index, d);
             }
             Command::Mode(mode) => return self.apply_params(Params { mode, ..params }),
+            Command::Wave(wave) => return self.apply_params(Params { wave, ..params }),
             Command::Set(param, value) => return self.apply_params(params.with(param, value)),
             Command::Resize(w, h) => {
                 self.immediate_resize = true;

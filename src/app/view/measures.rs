@@ -72,7 +72,14 @@ mod tests {
     fn report(passes: &[(&str, f64)]) -> FrameReport {
         let passes: Vec<PassTiming> =
             passes.iter().map(|(p, ms)| PassTiming { pass: p.to_string(), ms: *ms }).collect();
-        FrameReport { frame: 0, gpu_frame_ms: 0.0, cpu_ms: 0.5, recomputed: Recomputed::default(), passes }
+        FrameReport {
+            frame: 0,
+            gpu_frame_ms: 0.0,
+            cpu_ms: 0.5,
+            vpl_cpu_ms: 0.0,
+            recomputed: Recomputed::default(),
+            passes,
+        }
     }
 
     #[test]

@@ -4,7 +4,9 @@
 use super::script::Param;
 use super::ui::{self, Rect, SliderEvent, Ui, UiInput, ACCENT, DIM, TEXT, WARN};
 use crate::gpu::PassTiming;
-use crate::lightwave::settings::{Mode, RenderSettings, ALL_MODES, MAX_INDIRECT_MAPS, MAX_STEPS, SM_RATIOS};
+use crate::lightwave::settings::{
+    Mode, RenderSettings, Wave, ALL_MODES, MAX_INDIRECT_MAPS, MAX_STEPS, SM_RATIOS,
+};
 use crate::lightwave::vpl::MAX_VPLS_PER_RAY;
 use image::RgbaImage;
 
@@ -13,14 +15,14 @@ pub const ANGLES: [u32; 12] = [1, 2, 3, 5, 6, 9, 10, 15, 18, 30, 45, 90];
 
 /// Panel sizes at scale 1, in characters and lines.
 const STATS_CHARS: i32 = 46;
-const STATS_LINES: i32 = 24;
+const STATS_LINES: i32 = 25;
 const HELP_CHARS: i32 = 56;
 const GAP: i32 = 4;
 /// Lines kept for the last refusal (a budget message can be long).
 const MESSAGE_LINES: usize = 5;
 
 /// The controls, as the help panel lists them (key, what it does).
-pub const CONTROLS: [(&str, &str); 18] = [
+pub const CONTROLS: [(&str, &str); 19] = [
     ("W A S D", "FLY; Q / E DOWN / UP"),
     ("RIGHT DRAG", "LOOK AROUND"),
     ("WHEEL", "FLYING SPEED"),
@@ -33,8 +35,9 @@ pub const CONTROLS: [(&str, &str); 18] = [
     ("DRAG", "MOVE THE SELECTED OBJECT"),
     ("O / BACKSPACE", "NEXT OBJECT / SELECT NONE"),
     ("1 2 3 4", "DIRECT, NO SHADOWS, ACCURATE, INTEGRATED"),
+    ("V", "WAVE: SURFACE / VOLUME"),
     ("PANEL", "SLIDERS: ANGLE, K, N, STEPS (ON RELEASE)"),
-    ("", "RADIOS: MODE, SM RATIO"),
+    ("", "RADIOS: MODE, SM RATIO, WAVE"),
     ("TAB", "SHOW / HIDE THE STATS PANEL"),
     ("F1", "SHOW / HIDE THIS HELP"),
     ("F12", "SCREENSHOT (PNG OF THE WINDOW)"),
@@ -45,6 +48,7 @@ pub const CONTROLS: [(&str, &str); 18] = [
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Params {
     pub mode: Mode,
+    pub wave: Wave,
     pub angle: u32,
     pub vpls_per_ray: u32,
     pub indirect_shadow_maps: u32,
@@ -56,6 +60,7 @@ impl Params {
     pub fn of(s: &RenderSettings) -> Params {
         Params {
             mode: s.mode,
+            wave: s.wave,
             angle: s.angle,
             vpls_per_ray: s.vpls_per_ray,
             indirect_shadow_maps: s.indirect_shadow_maps,
@@ -68,6 +73,7 @@ impl Params {
     pub fn apply(&self, base: &RenderSettings) -> RenderSettings {
         RenderSettings {
             mode: self.mode,
+            wave: self.wave,
             angle: self.angle,
             vpls_per_ray: self.vpls_per_ray,
             indirect_shadow_maps: self.indirect_shadow_maps,
@@ -275,6 +281,14 @@ fn draw_params(ui: &mut Ui, shown: &mut Params) -> Option<Params> {
     for ratio in SM_RATIOS {
         if ui.radio(&format!("{ratio}"), shown.sm_ratio == ratio) {
             shown.sm_ratio = ratio;
+            apply = Some(*shown);
+        }
+    }
+    ui.newline();
+    ui.text("WAVE      ", TEXT);
+    for wave in [Wave::Surface, Wave::Volume] {
+        if ui.radio(&format!("{:<9}", wave.as_str().to_uppercase()), shown.wave == wave) {
+            shown.wave = wave;
             apply = Some(*shown);
         }
     }

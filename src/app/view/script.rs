@@ -12,6 +12,7 @@
 //! | `camera-move` | `dx dy dz` | moves the camera (and its target) |
 //! | `object-move` | `name dx dy dz` | moves the named object |
 //! | `mode` | `direct`, `indirect-no-shadows`, `accurate`, `integrated` (or 1–4) | switches mode |
+//! | `wave` | `surface` or `volume` | switches where the VPLs sit |
 //! | `set` | `angle`, `k`, `n`, `steps` or `sm-ratio`, then a value | changes a parameter |
 //! | `resize` | `width height` | resizes the window |
 //! | `overlay` / `help` | `on` or `off` | shows or hides the stats panel / the help |
@@ -19,7 +20,7 @@
 //! | `close` | | closes the window, as its close button does |
 //!
 //! Any error names the file and line, and exits with status 2.
-use crate::lightwave::settings::Mode;
+use crate::lightwave::settings::{Mode, Wave};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 
@@ -55,6 +56,7 @@ pub enum Command {
     CameraMove(Vec3),
     ObjectMove(String, Vec3),
     Mode(Mode),
+    Wave(Wave),
     Set(Param, f32),
     Resize(u32, u32),
     Overlay(bool),
@@ -80,7 +82,7 @@ pub struct Script {
 }
 
 const COMMANDS: &str =
-    "light-move, light-pos, light-dir, camera-move, object-move, mode, set, resize, overlay, help, screenshot, close";
+    "light-move, light-pos, light-dir, camera-move, object-move, mode, wave, set, resize, overlay, help, screenshot, close";
 
 impl Script {
     /// Reads and parses `path`; errors are `path:line: what`.
@@ -153,6 +155,7 @@ fn parse_command(name: &str, args: &[&str]) -> Result<Command, String> {
             None => return Err("object-move needs an object name and dx dy dz".into()),
         },
         "mode" => Command::Mode(mode(one(name, args)?)?),
+        "wave" => Command::Wave(wave(one(name, args)?)?),
         "set" => set(args)?,
         "resize" => resize(args)?,
         "overlay" => Command::Overlay(on_off(name, args)?),
@@ -209,6 +212,14 @@ fn mode(word: &str) -> Result<Mode, String> {
             ))
         }
     })
+}
+
+fn wave(word: &str) -> Result<Wave, String> {
+    match word {
+        "surface" => Ok(Wave::Surface),
+        "volume" => Ok(Wave::Volume),
+        other => Err(format!("unknown wave `{other}` (use surface or volume)")),
+    }
 }
 
 fn set(args: &[&str]) -> Result<Command, String> {
