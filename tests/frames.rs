@@ -6,7 +6,7 @@ mod common;
 use common::with_renderer;
 use glam::{Mat4, Vec3};
 use lightwave::lightwave::renderer::{pass, Recomputed};
-use lightwave::lightwave::settings::{Mode, RenderSettings};
+use lightwave::lightwave::settings::{Mode, RenderSettings, Wave};
 use lightwave::scene::builtin;
 
 fn small(mode: Mode) -> RenderSettings {
@@ -94,23 +94,36 @@ fn a_moving_camera_reshades_with_the_lighting_it_had_and_back_again_gives_the_sa
     });
 }
 
-#[test]
-fn moving_the_light_changes_the_maps_and_moving_an_object_keeps_the_vpls() {
-    with_renderer(builtin("cornell").unwrap(), small(Mode::Accurate), |r| {
+/// The light moves: everything is recomputed. Then an object moves: new maps and a new
+/// gather, and new VPLs only for the surface wave, whose rays land on the objects.
+fn light_then_object_moves(wave: Wave) {
+    let settings = RenderSettings { wave, ..small(Mode::Accurate) };
+    with_renderer(builtin("cornell").unwrap(), settings, |r| {
         r.render().unwrap();
         let direct_before = r.read_direct_shadow_map().unwrap();
         r.scene.light.position += Vec3::new(0.2, 0.0, 0.1);
         let moved = r.render().unwrap();
         assert_eq!(moved.recomputed, EVERYTHING);
         assert_ne!(r.read_direct_shadow_map().unwrap(), direct_before, "the direct map follows the light");
-        // An object moves: the same VPLs, but new maps and a new gather.
         let tall = r.scene.objects.iter().position(|o| o.name == "tall-box").unwrap();
-        let maps_before = r.read_indirect_shadow_maps().unwrap();
+        let (maps_before, vpls_before) = (r.read_indirect_shadow_maps().unwrap(), r.vpls().to_vec());
         r.scene.objects[tall].transform = Mat4::from_translation(Vec3::new(0.3, 0.0, 0.2));
         let slid = r.render().unwrap();
-        assert_eq!(slid.recomputed, Recomputed { vpls: false, ..EVERYTHING });
+        let surface = wave == Wave::Surface;
+        assert_eq!(slid.recomputed, Recomputed { vpls: surface, ..EVERYTHING });
+        assert_eq!(r.vpls() != vpls_before.as_slice(), surface, "{wave:?}");
         assert_ne!(r.read_indirect_shadow_maps().unwrap(), maps_before, "the maps see the box elsewhere");
     });
+}
+
+#[test]
+fn moving_the_light_changes_the_maps_and_moving_an_object_keeps_the_volume_waves_vpls() {
+    light_then_object_moves(Wave::Volume);
+}
+
+#[test]
+fn moving_an_object_retraces_the_surface_wave() {
+    light_then_object_moves(Wave::Surface);
 }
 
 #[test]

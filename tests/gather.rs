@@ -10,7 +10,7 @@ use common::{
 };
 use glam::Vec3;
 use lightwave::lightwave::reference;
-use lightwave::lightwave::settings::{GatherSchedule, Mode, RenderSettings};
+use lightwave::lightwave::settings::{GatherSchedule, Mode, RenderSettings, Wave};
 use lightwave::scene::{self, raycast, Scene};
 
 /// GPU and CPU must agree per channel to 1e-3 relative: |gpu − cpu| ≤ 1e-3·|cpu| + floor.
@@ -88,14 +88,17 @@ fn render_image(scene: Scene, mode: Mode) -> image::RgbaImage {
 /// per-vertex irradiance with `reference::gather_cpu` on the same inputs, asserts the
 /// tolerance, and returns the worst relative error (over channels above the floor).
 fn gpu_matches_cpu(angle: u32, vpls_per_ray: u32, expected_vpls: usize) -> f64 {
-    gpu_schedule_matches_cpu(angle, vpls_per_ray, expected_vpls, GatherSchedule::Auto)
+    gpu_schedule_matches_cpu(Wave::Volume, angle, vpls_per_ray, Some(expected_vpls), GatherSchedule::Auto)
 }
 
-/// [`gpu_matches_cpu`] with a chosen schedule of the gather shader.
+/// [`gpu_matches_cpu`] with a chosen wave and schedule of the gather shader. The volume
+/// wave has exactly the thesis's VPL count; the surface wave at most that many (rays
+/// outside the cone, or that leave the scene, make none).
 fn gpu_schedule_matches_cpu(
+    wave: Wave,
     angle: u32,
     vpls_per_ray: u32,
-    expected_vpls: usize,
+    expected_vpls: Option<usize>,
     gather_schedule: GatherSchedule,
 ) -> f64 {
     // The per-vertex buffer does not depend on the screen, so the frame is tiny.
@@ -104,16 +107,21 @@ fn gpu_schedule_matches_cpu(
         height: 90,
         sm_ratio: 1.0,
         mode: Mode::IndirectNoShadows,
+        wave,
         angle,
         vpls_per_ray,
         gather_schedule,
         ..Default::default()
     };
+    let thesis_count = lightwave::lightwave::vpl::vpl_count(angle, vpls_per_ray);
     let (gpu, cpu) = common::with_renderer(cornell(), settings, |r| {
         r.render().expect("frame");
         let gpu = r.read_irradiance().expect("irradiance readback");
         let vpls = r.vpls().to_vec();
-        assert_eq!(vpls.len(), expected_vpls, "a = {angle}, K = {vpls_per_ray}: the seed's VPL count");
+        match expected_vpls {
+            Some(n) => assert_eq!(vpls.len(), n, "a = {angle}, K = {vpls_per_ray}: the thesis's VPL count"),
+            None => assert!(!vpls.is_empty() && vpls.len() <= thesis_count, "{} VPLs", vpls.len()),
+        }
         let mesh = &r.scene.mesh;
         (gpu, reference::gather_cpu(&mesh.positions, &mesh.normals, &vpls, r.d_min))
     });
@@ -138,7 +146,7 @@ fn gpu_schedule_matches_cpu(
         }
     }
     println!(
-        "a = {angle}, K = {vpls_per_ray} ({expected_vpls} VPLs): worst relative error {worst:.3e} at vertex \
+        "{wave:?} a = {angle}, K = {vpls_per_ray}: worst relative error {worst:.3e} at vertex \
          {worst_at}, floor {floor:.3e}"
     );
     assert_eq!(
@@ -173,8 +181,18 @@ fn both_schedules_match_the_reference() {
     // Auto picks the blocked schedule on CPU devices and the tiled one on GPUs: each is
     // checked here on lavapipe, whatever auto would pick.
     for schedule in [GatherSchedule::Tiled, GatherSchedule::Blocked] {
-        gpu_schedule_matches_cpu(5, 5, 6485, schedule);
-        gpu_schedule_matches_cpu(30, 5, 185, schedule);
+        gpu_schedule_matches_cpu(Wave::Volume, 5, 5, Some(6485), schedule);
+        gpu_schedule_matches_cpu(Wave::Volume, 30, 5, Some(185), schedule);
+    }
+}
+
+#[test]
+fn both_schedules_match_the_reference_with_the_surface_waves_lambertian_vpls() {
+    // The same shaders with the other lobe (max(0, cos θ) about the surface's normal):
+    // one bounce and three.
+    for schedule in [GatherSchedule::Tiled, GatherSchedule::Blocked] {
+        gpu_schedule_matches_cpu(Wave::Surface, 5, 1, None, schedule);
+        gpu_schedule_matches_cpu(Wave::Surface, 10, 3, None, schedule);
     }
 }
 

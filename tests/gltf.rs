@@ -1038,11 +1038,14 @@ fn a_two_triangle_floor_gets_smooth_indirect_light_once_refined() {
     let dir = temp_dir("refined-light");
     let (doc, rest) = lit_floor_doc(false);
     let path = doc.write_gltf(&dir, "floor", rest);
+    // The volume wave: its VPLs float above the floor and light it. (The surface wave's
+    // would lie on the floor itself, which then gets no indirect light at all, rightly.)
     let settings = RenderSettings {
         width: 160,
         height: 90,
         sm_ratio: 1.0,
         mode: Mode::IndirectNoShadows,
+        wave: lightwave::lightwave::settings::Wave::Volume,
         ..Default::default()
     };
     let gathered = |options: &LoadOptions| {
@@ -1093,6 +1096,8 @@ fn an_animated_sequence_recomputes_only_what_moved() {
         "render",
         "--animate",
         "both",
+        "--wave",
+        "volume",
         "--frames",
         "6",
         "--mode",
@@ -1126,7 +1131,9 @@ fn an_animated_sequence_recomputes_only_what_moved() {
         })
         .collect();
     // Frame 0 computes everything; odd frames move the light (VPLs, maps, gather); even
-    // frames move the box (maps and gather, the same VPLs); the last repeats frame 4.
+    // frames move the box (maps and gather, the same VPLs: the volume wave's depend on
+    // the light alone, the surface wave's on the objects too, see tests/frames.rs); the
+    // last repeats frame 4.
     let everything = (true, true, true);
     let object_only = (false, true, true);
     assert_eq!(

@@ -8,7 +8,7 @@ use glam::{Mat4, Vec3};
 use lightwave::lightwave::ground_truth::{reference_irradiance, reference_irradiance_with_stats};
 use lightwave::lightwave::reference::gather_cpu;
 use lightwave::lightwave::renderer::Renderer;
-use lightwave::lightwave::settings::{Mode, RenderSettings, Visibility};
+use lightwave::lightwave::settings::{Mode, RenderSettings, Visibility, Wave};
 use lightwave::lightwave::vpl::{generate_wave, Vpl, WaveParams};
 use lightwave::scene::{builtin, raycast, Camera, Mesh, Object, Scene, SpotLight};
 
@@ -104,6 +104,9 @@ fn settings(mode: Mode, angle: u32, vpls_per_ray: u32) -> RenderSettings {
         angle,
         vpls_per_ray,
         indirect_shadow_maps: 20,
+        // These scenes are built around the volume wave's VPLs (the pole's shells, which
+        // `wave` rebuilds); the surface wave is judged against the truth in tests/truth.rs.
+        wave: Wave::Volume,
         ..Default::default()
     }
 }

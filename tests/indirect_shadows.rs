@@ -5,7 +5,7 @@ mod common;
 use common::with_renderer;
 use glam::Vec3;
 use lightwave::lightwave::renderer::Renderer;
-use lightwave::lightwave::settings::{Mode, OutsideMap, RenderSettings};
+use lightwave::lightwave::settings::{Mode, OutsideMap, RenderSettings, Wave};
 use lightwave::lightwave::visibility::{
     accurate_visibility, integrated_visibility, DepthMap, VisibilityBounds,
 };
@@ -22,6 +22,11 @@ fn small(mode: Mode, maps: u32, steps: u32) -> RenderSettings {
         steps,
         ..Default::default()
     }
+}
+
+/// [`small`] with the thesis's volume wave.
+fn small_volume(mode: Mode, maps: u32, steps: u32) -> RenderSettings {
+    RenderSettings { wave: Wave::Volume, ..small(mode, maps, steps) }
 }
 
 /// The CPU's view of the indirect maps the GPU rendered: read-back depths with the
@@ -61,7 +66,14 @@ fn gpu_and_cpu(r: &mut Renderer) -> (Vec<(f32, u32)>, Vec<VisibilityBounds>) {
 }
 
 fn check_against_reference(mode: Mode, maps: u32, steps: u32, expected_tests: u32) {
-    let (gpu, cpu) = with_renderer(builtin("cornell").unwrap(), small(mode, maps, steps), gpu_and_cpu);
+    for wave in [Wave::Surface, Wave::Volume] {
+        check_wave_against_reference(wave, mode, maps, steps, expected_tests);
+    }
+}
+
+fn check_wave_against_reference(wave: Wave, mode: Mode, maps: u32, steps: u32, expected_tests: u32) {
+    let settings = RenderSettings { wave, ..small(mode, maps, steps) };
+    let (gpu, cpu) = with_renderer(builtin("cornell").unwrap(), settings, gpu_and_cpu);
     let mut ambiguous_tests = 0.0;
     for (v, ((g, tests), c)) in gpu.iter().zip(&cpu).enumerate() {
         assert_eq!(*tests, expected_tests, "vertex {v}: number of depth tests");
@@ -70,7 +82,7 @@ fn check_against_reference(mode: Mode, maps: u32, steps: u32, expected_tests: u3
         // depth, where either answer is right: the CPU gives the range they allow.
         assert!(
             c.contains(*g),
-            "{mode:?} maps {maps} steps {steps}: vertex {v} GPU {g}, CPU [{}, {}]",
+            "{wave:?} {mode:?} maps {maps} steps {steps}: vertex {v} GPU {g}, CPU [{}, {}]",
             c.min,
             c.max
         );
@@ -80,8 +92,11 @@ fn check_against_reference(mode: Mode, maps: u32, steps: u32, expected_tests: u3
     let all_tests = (gpu.len() as u32 * expected_tests) as f32;
     // Tests on the very surface a map sees (a wall edge-on to it, where the normal offset
     // changes no depth) are ambiguous by nature; they stay a small minority.
-    assert!(ambiguous_tests < 0.05 * all_tests, "{ambiguous_tests} of {all_tests} tests were ambiguous");
-    assert!(gpu.iter().any(|g| g.0 < 1.0), "some vertex is in an indirect shadow");
+    assert!(
+        ambiguous_tests < 0.05 * all_tests,
+        "{wave:?}: {ambiguous_tests} of {all_tests} tests were ambiguous"
+    );
+    assert!(gpu.iter().any(|g| g.0 < 1.0), "{wave:?}: some vertex is in an indirect shadow");
 }
 
 #[test]
@@ -109,8 +124,11 @@ fn v_ind_estimates_the_fraction_of_covering_vpls_that_see_a_receiver() {
     // Maps of 720×405: a texel (and so the normal offset) stays near a centimetre here.
     // Under the left-out rule V_ind estimates exactly f (the lit rule would add the
     // maps that do not cover the vertex, as lit).
-    let settings =
-        RenderSettings { sm_ratio: 3.0, outside_map: OutsideMap::LeftOut, ..small(Mode::Accurate, 20, 0) };
+    let settings = RenderSettings {
+        sm_ratio: 3.0,
+        outside_map: OutsideMap::LeftOut,
+        ..small_volume(Mode::Accurate, 20, 0)
+    };
     let (gpu, casters, projections, positions) = with_renderer(scene.clone(), settings, |r| {
         r.render().unwrap();
         let ind = r.indirect_maps();
@@ -281,9 +299,9 @@ fn the_compare_grid_is_darker_under_the_boxes_with_indirect_shadows() {
 /// The clustered estimator on the GPU against its CPU reference on the same maps:
 /// per vertex and channel, inside the reference's bounds (which differ only where a
 /// test is ambiguous) up to 1e-3 relative plus a floor of 1e-6 of the maximum (f32 sums).
-fn clustered_matches_reference(mode: Mode, maps: u32, steps: u32) {
+fn clustered_matches_reference(wave: Wave, mode: Mode, maps: u32, steps: u32) {
     use lightwave::lightwave::settings::Visibility;
-    let settings = RenderSettings { visibility: Visibility::Clustered, ..small(mode, maps, steps) };
+    let settings = RenderSettings { visibility: Visibility::Clustered, wave, ..small(mode, maps, steps) };
     let (gpu, bounds) = with_renderer(builtin("cornell").unwrap(), settings, |r| {
         r.render().unwrap();
         let gpu = r.read_irradiance().unwrap();
@@ -324,13 +342,21 @@ fn clustered_matches_reference(mode: Mode, maps: u32, steps: u32) {
     // A cluster whose one test is ambiguous (a surface edge-on to its map) loosens its
     // vertex's bounds to [0, its part]; such vertices must stay a minority for the check
     // above to mean something.
-    assert!(loose * 10 < gpu.len(), "{loose} of {} vertices have loose bounds", gpu.len());
+    // Surface VPLs lie on the floor, which is edge-on to their own maps: more of its
+    // vertices are ambiguous (their light from those VPLs is nil anyway: n·d = 0).
+    let minority = match wave {
+        Wave::Volume => gpu.len() / 10,
+        Wave::Surface => gpu.len() / 5,
+    };
+    assert!(loose < minority, "{wave:?}: {loose} of {} vertices have loose bounds", gpu.len());
 }
 
 #[test]
 fn clustered_visibility_matches_its_cpu_reference() {
-    clustered_matches_reference(Mode::Accurate, 5, 0);
-    clustered_matches_reference(Mode::Integrated, 0, 2);
+    for wave in [Wave::Surface, Wave::Volume] {
+        clustered_matches_reference(wave, Mode::Accurate, 5, 0);
+        clustered_matches_reference(wave, Mode::Integrated, 0, 2);
+    }
 }
 
 #[test]
