@@ -114,12 +114,12 @@ fn colour_bleeds_from_the_walls_onto_the_tall_box() {
     let tall = scene.object("tall-box").unwrap();
     let faces = |e: &[Vec3]| {
         let (mut red_side, mut green_side) = (Vec3::ZERO, Vec3::ZERO);
-        for v in tall.first_vertex..tall.first_vertex + tall.vertex_count {
-            let n = scene.mesh.normals[v];
+        let range = tall.first_vertex..tall.first_vertex + tall.vertex_count;
+        for (n, e) in scene.mesh.normals[range.clone()].iter().zip(&e[range]) {
             if n.x < -0.9 {
-                red_side += e[v];
+                red_side += *e;
             } else if n.x > 0.9 {
-                green_side += e[v];
+                green_side += *e;
             }
         }
         (red_side.x / red_side.y) / (green_side.x / green_side.y)
