@@ -248,7 +248,20 @@ fn assert_same_scene(loaded: &Scene, builtin: &Scene) {
         assert!(a.normals[i].abs_diff_eq(b.normals[i], 1e-6), "normal {i}");
         assert_eq!(a.albedo[i], b.albedo[i], "albedo {i}");
     }
-    assert!(a.uvs.is_empty() && a.texture.is_empty() && loaded.textures.is_empty());
+    // Textures: the same images, and the same uvs where a vertex is textured (the loader
+    // gives an untextured vertex no uv of its own; the export writes none for it).
+    assert_eq!(
+        loaded.textures.iter().map(|t| &t.rgba).collect::<Vec<_>>(),
+        builtin.textures.iter().map(|t| &t.rgba).collect::<Vec<_>>()
+    );
+    if b.texture.is_empty() {
+        assert!(a.uvs.is_empty() && a.texture.is_empty());
+    } else {
+        assert_eq!(a.texture, b.texture);
+        for i in (0..b.vertex_count()).filter(|&i| b.texture[i] != lightwave::scene::NO_TEXTURE) {
+            assert!(a.uvs[i].abs_diff_eq(b.uvs[i], 1e-6), "uv {i}");
+        }
+    }
     assert_eq!(loaded.objects, builtin.objects);
     let (l, m) = (&loaded.light, &builtin.light);
     assert!(l.position.abs_diff_eq(m.position, 1e-6) && l.direction.abs_diff_eq(m.direction, 1e-6), "{l:?}");

@@ -13,7 +13,7 @@
 mod common;
 
 use common::with_renderer;
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 use image::RgbaImage;
 use lightwave::app::quality::flip;
 use lightwave::lightwave::ground_truth::reference_irradiance;
@@ -22,7 +22,6 @@ use lightwave::lightwave::settings::{Mode, RenderSettings, Visibility, Wave};
 use lightwave::lightwave::surface_wave::{trace_surface_wave, SurfaceScene};
 use lightwave::scene::{builtin, Scene};
 use lightwave::truth::{self, PathOptions, TruthScene};
-use serde_json::json;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
@@ -182,103 +181,14 @@ impl Drop for TempDir {
     }
 }
 
-/// The Cornell box written as a glTF 2.0 file with a texture: one mesh primitive per
-/// object, a material of the object's albedo, and the tall box textured with a 4×4
-/// blue/yellow checker through TEXCOORD_0. The light and camera are set from the
-/// built-in scene after loading (the file carries geometry and materials only).
-fn write_textured_room(dir: &std::path::Path) -> PathBuf {
-    let scene = builtin("cornell").unwrap();
-    let m = &scene.mesh;
-    let uv_of = |p: Vec3| Vec2::new(p.x * 2.0 + p.z * 2.0, p.y * 2.0);
-    let (mut bin, mut views, mut accessors, mut primitives, mut materials) =
-        (Vec::<u8>::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut push = |bytes: &[u8], accessor: serde_json::Value, bin: &mut Vec<u8>| {
-        views.push(json!({ "buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len() }));
-        bin.extend_from_slice(bytes);
-        let mut a = accessor;
-        a["bufferView"] = json!(views.len() - 1);
-        accessors.push(a);
-        accessors.len() - 1
-    };
-    for (i, o) in scene.objects.iter().enumerate() {
-        let verts = o.first_vertex..o.first_vertex + o.vertex_count;
-        let f32s = |v: Vec<f32>| bytemuck::cast_slice::<f32, u8>(&v).to_vec();
-        let positions: Vec<f32> = m.positions[verts.clone()].iter().flat_map(|p| p.to_array()).collect();
-        let (lo, hi) = (
-            m.positions[verts.clone()].iter().fold(Vec3::MAX, |a, p| a.min(*p)),
-            m.positions[verts.clone()].iter().fold(Vec3::MIN, |a, p| a.max(*p)),
-        );
-        let pos = push(
-            &f32s(positions),
-            json!({ "componentType": 5126, "count": o.vertex_count, "type": "VEC3", "min": lo.to_array(), "max": hi.to_array() }),
-            &mut bin,
-        );
-        let normals: Vec<f32> = m.normals[verts.clone()].iter().flat_map(|n| n.to_array()).collect();
-        let nrm = push(
-            &f32s(normals),
-            json!({ "componentType": 5126, "count": o.vertex_count, "type": "VEC3" }),
-            &mut bin,
-        );
-        let uvs: Vec<f32> = m.positions[verts.clone()].iter().flat_map(|p| uv_of(*p).to_array()).collect();
-        let uv = push(
-            &f32s(uvs),
-            json!({ "componentType": 5126, "count": o.vertex_count, "type": "VEC2" }),
-            &mut bin,
-        );
-        let tris = o.first_triangle * 3..(o.first_triangle + o.triangle_count) * 3;
-        let indices: Vec<u32> = m.indices[tris].iter().map(|&v| v - o.first_vertex as u32).collect();
-        let idx = push(
-            bytemuck::cast_slice(&indices),
-            json!({ "componentType": 5125, "count": indices.len(), "type": "SCALAR" }),
-            &mut bin,
-        );
-        let albedo = m.albedo[o.first_vertex];
-        let mut pbr =
-            json!({ "baseColorFactor": [albedo.x, albedo.y, albedo.z, 1.0], "metallicFactor": 0.0 });
-        if o.name == "tall-box" {
-            pbr["baseColorTexture"] = json!({ "index": 0 });
-        }
-        materials.push(json!({ "name": o.name, "pbrMetallicRoughness": pbr }));
-        primitives.push(json!({ "name": o.name, "primitives": [{ "attributes": { "POSITION": pos, "NORMAL": nrm, "TEXCOORD_0": uv }, "indices": idx, "material": i }] }));
-    }
-    let checker = RgbaImage::from_fn(4, 4, |x, y| {
-        if (x + y) % 2 == 0 {
-            image::Rgba([40, 60, 230, 255])
-        } else {
-            image::Rgba([240, 220, 40, 255])
-        }
-    });
-    checker.save(dir.join("checker.png")).unwrap();
-    std::fs::write(dir.join("room.bin"), &bin).unwrap();
-    let nodes: Vec<_> =
-        (0..primitives.len()).map(|i| json!({ "mesh": i, "name": scene.objects[i].name })).collect();
-    let doc = json!({
-        "asset": { "version": "2.0", "generator": "lightwave tests" },
-        "scene": 0,
-        "scenes": [{ "nodes": (0..nodes.len()).collect::<Vec<_>>() }],
-        "nodes": nodes,
-        "meshes": primitives,
-        "materials": materials,
-        "textures": [{ "source": 0 }],
-        "images": [{ "uri": "checker.png" }],
-        "buffers": [{ "uri": "room.bin", "byteLength": bin.len() }],
-        "bufferViews": views,
-        "accessors": accessors,
-    });
-    let path = dir.join("room.gltf");
-    std::fs::write(&path, serde_json::to_string_pretty(&doc).unwrap()).unwrap();
-    path
-}
-
 #[test]
-fn the_surface_wave_is_close_to_the_truth_on_a_textured_gltf_room() {
-    let dir = TempDir(std::env::temp_dir().join(format!("lw-truth-room-{}", std::process::id())));
-    std::fs::create_dir_all(&dir.0).unwrap();
-    let path = write_textured_room(&dir.0);
+fn the_surface_wave_is_close_to_the_truth_on_a_textured_gltf_scene() {
+    // The built-in textured Cornell box, written as glTF 2.0 (geometry, materials, the
+    // checker PNG, the light and the camera) and loaded back as any file would be.
+    let dir = TempDir(std::env::temp_dir().join(format!("lw-truth-textured-{}", std::process::id())));
+    let paths = lightwave::scene::export::export_builtin("cornell-textured", &dir.0).unwrap();
     let options = lightwave::scene::gltf::LoadOptions { no_refine: true, ..Default::default() };
-    let (mut scene, _) = lightwave::scene::gltf::load(&path, &options).unwrap_or_else(|e| panic!("{e}"));
-    let builtin = builtin("cornell").unwrap();
-    (scene.light, scene.camera) = (builtin.light, builtin.camera);
+    let (scene, _) = lightwave::scene::gltf::load(&paths[0], &options).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(scene.textures.len(), 1, "the tall box is textured");
     let truth = path_truth(&scene, 1);
     let (surface, e_surface) = render(&scene, settings(Wave::Surface, Mode::Reference, 1));
@@ -288,6 +198,26 @@ fn the_surface_wave_is_close_to_the_truth_on_a_textured_gltf_room() {
     assert!(f_surface < f_volume, "surface {f_surface:.4}, volume {f_volume:.4}");
     let rel = relative_rmse(&e_surface, &truth.indirect);
     assert!(rel < 0.25, "per-vertex relative RMSE {rel:.4}");
+    // The texture changes the colour of the light the box sends onto the floor: per
+    // channel, the floor's light with the checker over its light without, as the truth
+    // has it (the untextured truth is the plain Cornell box's).
+    let floor = scene.object("floor").unwrap();
+    let on_floor =
+        |e: &[Vec3]| e[floor.first_vertex..floor.first_vertex + floor.vertex_count].iter().sum::<Vec3>();
+    // Ours from the plain box as loaded from glTF too (the committed asset is its
+    // export), so both frames trace the same rays: the file's light direction differs
+    // from the built-in's in the 7th digit, enough to move a ray that grazes a corner.
+    let (plain_scene, _) =
+        lightwave::scene::gltf::load(std::path::Path::new("assets/cornell.gltf"), &options)
+            .unwrap_or_else(|e| panic!("{e}"));
+    let plain = render(&plain_scene, settings(Wave::Surface, Mode::Reference, 1)).1;
+    let ours = on_floor(&e_surface) / on_floor(&plain);
+    let truths = on_floor(&truth.indirect) / on_floor(&cornell_truth().indirect);
+    assert!(
+        (ours - truths).abs().max_element() < 0.03,
+        "textured / plain on the floor: {ours} vs the truth's {truths}"
+    );
+    assert!((truths - Vec3::ONE).abs().max_element() > 0.03, "the texture matters: {truths}");
 }
 
 #[test]

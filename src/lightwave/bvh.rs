@@ -7,6 +7,7 @@
 //! cost. Nodes are stored depth-first in one array (a node's left child follows it; the
 //! right child's index is stored), and traversal is an explicit stack that visits the
 //! nearer child first and, for shadow rays, stops at the first hit.
+use crate::scene::raycast::EDGE_TOLERANCE;
 use crate::scene::Mesh;
 use glam::{Vec3, Vec3A};
 
@@ -92,13 +93,15 @@ impl Triangle {
         }
         let inv = 1.0 / det;
         let s = origin - self.a;
+        // Closed at the edges with the brute-force caster's tolerance, so that rays
+        // through an edge two triangles share do not slip between them.
         let u = s.dot(p) * inv;
-        if !(0.0..=1.0).contains(&u) {
+        if !(-EDGE_TOLERANCE..=1.0 + EDGE_TOLERANCE).contains(&u) {
             return None;
         }
         let q = s.cross(self.e1);
         let v = dir.dot(q) * inv;
-        if v < 0.0 || u + v > 1.0 {
+        if v < -EDGE_TOLERANCE || u + v > 1.0 + EDGE_TOLERANCE {
             return None;
         }
         let t = self.e2.dot(q) * inv;

@@ -260,6 +260,33 @@ pub fn cornell(density: Density) -> Scene {
     }
 }
 
+/// "cornell-textured": the Cornell box with its tall box in a blue-and-yellow checker,
+/// through a base-colour texture: the built-in scene with a texture, whose colours a
+/// path tracer and the surface wave both carry onto the floor. Each face of the box
+/// maps the texture flat, once per 0.5 m, so a checker square is 12.5 cm.
+pub fn cornell_textured() -> Scene {
+    let mut scene = cornell(Density::Default);
+    scene.name = "cornell-textured".into();
+    let (blue, yellow) = ([40, 60, 230, 255], [240, 220, 40, 255]);
+    let rgba = (0..16).flat_map(|i| if (i % 4 + i / 4) % 2 == 0 { blue } else { yellow }).collect();
+    scene.textures.push(super::Texture { name: "checker".into(), width: 4, height: 4, rgba });
+    let mesh = &mut scene.mesh;
+    mesh.uvs = vec![glam::Vec2::ZERO; mesh.vertex_count()];
+    mesh.texture = vec![super::NO_TEXTURE; mesh.vertex_count()];
+    let tall = scene.objects.iter().find(|o| o.name == "tall-box").expect("the tall box");
+    for v in tall.first_vertex..tall.first_vertex + tall.vertex_count {
+        let (p, n) = (mesh.positions[v], mesh.normals[v]);
+        // Planar per face: the top in x and z, the sides along the face and down.
+        let uv = if n.y.abs() > 0.5 {
+            glam::Vec2::new(p.x, p.z)
+        } else {
+            glam::Vec2::new(n.cross(Vec3::Y).dot(p), -p.y)
+        };
+        (mesh.uvs[v], mesh.texture[v], mesh.albedo[v]) = (uv * 2.0, 0, Vec3::ONE);
+    }
+    scene
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -299,6 +326,27 @@ mod tests {
             }
             assert!(within(v, target_v, 0.03), "{}: {v} vertices", scene.name);
             assert!(within(t, target_t, 0.03), "{}: {t} triangles", scene.name);
+        }
+    }
+
+    #[test]
+    fn the_textured_box_maps_its_checker_flat_on_every_face() {
+        let scene = cornell_textured();
+        assert_eq!((scene.textures.len(), scene.textures[0].rgba.len()), (1, 4 * 4 * 4));
+        let tall = scene.object("tall-box").unwrap();
+        let textured = |v: usize| scene.mesh.texture[v] == 0;
+        let box_vertices = tall.first_vertex..tall.first_vertex + tall.vertex_count;
+        assert!(box_vertices.clone().all(textured));
+        assert_eq!((0..scene.mesh.vertex_count()).filter(|&v| textured(v)).count(), tall.vertex_count);
+        // Moving along a side face by 0.5 m moves u by exactly one period.
+        for v in box_vertices {
+            let (p, n, uv) = (scene.mesh.positions[v], scene.mesh.normals[v], scene.mesh.uvs[v]);
+            let expected = if n.y.abs() > 0.5 {
+                glam::Vec2::new(p.x, p.z)
+            } else {
+                glam::Vec2::new(n.cross(Vec3::Y).dot(p), -p.y)
+            };
+            assert!(uv.abs_diff_eq(expected * 2.0, 1e-6));
         }
     }
 

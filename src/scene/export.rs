@@ -4,11 +4,12 @@
 //! min/max) and u32 indices relative to the object's first vertex. Objects of one albedo
 //! get one of the materials (one per distinct albedo, as `baseColorFactor`, metallic 0
 //! so that other viewers show them diffuse too); an object whose albedo varies gets
-//! COLOR_0 and a white material. The primary light is a KHR_lights_punctual spot on a
-//! node rotated so that its -Z is the light's direction, the camera a perspective camera
-//! on a node whose -Z looks at the target with +Y up. Positions are the rest pose
-//! (object transforms are not written) and textures are not written (the built-in
-//! scenes have none).
+//! COLOR_0 and a white material. An object with a base-colour texture gets TEXCOORD_0
+//! and a material that names the texture, which is written beside the file as
+//! `NAME-TEXTURE.png`. The primary light is a KHR_lights_punctual spot on a node rotated
+//! so that its -Z is the light's direction, the camera a perspective camera on a node
+//! whose -Z looks at the target with +Y up. Positions are the rest pose (object
+//! transforms are not written).
 //!
 //! Floats are written with the shortest decimal that reads back as the same `f32`, so a
 //! load reproduces every value bit for bit.
@@ -18,7 +19,7 @@ use std::path::{Path, PathBuf};
 use glam::{Mat3, Quat, Vec3};
 use serde_json::{json, Value};
 
-use super::{Object, Scene, BUILTIN_SCENES};
+use super::{Object, Scene, Texture, BUILTIN_SCENES, NO_TEXTURE};
 
 const ARRAY_BUFFER: u32 = 34_962;
 const ELEMENT_ARRAY_BUFFER: u32 = 34_963;
@@ -34,17 +35,35 @@ pub fn export_builtin(name: &str, dir: &Path) -> Result<Vec<PathBuf>, String> {
     export_scene(&scene, dir)
 }
 
-/// Writes any scene as `dir/NAME.gltf` + `dir/NAME.bin` (NAME is the scene's name).
+/// Writes any scene as `dir/NAME.gltf` + `dir/NAME.bin` (NAME is the scene's name), and
+/// its textures as PNGs beside them; returns the paths, the .gltf first.
 pub fn export_scene(scene: &Scene, dir: &Path) -> Result<Vec<PathBuf>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the folder {}: {e}", dir.display()))?;
     let bin_name = format!("{}.bin", scene.name);
     let (document, bin) = document(scene, &bin_name);
     let text = serde_json::to_string_pretty(&document).map_err(|e| e.to_string())? + "\n";
-    let paths = [dir.join(format!("{}.gltf", scene.name)), dir.join(&bin_name)];
+    let mut paths = vec![dir.join(format!("{}.gltf", scene.name)), dir.join(&bin_name)];
     for (path, bytes) in paths.iter().zip([text.as_bytes(), &bin]) {
         std::fs::write(path, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     }
-    Ok(paths.to_vec())
+    for texture in &scene.textures {
+        let path = dir.join(texture_file(scene, texture));
+        let image = image::RgbaImage::from_raw(texture.width, texture.height, texture.rgba.clone())
+            .ok_or_else(|| {
+                format!("texture {} is not {}x{} RGBA8", texture.name, texture.width, texture.height)
+            })?;
+        image.save(&path).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        paths.push(path);
+    }
+    Ok(paths)
+}
+
+/// `NAME-TEXTURE.png`, with anything but letters, digits and dashes in the texture's name
+/// replaced, so the file name is safe everywhere.
+fn texture_file(scene: &Scene, texture: &Texture) -> String {
+    let safe: String =
+        texture.name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '-' }).collect();
+    format!("{}-{safe}.png", scene.name)
 }
 
 /// The glTF JSON and the buffer's bytes.
@@ -81,6 +100,13 @@ fn document(scene: &Scene, bin_name: &str) -> (Value, Vec<u8>) {
         "bufferViews": writer.views,
         "buffers": [{ "uri": bin_name, "byteLength": writer.bytes.len() }],
     });
+    let mut document = document;
+    // glTF arrays may not be empty: a scene without textures has no such keys at all.
+    if !scene.textures.is_empty() {
+        document["textures"] = (0..scene.textures.len()).map(|i| json!({ "source": i })).collect();
+        document["images"] =
+            scene.textures.iter().map(|t| json!({ "uri": texture_file(scene, t) })).collect();
+    }
     (document, writer.bytes)
 }
 
@@ -95,14 +121,19 @@ fn primitive(scene: &Scene, object: &Object, writer: &mut BinWriter, materials: 
     let albedo = &m.albedo[vertices.clone()];
     let mut attributes = json!({
         "POSITION": writer.vec3s(&m.positions[vertices.clone()]),
-        "NORMAL": writer.vec3s(&m.normals[vertices]),
+        "NORMAL": writer.vec3s(&m.normals[vertices.clone()]),
     });
+    // The object's texture, if it has one (the loader gives a primitive one material).
+    let texture = m.texture.get(object.first_vertex).copied().filter(|&t| t != NO_TEXTURE);
+    if texture.is_some() {
+        attributes["TEXCOORD_0"] = writer.vec2s(&m.uvs[vertices.clone()]).into();
+    }
     let uniform = albedo.first().filter(|&&a| albedo.iter().all(|&b| b == a));
     let material = match uniform {
-        Some(&a) => materials.index(a),
+        Some(&a) => materials.index(a, texture),
         None => {
             attributes["COLOR_0"] = writer.vec3s(albedo).into();
-            materials.index(Vec3::ONE)
+            materials.index(Vec3::ONE, texture)
         }
     };
     json!({ "attributes": attributes, "indices": writer.u32s(&indices), "material": material, "mode": 4 })
@@ -146,28 +177,31 @@ fn camera(scene: &Scene) -> Value {
     })
 }
 
-/// The materials, one per distinct albedo, in order of first use.
+/// The materials, one per distinct albedo and texture, in order of first use.
 #[derive(Default)]
 struct Materials {
-    albedos: Vec<Vec3>,
+    keys: Vec<(Vec3, Option<u32>)>,
     values: Vec<Value>,
 }
 
 impl Materials {
-    fn index(&mut self, albedo: Vec3) -> usize {
-        if let Some(i) = self.albedos.iter().position(|&a| a == albedo) {
+    fn index(&mut self, albedo: Vec3, texture: Option<u32>) -> usize {
+        if let Some(i) = self.keys.iter().position(|&k| k == (albedo, texture)) {
             return i;
         }
-        self.albedos.push(albedo);
-        self.values.push(json!({
-            "name": format!("albedo {} {} {}", albedo.x, albedo.y, albedo.z),
-            "pbrMetallicRoughness": {
-                "baseColorFactor": [num(albedo.x), num(albedo.y), num(albedo.z), 1.0],
-                "metallicFactor": 0.0,
-                "roughnessFactor": 1.0,
-            },
-        }));
-        self.albedos.len() - 1
+        self.keys.push((albedo, texture));
+        let mut pbr = json!({
+            "baseColorFactor": [num(albedo.x), num(albedo.y), num(albedo.z), 1.0],
+            "metallicFactor": 0.0,
+            "roughnessFactor": 1.0,
+        });
+        let mut name = format!("albedo {} {} {}", albedo.x, albedo.y, albedo.z);
+        if let Some(t) = texture {
+            pbr["baseColorTexture"] = json!({ "index": t });
+            name += &format!(" texture {t}");
+        }
+        self.values.push(json!({ "name": name, "pbrMetallicRoughness": pbr }));
+        self.keys.len() - 1
     }
 }
 
@@ -207,6 +241,14 @@ impl BinWriter {
             "min": vec3(lo),
             "max": vec3(hi),
         }))
+    }
+
+    fn vec2s(&mut self, data: &[glam::Vec2]) -> usize {
+        let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_array()).flat_map(f32::to_le_bytes).collect();
+        let view = self.view(&bytes, ARRAY_BUFFER);
+        self.accessor(
+            json!({ "bufferView": view, "componentType": FLOAT, "count": data.len(), "type": "VEC2" }),
+        )
     }
 
     fn u32s(&mut self, data: &[u32]) -> usize {

@@ -223,13 +223,14 @@ impl Scene {
 }
 
 /// The built-in scenes, by the name the command line uses.
-pub const BUILTIN_SCENES: &[&str] = &["cornell", "cornell-dense"];
+pub const BUILTIN_SCENES: &[&str] = &["cornell", "cornell-dense", "cornell-textured"];
 
 /// Builds a built-in scene by name, or `None` for an unknown name.
 pub fn builtin(name: &str) -> Option<Scene> {
     match name {
         "cornell" => Some(cornell::cornell(cornell::Density::Default)),
         "cornell-dense" => Some(cornell::cornell(cornell::Density::Dense)),
+        "cornell-textured" => Some(cornell::cornell_textured()),
         _ => None,
     }
 }

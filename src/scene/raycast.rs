@@ -11,8 +11,16 @@ pub struct Hit {
     pub triangle: usize,
 }
 
+/// How far outside a triangle's edges (in barycentric units) a hit still counts. The
+/// barycentrics of a point on an edge two triangles share are computed in f32 from each
+/// side, and both can round out of [0, 1]: a ray that runs exactly through a shared edge,
+/// as the wave's rays at azimuths 0°, 90°, 180° and 270° do through the Cornell box's
+/// cell grid, would slip through the crack and miss the surface. Counting hits this
+/// little outside closes the crack; it widens a triangle by a millionth of its size.
+pub const EDGE_TOLERANCE: f32 = 1e-6;
+
 /// Möller–Trumbore intersection of the ray `origin + t·dir` (t in (t_min, t_max)) with
-/// one triangle; two-sided.
+/// one triangle; two-sided, closed at its edges (see [`EDGE_TOLERANCE`]).
 pub fn ray_triangle(origin: Vec3, dir: Vec3, [a, b, c]: [Vec3; 3], t_min: f32, t_max: f32) -> Option<f32> {
     let (e1, e2) = (b - a, c - a);
     let p = dir.cross(e2);
@@ -23,12 +31,12 @@ pub fn ray_triangle(origin: Vec3, dir: Vec3, [a, b, c]: [Vec3; 3], t_min: f32, t
     let inv = 1.0 / det;
     let s = origin - a;
     let u = s.dot(p) * inv;
-    if !(0.0..=1.0).contains(&u) {
+    if !(-EDGE_TOLERANCE..=1.0 + EDGE_TOLERANCE).contains(&u) {
         return None;
     }
     let q = s.cross(e1);
     let v = dir.dot(q) * inv;
-    if v < 0.0 || u + v > 1.0 {
+    if v < -EDGE_TOLERANCE || u + v > 1.0 + EDGE_TOLERANCE {
         return None;
     }
     let t = e2.dot(q) * inv;
@@ -65,6 +73,18 @@ pub fn occluded(mesh: &Mesh, from: Vec3, to: Vec3, epsilon: f32) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_ray_through_the_edge_two_triangles_share_hits_one_of_them() {
+        // The wave's ray at θ = 20°, φ = 90° from the Cornell light runs in the plane
+        // x = 0, where the floor's cells meet: without the edge tolerance it hit neither.
+        let scene = crate::scene::builtin("cornell").unwrap();
+        let dir = Vec3::new(-2.0942696e-17, -0.9396926, -0.34202015);
+        let hit = cast(&scene.mesh, scene.light.position, dir, 100.0).expect("the floor");
+        assert!((hit.t - 1.9 / 0.9396926).abs() < 1e-4, "{hit:?}");
+        let bvh = crate::lightwave::bvh::Bvh::new(&scene.mesh);
+        assert_eq!(bvh.closest_hit(scene.light.position, dir, 0.0, f32::INFINITY).map(|h| h.t), Some(hit.t));
+    }
 
     #[test]
     fn hits_the_inside_of_a_triangle_and_misses_outside() {
