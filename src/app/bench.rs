@@ -601,11 +601,15 @@ impl BenchArgs {
             ));
         }
         let g = &self.gather_args;
-        let gather_only =
-            g.scenes != "cornell,cornell-dense" || g.runs != 7 || g.angle != 5 || g.vpls_per_ray != 5;
+        let gather_only = g.scenes != "cornell,cornell-dense"
+            || g.runs != 7
+            || g.angle != 5
+            || g.vpls_per_ray != 5
+            || g.wave.is_some();
         if !self.gather && gather_only {
             return Err(AppError::Input(
-                "--scenes, --runs, --angle and --vpls-per-ray apply to bench --gather only (the tables use the seed's)"
+                "--scenes, --runs, --angle, --vpls-per-ray and --wave apply to bench --gather only (the tables \
+                 reproduce the thesis's, with its volume wave)"
                     .into(),
             ));
         }

@@ -49,6 +49,10 @@ pub struct GatherBenchArgs {
     /// VPLs per ray (stacked hemispherical shells), 1..=16.
     #[arg(long, default_value_t = 5)]
     pub vpls_per_ray: u32,
+    /// The wave gathered [default: volume, whose VPL count is exactly the thesis's; the
+    /// surface wave's is what its traced rays make].
+    #[arg(long, value_enum)]
+    pub wave: Option<Wave>,
     /// --validate slows the GPU side: timings are then not representative.
     #[command(flatten)]
     pub gpu: GpuArgs,
@@ -177,7 +181,7 @@ fn bench_settings(args: &GatherBenchArgs) -> RenderSettings {
         sm_ratio: 1.0,
         mode: Mode::IndirectNoShadows,
         // The volume wave has exactly the thesis's VPL count, which is this benchmark's axis.
-        wave: Wave::Volume,
+        wave: args.wave.unwrap_or(Wave::Volume),
         angle: args.angle,
         vpls_per_ray: args.vpls_per_ray,
         ..Default::default()
@@ -413,6 +417,7 @@ mod tests {
             runs: 7,
             angle: 5,
             vpls_per_ray: 5,
+            wave: None,
             gpu: GpuArgs { device: None, validate: false },
             json: false,
         };

@@ -33,6 +33,7 @@ impl Frame {
     /// Waits for this frame's previous submission, then starts recording anew.
     pub fn begin(&self) -> GpuResult<vk::CommandBuffer> {
         self.wait()?;
+        self.gpu.0.settle.forget(self.cmd);
         let device = self.gpu.device();
         // SAFETY: the fence says the GPU is done with the pool's command buffer.
         unsafe {
@@ -288,6 +289,7 @@ pub fn draw_indexed(gpu: &Gpu, cmd: vk::CommandBuffer, indices: &Buffer, index_c
         gpu.device().cmd_bind_index_buffer(cmd, indices.handle, 0, vk::IndexType::UINT32);
         gpu.device().cmd_draw_indexed(cmd, index_count, 1, 0, 0, 0);
     }
+    gpu.0.settle.after_draw(gpu.device(), cmd);
 }
 
 pub fn dispatch(gpu: &Gpu, cmd: vk::CommandBuffer, groups_x: u32) {

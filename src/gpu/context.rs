@@ -5,6 +5,7 @@
 //! before the device: teardown is reverse creation order by construction, on success
 //! and on every error path alike.
 use super::debug::{messenger_info, ValidationCounts};
+use super::inlining::Settle;
 use super::memory::MemoryManager;
 use super::GpuError;
 use ash::vk;
@@ -47,6 +48,8 @@ pub(crate) struct GpuInner {
     pub upload_pool: vk::CommandPool,
     /// `VK_EXT_memory_budget` was enabled.
     pub memory_budget: bool,
+    /// lavapipe's per-bind shader recompiles, settled once per pipeline (see `inlining`).
+    pub settle: Settle,
 }
 
 /// One memory heap of the device.
@@ -78,9 +81,11 @@ impl Gpu {
         let (device, memory_budget) = create_device(&partial.instance, physical, queue_family, surface)?;
         // SAFETY: the device was created with one queue in `queue_family`.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
+        // One-shot buffers are freed, never reset one by one, so the pool does not ask for
+        // RESET_COMMAND_BUFFER (best practices: vkCreateCommandPool-command-buffer-reset).
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(queue_family)
-            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER | vk::CommandPoolCreateFlags::TRANSIENT);
+            .flags(vk::CommandPoolCreateFlags::TRANSIENT);
         // SAFETY: valid device and create info.
         let upload_pool = match unsafe { device.create_command_pool(&pool_info, None) } {
             Ok(pool) => pool,
@@ -94,6 +99,7 @@ impl Gpu {
         let properties = unsafe { instance.get_physical_device_properties(physical) };
         let memory_properties = unsafe { instance.get_physical_device_memory_properties(physical) };
         let memory = RefCell::new(MemoryManager::new(memory_properties, options.budget));
+        let settle = Settle::new(driver_id(&instance, physical) == vk::DriverId::MESA_LLVMPIPE);
         log::info!("device: {}", device_name(&properties));
         Ok(Gpu(Rc::new(GpuInner {
             entry,
@@ -108,6 +114,7 @@ impl Gpu {
             validation,
             upload_pool,
             memory_budget,
+            settle,
         })))
     }
 
@@ -146,6 +153,19 @@ impl Gpu {
     /// The memory type the ledger would pick for `type_bits` at `location`.
     pub fn memory_type_for(&self, type_bits: u32, location: super::MemoryLocation) -> Option<u32> {
         self.0.memory.borrow().memory_type(type_bits, location)
+    }
+
+    /// Whether the device is lavapipe, where pipelines are settled after their first draw
+    /// so the driver stops recompiling their shaders at every bind (see `gpu::inlining`).
+    pub fn inlining_settle(&self) -> bool {
+        self.0.settle.enabled()
+    }
+
+    /// Turns the settle off (or back on) for pipelines not yet settled. Only for the
+    /// reproducer in tests/soak.rs, which shows the memory lavapipe holds without it.
+    #[doc(hidden)]
+    pub fn set_inlining_settle(&self, on: bool) {
+        self.0.settle.set_enabled(on);
     }
 
     /// Whether `VK_EXT_memory_budget` is enabled (lavapipe does not have it).
@@ -228,6 +248,15 @@ impl Drop for PartialInstance {
             self.instance.destroy_instance(None);
         }
     }
+}
+
+/// The driver's `VkDriverId` (core in Vulkan 1.2).
+fn driver_id(instance: &ash::Instance, physical: vk::PhysicalDevice) -> vk::DriverId {
+    let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    let mut props = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    // SAFETY: plain query with a chained struct the 1.3 device knows.
+    unsafe { instance.get_physical_device_properties2(physical, &mut props) };
+    driver.driver_id
 }
 
 fn device_name(props: &vk::PhysicalDeviceProperties) -> String {

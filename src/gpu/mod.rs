@@ -6,6 +6,7 @@
 //! - [`commands`]: command buffers, one-shot submits, barriers, readback;
 //! - [`pipeline`]: shader modules, descriptor sets, graphics and compute pipelines;
 //! - [`timestamps`]: GPU timestamp queries per pass;
+//! - [`inlining`]: why long runs on lavapipe held memory, and the settle that stops it;
 //! - [`readback`]: one-shot readbacks and uploads outside the frame loop;
 //! - [`swapchain`]: the viewer's surface, swapchain and composition onto its images.
 pub mod buffer;
@@ -13,6 +14,7 @@ pub mod commands;
 pub mod context;
 pub mod debug;
 pub mod image;
+pub mod inlining;
 pub mod memory;
 pub mod pipeline;
 pub mod readback;

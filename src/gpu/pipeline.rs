@@ -4,6 +4,8 @@
 //! passes are small enough that this keeps binding trivial to read.
 use super::{Buffer, Gpu, GpuError, GpuResult};
 use ash::vk;
+use std::cell::Cell;
+use std::rc::Rc;
 
 /// One binding of set 0.
 #[derive(Clone, Copy)]
@@ -295,6 +297,8 @@ pub struct GraphicsPipelineDesc<'a> {
 pub struct GraphicsPipeline {
     gpu: Gpu,
     pub handle: vk::Pipeline,
+    /// Whether lavapipe's inlining has been settled for it (see `gpu::inlining`).
+    settled: Rc<Cell<bool>>,
 }
 
 impl GraphicsPipeline {
@@ -354,12 +358,13 @@ impl GraphicsPipeline {
         // SAFETY: every pointer in `info` outlives the call.
         let handle = unsafe { device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) }
             .map_err(|(_, e)| GpuError::vk("vkCreateGraphicsPipelines", e))?[0];
-        Ok(GraphicsPipeline { gpu: gpu.clone(), handle })
+        Ok(GraphicsPipeline { gpu: gpu.clone(), handle, settled: Rc::new(Cell::new(false)) })
     }
 
     pub fn bind(&self, cmd: vk::CommandBuffer) {
         // SAFETY: recording state.
         unsafe { self.gpu.device().cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.handle) };
+        self.gpu.0.settle.bound(cmd, self.handle, &self.settled);
     }
 }
 

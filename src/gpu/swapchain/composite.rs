@@ -106,6 +106,7 @@ pub fn begin_rendering(gpu: &Gpu, cmd: vk::CommandBuffer, view: vk::ImageView, a
 pub fn draw(gpu: &Gpu, cmd: vk::CommandBuffer, vertex_count: u32) {
     // SAFETY: recording state inside a rendering scope with a pipeline bound.
     unsafe { gpu.device().cmd_draw(cmd, vertex_count, 1, 0, 0) };
+    gpu.0.settle.after_draw(gpu.device(), cmd);
 }
 
 /// The overlay's pipeline: alpha-blended (straight alpha) into one colour attachment,
