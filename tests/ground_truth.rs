@@ -395,6 +395,11 @@ fn compare_refuses_bad_input_in_one_line() {
         vec!["compare", "--sm-ratio", "1.5"],
         vec!["compare", "--scene", "nowhere"],
         vec!["compare", "--quick", "--out", &f],
+        vec!["compare", "--spp", "4"],
+        vec!["compare", "--truth", "path", "--wave", "volume"],
+        vec!["compare", "--truth", "path", "--bounces", "0"],
+        vec!["compare", "--truth", "path", "--spp", "0"],
+        vec!["compare", "--wave", "tidal"],
     ] {
         let (code, _, stderr) = lightwave(&args);
         assert_eq!(code, 2, "{args:?}: {stderr}");

@@ -244,3 +244,26 @@ fn every_mode_of_both_waves_renders_under_validation_with_its_vpls() {
         }
     }
 }
+
+#[test]
+fn render_reports_its_wave_and_vpl_count_in_the_json() {
+    let out = std::env::temp_dir().join(format!("lw-truth-json-{}.png", std::process::id()));
+    let json = |wave: &str| {
+        let o = out.display().to_string();
+        let args =
+            ["render", "--mode", "indirect-no-shadows", "--wave", wave, "--width", "64", "--height", "36"];
+        let output = std::process::Command::new(env!("CARGO_BIN_EXE_lightwave"))
+            .args(args)
+            .args(["--sm-ratio", "1", "--validate", "--json", "--out", &o])
+            .output()
+            .unwrap();
+        assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+        serde_json::from_slice::<serde_json::Value>(&output.stdout).unwrap()
+    };
+    let (surface, volume) = (json("surface"), json("volume"));
+    assert_eq!((surface["wave"].as_str(), volume["wave"].as_str()), (Some("surface"), Some("volume")));
+    assert_eq!(volume["vpl_count"], 6485, "the thesis's count");
+    let traced = surface["vpl_count"].as_u64().unwrap();
+    assert!(traced > 1000 && traced < 6485, "lit rays that landed, up to 5 bounces: {traced}");
+    let _ = std::fs::remove_file(&out);
+}

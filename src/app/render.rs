@@ -3,7 +3,7 @@ use super::flags::{FrameArgs, GpuArgs};
 use super::AppError;
 use crate::gpu::{Gpu, GpuOptions, LedgerReport, MemoryKind, PassTiming};
 use crate::lightwave::renderer::{FrameReport, Renderer};
-use crate::lightwave::settings::{Mode, RenderSettings};
+use crate::lightwave::settings::{Mode, RenderSettings, Wave};
 use crate::scene::{self, Scene};
 use serde::Serialize;
 use std::io::Write;
@@ -110,6 +110,8 @@ pub struct RenderReport {
     pub width: u32,
     pub height: u32,
     pub mode: Mode,
+    /// Where the VPLs sat: `surface` or `volume`.
+    pub wave: Wave,
     pub device: String,
     pub vpl_count: usize,
     pub angle: u32,
@@ -175,6 +177,7 @@ impl RenderReport {
             width: settings.width,
             height: settings.height,
             mode: settings.mode,
+            wave: settings.wave,
             device: frame.device.clone(),
             vpl_count: if settings.mode.has_indirect() { frame.vpl_count } else { 0 },
             angle: settings.angle,

@@ -161,6 +161,12 @@ impl Gpu {
         self.0.settle.enabled()
     }
 
+    /// The driver's version as (major, minor, patch); Mesa's drivers report Mesa's own.
+    pub fn driver_version(&self) -> (u32, u32, u32) {
+        let v = self.0.properties.driver_version;
+        (vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
+    }
+
     /// Turns the settle off (or back on) for pipelines not yet settled. Only for the
     /// reproducer in tests/soak.rs, which shows the memory lavapipe holds without it.
     #[doc(hidden)]

@@ -372,6 +372,23 @@ mod tests {
     }
 
     #[test]
+    fn clicking_the_volume_radio_switches_the_wave() {
+        let mut panel = Panel::new(true, false);
+        let (w, h) = Panel::canvas_size(1);
+        let mut canvas = RgbaImage::new(w, h);
+        let applied = Params::of(&RenderSettings::default());
+        assert_eq!(applied.wave, Wave::Surface);
+        // After the mode radios (lines 12, 13), four sliders and the ratio radios comes
+        // the wave's row (line 19): "WAVE" and 6 spaces, then SURFACE's radio (9 + 9
+        // characters wide at 6 px), a space, then VOLUME's.
+        let (x, y) = (4 + 10 * 6 + 9 + 9 * 6 + 6 + 3, 4 + 19 * ui::LINE_H + 3);
+        let click = UiInput { mouse: Some((x, y)), down: true, pressed: true, released: false };
+        let got = panel.draw(&mut canvas, click, &Stats::default(), applied);
+        assert_eq!(got.map(|p| p.wave), Some(Wave::Volume));
+        assert_eq!(got.map(|p| p.apply(&RenderSettings::default()).wave), Some(Wave::Volume));
+    }
+
+    #[test]
     fn long_messages_wrap_at_word_boundaries() {
         let lines = wrap("the quick brown fox jumps over the lazy dog", 10);
         assert_eq!(lines, ["the quick", "brown fox", "jumps over", "the lazy", "dog"]);

@@ -261,6 +261,7 @@ mod tests {
                     \n\
                     at 2 light-move -0.5 0 0.25   # trailing comment\n\
                     at 10 resize 320 180\n\
+                    at 15 wave volume\n\
                     at 12 set sm-ratio 0.5\n\
                     at 12 object-move tall-box 0 0.1 0\n\
                     at 20 screenshot out.png\n\
@@ -274,6 +275,7 @@ mod tests {
         assert_eq!(due[0].line, 4);
         let ten: Vec<Command> = s.due(11).into_iter().map(|t| t.command).collect();
         assert_eq!(ten, [Command::Mode(Mode::Accurate), Command::Resize(320, 180)]);
+
         let twelve: Vec<Command> = s.due(12).into_iter().map(|t| t.command).collect();
         assert_eq!(
             twelve,
@@ -282,6 +284,7 @@ mod tests {
                 Command::ObjectMove("tall-box".into(), Vec3::new(0.0, 0.1, 0.0))
             ]
         );
+        assert_eq!(s.due(15).iter().map(|t| &t.command).collect::<Vec<_>>(), [&Command::Wave(Wave::Volume)]);
         assert_eq!(s.due(100).len(), 2);
         assert!(s.due(200).is_empty());
     }
@@ -295,6 +298,7 @@ mod tests {
             ("at 1 light-move 0 0", 1, "takes 3 argument(s)"),
             ("at 1 light-move 0 zero 0", 1, "`zero` is not a number"),
             ("at 1 mode sideways", 1, "unknown mode"),
+            ("at 1 wave tidal", 1, "unknown wave `tidal` (use surface or volume)"),
             ("at 1 resize 0 100", 1, "1..=8192"),
             ("at 1 set colour 3", 1, "unknown parameter"),
             ("at 1 set k 2.5", 1, "whole number"),
