@@ -267,3 +267,26 @@ fn render_reports_its_wave_and_vpl_count_in_the_json() {
     assert!(traced > 1000 && traced < 6485, "lit rays that landed, up to 5 bounces: {traced}");
     let _ = std::fs::remove_file(&out);
 }
+
+#[test]
+fn a_surface_wave_that_lands_nowhere_leaves_no_indirect_light_in_any_mode() {
+    // The spot outside the open front, pointing away from the room: every ray leaves the
+    // scene, so the wave is empty; every mode must still render, under validation.
+    let mut scene = builtin("cornell").unwrap();
+    (scene.light.position, scene.light.direction) = (Vec3::new(0.0, 1.0, 3.0), Vec3::Z);
+    for (mode, visibility) in [
+        (Mode::IndirectNoShadows, Visibility::Global),
+        (Mode::Accurate, Visibility::Clustered),
+        (Mode::Integrated, Visibility::Global),
+        (Mode::Integrated, Visibility::Clustered),
+        (Mode::Reference, Visibility::Global),
+    ] {
+        let s = RenderSettings { width: 64, height: 36, visibility, ..settings(Wave::Surface, mode, 2) };
+        let vpls = with_renderer(scene.clone(), s.clone(), |r| {
+            r.render().unwrap();
+            assert!(r.read_irradiance().unwrap().iter().all(|e| *e == Vec3::ZERO), "{mode:?}");
+            r.vpls().len()
+        });
+        assert_eq!(vpls, 0, "{mode:?} {visibility:?}");
+    }
+}
