@@ -26,7 +26,8 @@ if ! command -v cargo >/dev/null 2>&1 && [ ! -x "$HOME/.cargo/bin/cargo" ]; then
     || { echo "setup: rustup failed; install Rust (https://rustup.rs), then rerun" >&2; exit 1; }
 fi
 export PATH="$HOME/.cargo/bin:$PATH"
-need=1.80.0
+# The minimum Rust is Cargo.toml's rust-version (tests/msrv.rs checks it against the lock).
+need=$(sed -n 's/^rust-version = "\(.*\)"/\1/p' "$(dirname "$0")/../Cargo.toml")
 have=$(cargo --version | awk '{print $2}')
 if [ "$(printf '%s\n%s\n' "$need" "$have" | sort -V | head -1)" != "$need" ]; then
   echo "setup: cargo $have is older than $need (Debian's own is); install Rust with rustup (https://rustup.rs), then rerun" >&2

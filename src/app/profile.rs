@@ -205,7 +205,7 @@ struct Poses {
 /// Frame `n`'s offset: 1 mm either side, alternately, so that each frame's pose differs
 /// from the last one's (which is all it takes to redo what depends on it).
 fn jitter(n: u64) -> Vec3 {
-    let side = if n % 2 == 0 { 0.5 } else { -0.5 };
+    let side = if n.is_multiple_of(2) { 0.5 } else { -0.5 };
     Vec3::X * (side * JITTER_M)
 }
 

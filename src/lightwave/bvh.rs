@@ -354,7 +354,7 @@ fn best_split(prims: &[Primitive], centroids: &Bounds, parent_area: f32) -> Opti
         for i in 1..BINS {
             (acc, count) = (acc.union(bins[i - 1].0), count + bins[i - 1].1);
             let cost = TRAVERSAL_COST + (acc.half_area() * count as f32 + right_cost[i]) / parent_area;
-            if best.as_ref().map_or(true, |b| cost < b.cost) {
+            if best.as_ref().is_none_or(|b| cost < b.cost) {
                 best = Some(Split { axis, bin: i, cost });
             }
         }

@@ -569,7 +569,7 @@ impl Source {
         if layout.count > 0 {
             let needed =
                 (layout.count as u64 - 1).checked_mul(stride).and_then(|n| n.checked_add(offset + element));
-            if needed.map_or(true, |n| n > bytes.len() as u64) {
+            if needed.is_none_or(|n| n > bytes.len() as u64) {
                 return Err(format!(
                     "{} elements from byte {offset} need {} bytes of bufferView {view_index}, which has {}: \
                      the accessor runs past the end of its data",
@@ -1010,7 +1010,7 @@ impl<'a> Loader<'a> {
         self.mesh.normals.extend(prim.normals.unwrap_or_default());
         self.mesh.albedo.extend(prim.albedo);
         self.mesh.uvs.extend(prim.uvs.unwrap_or_else(|| vec![Vec2::ZERO; n]));
-        self.mesh.texture.extend(std::iter::repeat(prim.texture).take(n));
+        self.mesh.texture.extend(std::iter::repeat_n(prim.texture, n));
         self.mesh.indices.extend(prim.triangles.iter().flatten().map(|i| base + i));
         Ok(())
     }

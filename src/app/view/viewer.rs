@@ -304,7 +304,7 @@ impl Viewer {
         if size == (self.settings.width, self.settings.height) || self.refused_size == Some(size) {
             return false;
         }
-        self.immediate_resize || self.last_resize.map_or(true, |t| t.elapsed() >= RESIZE_SETTLE)
+        self.immediate_resize || self.last_resize.is_none_or(|t| t.elapsed() >= RESIZE_SETTLE)
     }
 
     fn rebuild_overlay(&mut self, extent: vk::Extent2D, format: vk::Format) -> Result<(), AppError> {
@@ -367,7 +367,7 @@ impl Viewer {
         if self.overlay.is_none() {
             return Ok(());
         }
-        let due = self.ui.last_drawn.map_or(true, |t| t.elapsed() >= STATS_PERIOD);
+        let due = self.ui.last_drawn.is_none_or(|t| t.elapsed() >= STATS_PERIOD);
         if !self.ui.dirty && !due {
             return Ok(());
         }
