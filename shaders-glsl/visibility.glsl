@@ -3,14 +3,14 @@
 //  - a vertex is projected from x + n * normal_offset (the map's own offset, see
 //    shadows.rs), so a surface does not shadow itself;
 //  - behind the map's eye (w <= 0) or outside the map, a test has no answer: the map
-//    knows nothing there. --outside-map decides: left out of the mean (default), or
-//    counted as lit (indirect_size.z = 1);
+//    knows nothing there. --outside-map decides: counted as lit (the default,
+//    indirect_size.z = 1), or left out of the mean;
 //  - a test reads the nearest texel, floor(uv * size), unfiltered, and is lit when the
 //    vertex's depth is <= the stored depth.
 
 #define MAX_INDIRECT_MAPS 64
 
-struct IndirectMap { mat4 view_proj; vec4 params; };  // params.x = normal offset (m)
+struct IndirectMap { mat4 view_proj; vec4 params; };  // params.x = normal offset (m), yzw = eye
 layout(std430, set = 0, binding = 7) readonly buffer IndirectMaps { IndirectMap indirect_maps[]; };
 layout(set = 0, binding = 8) uniform texture2D indirect_depth[MAX_INDIRECT_MAPS];
 layout(set = 0, binding = 9) uniform sampler nearest_sampler;
@@ -32,13 +32,18 @@ float fetch_depth(uint map, ivec2 texel) {
     return 1.0;
 }
 
-// Projection of a vertex into map m: xy = texture coordinates, z = depth, w = 1 if in
+// Projection of a point into map m: xy = texture coordinates, z = depth, w = 1 if in
 // front of the map's eye, else 0.
-vec4 project_into(uint m, vec3 x, vec3 n) {
-    vec4 clip = indirect_maps[m].view_proj * vec4(x + n * indirect_maps[m].params.x, 1.0);
+vec4 project_point(uint m, vec3 p) {
+    vec4 clip = indirect_maps[m].view_proj * vec4(p, 1.0);
     if (clip.w <= 0.0) return vec4(0.0);
     vec3 ndc = clip.xyz / clip.w;
     return vec4(ndc.xy * 0.5 + 0.5, ndc.z, 1.0);
+}
+
+// A vertex's projection, from its normal-offset position.
+vec4 project_into(uint m, vec3 x, vec3 n) {
+    return project_point(m, x + n * indirect_maps[m].params.x);
 }
 
 // One depth test of depth z against map m at uv: (lit, answered), each 0 or 1.
@@ -86,24 +91,40 @@ vec2 accurate_visibility(vec3 x, vec3 n) {
     return mean_of_answered(sum, float(maps));
 }
 
-// Test s of pair (i, j), given the vertex's projections into both maps: the in-between
-// coordinate at t = s / (S + 1); the first half reads map i with depth z_i, the second
-// map j with z_j. A pair with a projection behind its eye has no segment: no answer.
-vec2 integrated_test(vec4 pi, vec4 pj, uint i, uint j, uint s, uint steps) {
-    if (pi.w <= 0.0 || pj.w <= 0.0) return vec2(0.0);
-    float t = float(s) / float(steps + 1u);
-    vec2 uv = mix(pi.xy, pj.xy, t);
-    return t <= 0.5 ? depth_test(i, uv, pi.z) : depth_test(j, uv, pj.z);
+// Step s of pair (i, j): the vertex seen from the in-between eye e_t = mix(e_i, e_j, t),
+// t = s / (S + 1), tested in map i for the first half of the segment and map j for the
+// second; the midpoint (odd S) goes to i when i + j is even, so each map gets two.
+// The in-between eye sees the offset vertex x_o along d = x_o - e_t. Map m holds the
+// nearest depth along the ray from its own eye parallel to d (the five maps share one
+// frame, so this is the thesis's in-between coordinate), and the depth compared there
+// is the receiver's tangent plane's along that ray: e_m + d * n.(x_o - e_m) / n.d. A lit
+// plane then meets its own depth at every step and never shadows itself. The derivation
+// is written out with the CPU reference, integrated_step_test in visibility.rs.
+vec2 step_test_in(uint m, uint i, uint j, float t, vec3 x, vec3 n) {
+    vec3 x_o = x + n * indirect_maps[m].params.x;
+    vec3 e_m = indirect_maps[m].params.yzw;
+    vec3 d = x_o - mix(indirect_maps[i].params.yzw, indirect_maps[j].params.yzw, t);
+    float facing = dot(n, d);
+    if (facing * facing <= 1e-12 * dot(d, d)) return vec2(0.0);
+    float along = dot(n, x_o - e_m) / facing;
+    if (along <= 0.0) return vec2(0.0);
+    vec4 p = project_point(m, e_m + d * along);
+    return p.w > 0.0 ? depth_test(m, p.xy, p.z) : vec2(0.0);
 }
 
-// Integrated: for each of the 10 pairs (i, j), S + 2 tests along the segment between the
-// vertex's two projections. Interpolating between two maps' coordinates is the seed's
-// way to get more shadows than maps.
+// The map is chosen by calling step_test_in with i or j itself, so that with the pair's
+// constant map numbers every fetch names its texture directly (see ACCURATE above).
+vec2 integrated_test(uint i, uint j, uint s, uint steps, vec3 x, vec3 n) {
+    float t = float(s) / float(steps + 1u);
+    bool first = 2u * s < steps + 1u || (2u * s == steps + 1u && (i + j) % 2u == 0u);
+    return first ? step_test_in(i, i, j, t, x, n) : step_test_in(j, i, j, t, x, n);
+}
+
+// Integrated: for each of the 10 pairs (i, j), S + 2 tests from eyes spaced evenly along
+// the segment between the two VPLs: the thesis's way to get more shadows than maps.
 // The pairs are written out with constant map numbers for the same reason as above.
-#define PAIR(I, J) for (uint s = 0u; s <= steps + 1u; ++s) sum += integrated_test(p##I, p##J, uint(I), uint(J), s, steps);
+#define PAIR(I, J) for (uint s = 0u; s <= steps + 1u; ++s) sum += integrated_test(uint(I), uint(J), s, steps, x, n);
 vec2 integrated_visibility(vec3 x, vec3 n) {
-    vec4 p0 = project_into(0u, x, n), p1 = project_into(1u, x, n), p2 = project_into(2u, x, n);
-    vec4 p3 = project_into(3u, x, n), p4 = project_into(4u, x, n);
     uint steps = frame.shadows.z;
     vec2 sum = vec2(0.0);
     PAIR(0, 1) PAIR(0, 2) PAIR(0, 3) PAIR(0, 4) PAIR(1, 2) PAIR(1, 3) PAIR(1, 4) PAIR(2, 3) PAIR(2, 4) PAIR(3, 4)
@@ -137,7 +158,7 @@ float cluster_visibility(uint c, vec3 x, vec3 n, float global_v) {
         answer = accurate_test(cl.z, x, n);
     } else {
         uint i = cl.z, j = cl.w & 255u, s = cl.w >> 8;
-        answer = integrated_test(project_into(i, x, n), project_into(j, x, n), i, j, s, frame.shadows.z);
+        answer = integrated_test(i, j, s, frame.shadows.z, x, n);
     }
     return answer.y > 0.0 ? answer.x : (unanswered_is_lit() ? 1.0 : global_v);
 }

@@ -38,6 +38,7 @@ fn depth_maps<'a>(r: &Renderer, depths: &'a [Vec<f32>]) -> Vec<DepthMap<'a>> {
         .enumerate()
         .map(|(i, d)| DepthMap {
             view_proj: ind.projections[i].view_proj(),
+            eye: ind.projections[i].eye(),
             normal_offset: ind.normal_offset(i),
             width: ind.maps[i].width,
             height: ind.maps[i].height,
@@ -371,4 +372,31 @@ fn more_maps_than_lit_vpls_leaves_the_spare_maps_valid() {
     });
     assert_eq!(aimed, 1);
     assert_eq!(tests, 1, "only the aimed map is tested");
+}
+
+#[test]
+fn a_lit_floor_with_no_occluder_is_lit_at_every_step() {
+    // The Cornell box's floor alone under its light, seen by the thesis's five VPLs from
+    // above: nothing can shadow it, so every answered test, however far along its pair's
+    // segment the in-between eye is, must find the floor lit. Before the receiver-plane
+    // depth, a lookup shifted across a sloping depth image shadowed the floor itself.
+    let mut scene = builtin("cornell").unwrap();
+    let floor = scene.object("floor").unwrap().clone();
+    scene.mesh.positions.truncate(floor.vertex_count);
+    scene.mesh.normals.truncate(floor.vertex_count);
+    scene.mesh.albedo.truncate(floor.vertex_count);
+    scene.mesh.indices.truncate(3 * floor.triangle_count);
+    scene.objects = vec![floor];
+    for steps in [0, 2, 6, 10] {
+        let settings =
+            RenderSettings { outside_map: OutsideMap::LeftOut, ..small_volume(Mode::Integrated, 0, steps) };
+        let visibility = with_renderer(scene.clone(), settings, |r| {
+            r.render().unwrap();
+            r.read_visibility().unwrap()
+        });
+        let answered: Vec<f32> = visibility.iter().filter(|v| v.1 > 0).map(|v| v.0).collect();
+        assert!(answered.len() > visibility.len() * 9 / 10, "S = {steps}: the maps cover the floor");
+        let shadowed = answered.iter().filter(|&&v| v < 1.0).count();
+        assert_eq!(shadowed, 0, "S = {steps}: {shadowed} floor vertices shadow themselves");
+    }
 }

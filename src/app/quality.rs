@@ -165,7 +165,9 @@ impl CompareArgs {
 
 /// The modes compared, cheapest first within each family; the reference comes last.
 pub fn variants(base: &RenderSettings, quick: bool) -> Vec<RenderSettings> {
-    let (maps, steps): (&[u32], &[u32]) = if quick { (&[5], &[2]) } else { (&[1, 5, 10, 20], &[2, 6, 10]) };
+    // S = 0 is the thesis's "why not just use 5 shadows?": the five maps alone.
+    let (maps, steps): (&[u32], &[u32]) =
+        if quick { (&[5], &[2]) } else { (&[1, 5, 10, 20], &[0, 2, 6, 10]) };
     let with = |mode, n, s, visibility| RenderSettings {
         mode,
         indirect_shadow_maps: n,
@@ -654,8 +656,15 @@ mod tests {
     fn the_full_comparison_has_every_mode_and_the_reference_last() {
         let all = variants(&RenderSettings::default(), false);
         let slugs: Vec<String> = all.iter().map(slug).collect();
-        assert_eq!(slugs.len(), 2 + 2 * 7 + 1);
-        for s in ["direct", "indirect-no-shadows", "accurate-n1", "accurate-n20", "integrated-s10"] {
+        assert_eq!(slugs.len(), 2 + 2 * 8 + 1);
+        for s in [
+            "direct",
+            "indirect-no-shadows",
+            "accurate-n1",
+            "accurate-n20",
+            "integrated-s0",
+            "integrated-s10",
+        ] {
             assert!(slugs.contains(&format!("surface-{s}")), "{s}");
         }
         assert!(slugs.contains(&"surface-integrated-s6-clustered".to_string()));

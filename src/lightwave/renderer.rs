@@ -291,7 +291,11 @@ impl Renderer {
         if moved {
             let chosen = shadow_casting_vpls(&self.settings, self.wave.vpls(), &self.scene.light);
             self.write_vpls(index, &chosen);
-            let infos = self.targets.indirect.aim(self.wave.vpls(), &chosen, &self.world_bounds());
+            let frame = match self.settings.mode {
+                Mode::Integrated => shadows::MapFrame::Shared,
+                _ => shadows::MapFrame::PerVpl,
+            };
+            let infos = self.targets.indirect.aim(self.wave.vpls(), &chosen, &self.world_bounds(), frame);
             if !infos.is_empty() {
                 self.slots[index].indirect_info.write(0, bytemuck::cast_slice(&infos));
             }

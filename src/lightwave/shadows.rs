@@ -77,6 +77,32 @@ impl LightProjection {
         Self::looking(position, normal, bounds, SURFACE_VPL_FOV_Y, aspect)
     }
 
+    /// The integrated method's frusta: one per eye, all with one orientation (along
+    /// `axis`) and one set of intrinsics (`fov_y`, and near and far fitted to `bounds`
+    /// from the farthest eye). Stepping between two such maps is then stepping between
+    /// views from eyes on the segment between theirs, as the thesis means it: an
+    /// in-between eye sees a point in the direction a map's own eye sees its texel
+    /// (see visibility.rs, `integrated_step_test`).
+    pub fn shared_frame(
+        eyes: &[Vec3],
+        axis: Vec3,
+        bounds: &Aabb,
+        fov_y: f32,
+        aspect: f32,
+    ) -> Vec<LightProjection> {
+        let own: Vec<LightProjection> =
+            eyes.iter().map(|&e| Self::looking(e, axis, bounds, fov_y, aspect)).collect();
+        let far = own.iter().map(|p| p.far).fold(1e-3, f32::max);
+        let near = far / 500.0;
+        let proj = vulkan_perspective(fov_y, aspect, near, far);
+        own.into_iter().map(|p| LightProjection { proj, near, far, ..p }).collect()
+    }
+
+    /// The eye the frustum looks from.
+    pub fn eye(&self) -> Vec3 {
+        self.view.inverse().w_axis.xyz()
+    }
+
     /// A frustum from `eye` along `axis` with its depth range fitted to `bounds`.
     pub fn looking(eye: Vec3, axis: Vec3, bounds: &Aabb, fov_y: f32, aspect: f32) -> LightProjection {
         let up = if axis.normalize().y.abs() > 0.99 { Vec3::Z } else { Vec3::Y };
@@ -224,7 +250,27 @@ impl ShadowPass {
     }
 }
 
-/// `IndirectMap` of visibility.glsl: a map's view-projection and its normal offset.
+/// How a set of indirect maps is oriented.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapFrame {
+    /// Each along its own VPL, where that VPL's light goes (accurate).
+    PerVpl,
+    /// All in one orientation and with one set of intrinsics (integrated).
+    Shared,
+}
+
+/// The one frame of the integrated maps: along the mean of their VPLs' normals (for the
+/// volume wave, the light's axis, by the symmetry of the five rays; for the surface wave,
+/// the way the surface they landed on faces), as wide as the widest of their lobes'
+/// frusta. Where the normals cancel out, straight along the first VPL's.
+fn shared_axis_and_fov(vpls: &[&super::vpl::Vpl]) -> (Vec3, f32) {
+    let sum: Vec3 = vpls.iter().map(|v| v.direction()).sum();
+    let axis = sum.try_normalize().unwrap_or(vpls[0].direction());
+    let lambertian = vpls.iter().any(|v| v.lobe() == Lobe::Lambertian);
+    (axis, if lambertian { SURFACE_VPL_FOV_Y } else { VPL_FOV_Y })
+}
+
+/// `IndirectMap` of visibility.glsl: a map's view-projection, its normal offset and eye.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct IndirectMapInfo {
@@ -255,31 +301,44 @@ impl IndirectShadowMaps {
     }
 
     /// Points each map at its VPL (`vpl_indices[i]` for map i) and returns what the
-    /// shaders need of each: its view-projection and normal offset.
+    /// shaders need of each: its view-projection, normal offset and eye. `frame` is how
+    /// the maps are oriented: each along its own VPL (accurate), or all in one frame
+    /// (integrated).
     pub fn aim(
         &mut self,
         vpls: &[super::vpl::Vpl],
         vpl_indices: &[usize],
         bounds: &Aabb,
+        frame: MapFrame,
     ) -> Vec<IndirectMapInfo> {
         self.vpl_indices = vpl_indices.iter().copied().take(self.maps.len()).collect();
-        self.projections = self
-            .vpl_indices
-            .iter()
-            .zip(&self.maps)
-            .map(|(&v, map)| {
-                let aspect = map.width as f32 / map.height as f32;
-                let (position, normal) = (vpls[v].position(), vpls[v].direction());
-                match vpls[v].lobe() {
-                    Lobe::Obliquity => LightProjection::vpl(position, normal, bounds, aspect),
-                    Lobe::Lambertian => LightProjection::surface_vpl(position, normal, bounds, aspect),
-                }
-            })
-            .collect();
+        let aspect = |i: usize| self.maps[i].width as f32 / self.maps[i].height as f32;
+        let chosen: Vec<&super::vpl::Vpl> = self.vpl_indices.iter().map(|&v| &vpls[v]).collect();
+        self.projections = match frame {
+            MapFrame::PerVpl => chosen
+                .iter()
+                .enumerate()
+                .map(|(i, v)| match v.lobe() {
+                    Lobe::Obliquity => LightProjection::vpl(v.position(), v.direction(), bounds, aspect(i)),
+                    Lobe::Lambertian => {
+                        LightProjection::surface_vpl(v.position(), v.direction(), bounds, aspect(i))
+                    }
+                })
+                .collect(),
+            MapFrame::Shared if chosen.is_empty() => Vec::new(),
+            MapFrame::Shared => {
+                let eyes: Vec<Vec3> = chosen.iter().map(|v| v.position()).collect();
+                let (axis, fov_y) = shared_axis_and_fov(&chosen);
+                LightProjection::shared_frame(&eyes, axis, bounds, fov_y, aspect(0))
+            }
+        };
         (0..self.projections.len())
-            .map(|i| IndirectMapInfo {
-                view_proj: self.projections[i].view_proj().to_cols_array(),
-                params: [self.normal_offset(i), 0.0, 0.0, 0.0],
+            .map(|i| {
+                let eye = self.projections[i].eye();
+                IndirectMapInfo {
+                    view_proj: self.projections[i].view_proj().to_cols_array(),
+                    params: [self.normal_offset(i), eye.x, eye.y, eye.z],
+                }
             })
             .collect()
     }

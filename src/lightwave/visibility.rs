@@ -54,10 +54,11 @@ pub fn accurate_shadow_vpls(vpls: &[Vpl], n: u32, seed: u64) -> Vec<usize> {
     chosen
 }
 
-/// One shadow map as the CPU sees it: its projection, normal offset and depths
-/// (row-major from the top-left texel).
+/// One shadow map as the CPU sees it: its projection, its eye (the VPL it looks from),
+/// normal offset and depths (row-major from the top-left texel).
 pub struct DepthMap<'a> {
     pub view_proj: Mat4,
+    pub eye: Vec3,
     pub normal_offset: f32,
     pub width: u32,
     pub height: u32,
@@ -92,12 +93,71 @@ const DEPTH_MARGIN: f32 = 1e-6;
 
 /// A vertex's projection into a map: (uv, depth), or `None` behind the map's eye.
 pub fn project(map: &DepthMap, x: Vec3, n: Vec3) -> Option<(Vec2, f32)> {
-    let clip = map.view_proj * (x + n * map.normal_offset).extend(1.0);
+    project_point(map, x + n * map.normal_offset)
+}
+
+/// A point's projection into a map: (uv, depth), or `None` behind the map's eye.
+fn project_point(map: &DepthMap, p: Vec3) -> Option<(Vec2, f32)> {
+    let clip = map.view_proj * p.extend(1.0);
     if clip.w <= 0.0 {
         return None;
     }
     let ndc = clip.xyz() / clip.w;
     Some((Vec2::new(ndc.x, ndc.y) * 0.5 + 0.5, ndc.z))
+}
+
+/// Whether step `s` of pair (`i`, `j`) reads map i (else map j): the first half of the
+/// segment does, the second does not, and the midpoint (t = ½, when S is odd) goes to
+/// i for pairs with an even i + j and to j otherwise. Over the 10 pairs of 5 maps that
+/// gives every map exactly two midpoints, where "always i" gave map 0 four and map 4 none.
+pub fn reads_first_map(i: u32, j: u32, s: u32, steps: u32) -> bool {
+    let (twice_s, segments) = (2 * s, steps + 1);
+    twice_s < segments || (twice_s == segments && (i + j).is_multiple_of(2))
+}
+
+/// Step `s` of pair (`i`, `j`): the vertex seen from the in-between eye
+/// e_t = mix(e_i, e_j, t), t = s / (S + 1), tested in the map that step reads.
+///
+/// The derivation, for map m (i or j) with eye e_m and x_o = x + n·offset, the offset
+/// receiver:
+/// - the in-between eye sees x_o along d = x_o − e_t. Map m holds, for each of its
+///   texels, the depth of the nearest surface along the ray from e_m through it; the ray
+///   from e_m parallel to d is e_m + s·d, and its texel is where x_o − (e_t − e_m) lands.
+///   The five maps share one frame (shadows.rs), so for eyes at equal depth this is the
+///   thesis's mix(uv_i, uv_j, t);
+/// - the depth compared there must be the receiver's along that same ray, not x_o's own
+///   depth in map m (z_m), which belongs to another ray: take the receiver's tangent
+///   plane through x_o, normal n, and the point where the ray meets it,
+///   s* = n·(x_o − e_m) / n·d. That is a receiver-plane depth: a lit plane meets its own
+///   stored depth at every step, so a shifted lookup never shadows the plane it lies in;
+/// - at t = 0 (or 1) the ray is the one through x_o and s* = 1: the plain test.
+///
+/// A ray that runs along the plane (n·d ≈ 0) or meets it behind e_m has no answer.
+pub fn integrated_step_test(
+    maps: &[DepthMap],
+    (i, j, s, steps): (u32, u32, u32, u32),
+    x: Vec3,
+    n: Vec3,
+) -> Test {
+    let t = s as f32 / (steps + 1) as f32;
+    let m = &maps[if reads_first_map(i, j, s, steps) { i } else { j } as usize];
+    let (e_i, e_j) = (maps[i as usize].eye, maps[j as usize].eye);
+    let x_o = x + n * m.normal_offset;
+    // GLSL's mix(a, b, t) = a·(1 − t) + b·t, computed the same way.
+    let e_t = e_i * (1.0 - t) + e_j * t;
+    let d = x_o - e_t;
+    let facing = n.dot(d);
+    if facing * facing <= 1e-12 * d.length_squared() {
+        return Test::Unanswered;
+    }
+    let along = n.dot(x_o - m.eye) / facing;
+    if along <= 0.0 {
+        return Test::Unanswered;
+    }
+    match project_point(m, m.eye + d * along) {
+        Some((uv, z)) => depth_test(m, uv, z),
+        None => Test::Unanswered,
+    }
 }
 
 /// The nearest-texel depth test of `z` at `uv` (outside the map: no answer).
@@ -173,10 +233,8 @@ pub fn accurate_visibility(maps: &[DepthMap], x: Vec3, n: Vec3, rule: OutsideMap
     }))
 }
 
-/// Integrated: for each pair (i, j) of the 5 maps, S + 2 tests along the segment between
-/// the vertex's projections into both; the first half (t ≤ ½) tests z_i against map i,
-/// the second z_j against map j. A pair with either projection behind its eye has no
-/// segment: its tests go unanswered.
+/// Integrated: for each pair (i, j) of the 5 maps, S + 2 tests from eyes spaced evenly
+/// along the segment between the two VPLs ([`integrated_step_test`]).
 pub fn integrated_visibility(
     maps: &[DepthMap],
     steps: u32,
@@ -184,28 +242,12 @@ pub fn integrated_visibility(
     n: Vec3,
     rule: OutsideMap,
 ) -> VisibilityBounds {
-    let projections: Vec<Option<(Vec2, f32)>> = maps.iter().map(|m| project(m, x, n)).collect();
-    let mut tests = Vec::new();
-    for i in 0..maps.len() {
-        for j in i + 1..maps.len() {
-            for s in 0..=steps + 1 {
-                let t = s as f32 / (steps + 1) as f32;
-                tests.push(match (projections[i], projections[j]) {
-                    (Some((uv_i, z_i)), Some((uv_j, z_j))) => {
-                        // GLSL's mix(a, b, t) = a·(1 − t) + b·t, computed the same way.
-                        let uv = uv_i * (1.0 - t) + uv_j * t;
-                        if t <= 0.5 {
-                            depth_test(&maps[i], uv, z_i)
-                        } else {
-                            depth_test(&maps[j], uv, z_j)
-                        }
-                    }
-                    _ => Test::Unanswered,
-                });
-            }
-        }
-    }
-    VisibilityBounds::from_tests(tests.into_iter().map(|t| t.under(rule)))
+    let count = maps.len() as u32;
+    let tests = (0..count)
+        .flat_map(|i| (i + 1..count).map(move |j| (i, j)))
+        .flat_map(|(i, j)| (0..=steps + 1).map(move |s| (i, j, s)))
+        .map(|(i, j, s)| integrated_step_test(maps, (i, j, s, steps), x, n).under(rule));
+    VisibilityBounds::from_tests(tests)
 }
 
 #[cfg(test)]
@@ -243,7 +285,14 @@ mod tests {
 
     /// A 4×4 map looking down -Z from z = 1 with an orthographic-like identity projection.
     fn flat_map(depths: &[f32]) -> DepthMap<'_> {
-        DepthMap { view_proj: Mat4::IDENTITY, normal_offset: 0.0, width: 4, height: 4, depths }
+        DepthMap {
+            view_proj: Mat4::IDENTITY,
+            eye: Vec3::new(0.0, 0.0, -1.0),
+            normal_offset: 0.0,
+            width: 4,
+            height: 4,
+            depths,
+        }
     }
 
     #[test]
@@ -266,6 +315,23 @@ mod tests {
             assert_eq!(v.tests, (s + 2) * 10);
             assert_eq!((v.min, v.max), (1.0, 1.0));
         }
+    }
+
+    #[test]
+    fn the_midpoint_of_odd_steps_goes_to_each_map_equally() {
+        for steps in [1, 3, 9] {
+            let mut reads = [0u32; 5];
+            for i in 0..5 {
+                for j in i + 1..5 {
+                    for s in 0..=steps + 1 {
+                        reads[if reads_first_map(i, j, s, steps) { i } else { j } as usize] += 1;
+                    }
+                }
+            }
+            // Each map is in 4 pairs, and reads (S + 2)/2 tests of each: the same for all.
+            assert!(reads.iter().all(|&r| r == reads[0]), "S = {steps}: {reads:?}");
+        }
+        assert!(reads_first_map(0, 1, 0, 2) && !reads_first_map(0, 1, 3, 2), "ends: i first, j last");
     }
 
     #[test]
@@ -421,21 +487,7 @@ fn one_test(maps: &[DepthMap], steps: u32, test: ClusterTest, x: glam::Vec3, n: 
             Some((uv, z)) => depth_test(&maps[m as usize], uv, z),
             None => Test::Unanswered,
         },
-        ClusterTest::Step { i, j, s } => {
-            let (mi, mj) = (&maps[i as usize], &maps[j as usize]);
-            match (project(mi, x, n), project(mj, x, n)) {
-                (Some((uv_i, z_i)), Some((uv_j, z_j))) => {
-                    let t = s as f32 / (steps + 1) as f32;
-                    let uv = uv_i * (1.0 - t) + uv_j * t;
-                    if t <= 0.5 {
-                        depth_test(mi, uv, z_i)
-                    } else {
-                        depth_test(mj, uv, z_j)
-                    }
-                }
-                _ => Test::Unanswered,
-            }
-        }
+        ClusterTest::Step { i, j, s } => integrated_step_test(maps, (i, j, s, steps), x, n),
     }
 }
 

@@ -408,10 +408,10 @@ pub fn integrated_shadow_vpls(params: &WaveParams) -> [usize; 5] {
 pub fn integrated_shadow_vpls_among(vpls: &[Vpl], light: &SpotLight, angle_deg: u32) -> Vec<usize> {
     assert_valid_angle(angle_deg);
     let rays = rays(light, angle_deg);
-    let ring = ring_nearest_45(angle_deg);
+    let on_shell: Vec<usize> = (0..vpls.len()).filter(|&i| vpls[i].shell() == INTEGRATED_SHELL).collect();
+    let ring = integrated_ring(vpls, &on_shell, angle_deg);
     let side = |phi: u32| ray_index(angle_deg, ring, phi / angle_deg);
     let wanted = [0, side(0), side(90), side(180), side(270)];
-    let on_shell: Vec<usize> = (0..vpls.len()).filter(|&i| vpls[i].shell() == INTEGRATED_SHELL).collect();
     let nearest = |target: usize| {
         let along = rays[target].direction;
         on_shell.iter().copied().max_by(|&a, &b| {
@@ -420,6 +420,30 @@ pub fn integrated_shadow_vpls_among(vpls: &[Vpl], light: &SpotLight, angle_deg: 
         })
     };
     wanted.iter().filter_map(|&target| nearest(target)).collect()
+}
+
+/// The ring the four side VPLs of the integrated method come from. The volume wave's:
+/// the ring nearest 45°. The surface wave's: the ring nearest 45° whose four rays first
+/// land on surfaces that face the way the pole's landing faces (within 10°), so that
+/// the five maps, which share one frame (shadows.rs), all look out of the same kind of
+/// surface (in the Cornell box: the floor, from the 25° ring, where the 45° ring lands
+/// on four walls that face each other); the ring nearest 45° where no ring does.
+fn integrated_ring(vpls: &[Vpl], on_shell: &[usize], angle_deg: u32) -> u32 {
+    let nearest_45 = ring_nearest_45(angle_deg);
+    let landed = |ray: usize| on_shell.iter().map(|&i| &vpls[i]).find(|v| v.ray() == ray);
+    let Some(pole) = landed(0).filter(|v| v.lobe() == Lobe::Lambertian) else { return nearest_45 };
+    let faces_like_the_pole =
+        |ray: usize| landed(ray).is_some_and(|v| v.direction().dot(pole.direction()) > 0.985);
+    let mut rings: Vec<u32> = (1..=90 / angle_deg).collect();
+    rings.sort_by_key(|ring| ((ring * angle_deg).abs_diff(45), *ring));
+    rings
+        .into_iter()
+        .find(|&ring| {
+            [0, 90, 180, 270]
+                .iter()
+                .all(|phi| faces_like_the_pole(ray_index(angle_deg, ring, phi / angle_deg)))
+        })
+        .unwrap_or(nearest_45)
 }
 
 #[cfg(test)]
