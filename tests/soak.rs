@@ -22,13 +22,19 @@ static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// Frames per configuration, and the frame after which the baseline is sampled (by then
 /// every pipeline has been used, the allocator's arenas have grown to their working size
-/// and the validation layer has seen every object).
-const FRAMES: u64 = 2_000;
+/// and the validation layer has seen every object). Camera-only frames take about 2 ms
+/// here, so they run 2,000; a dynamic frame takes 11 to 15 ms whatever the size (the
+/// gather and the shadow maps cover cornell's 6,520 vertices), so 2,000 of them in each
+/// mode would take most of a minute alone: they run 1,000, which still measures the
+/// slope over 800 frames (the leak this guards against was 280 KB a frame).
+const CAMERA_FRAMES: u64 = 2_000;
+const DYNAMIC_FRAMES: u64 = 1_000;
 const BASELINE_AT: u64 = 200;
 /// The issue's bound: under 1 KB of resident memory per frame.
 const MAX_SLOPE_BYTES_PER_FRAME: f64 = 1024.0;
 
-/// 32×18, maps 1× the screen, angle 30 (few VPLs), 4 accurate maps: every pass runs, fast.
+/// 32×18, maps 1× the screen, angle 30 and K = 1 (21 VPLs), 2 accurate maps (integrated
+/// keeps its 5 maps): every pass runs, fast.
 fn tiny(mode: Mode) -> RenderSettings {
     RenderSettings {
         width: 32,
@@ -36,7 +42,8 @@ fn tiny(mode: Mode) -> RenderSettings {
         sm_ratio: 1.0,
         mode,
         angle: 30,
-        indirect_shadow_maps: 4,
+        vpls_per_ray: 1,
+        indirect_shadow_maps: if mode == Mode::Accurate { 2 } else { 20 },
         ..Default::default()
     }
 }
@@ -64,6 +71,9 @@ struct Soak {
     rss_end: u64,
     ledger_baseline: (usize, u64),
     ledger_end: (usize, u64),
+    /// Resident memory every `BASELINE_AT` frames, from the baseline on (MB), to tell a
+    /// steady climb from a one-off step when a figure looks off.
+    trace_mb: Vec<f64>,
     seconds: f64,
 }
 
@@ -76,13 +86,13 @@ impl Soak {
 /// Moves what `motion` moves by a small, alternating step (frame `n`), so every frame
 /// differs from the one before and nothing drifts out of the scene.
 fn step(r: &mut Renderer, motion: Motion, n: u64) {
-    let sign = if n % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = if n.is_multiple_of(2) { 1.0 } else { -1.0 };
     match motion {
         Motion::Dynamic => {
             r.scene.light.position += Vec3::new(0.002, 0.0, 0.001) * sign;
             let t = Mat4::from_translation(Vec3::new(0.01 * sign, 0.0, 0.0));
             let object = r.scene.objects.first_mut().expect("cornell has objects");
-            object.transform = if n % 2 == 0 { t } else { Mat4::IDENTITY };
+            object.transform = if n.is_multiple_of(2) { t } else { Mat4::IDENTITY };
         }
         Motion::Camera => {
             let d = Vec3::new(0.001, 0.0005, 0.0) * sign;
@@ -101,12 +111,16 @@ fn ledger(r: &Renderer) -> (usize, u64) {
 fn soak(r: &mut Renderer, motion: Motion, frames: u64) -> Soak {
     let started = Instant::now();
     let mut baseline = None;
+    let mut trace_mb = Vec::new();
     for n in 0..frames {
         step(r, motion, n);
         r.submit().expect("frame");
         if n + 1 == BASELINE_AT {
             r.finish().expect("frames in flight");
             baseline = Some((resident_bytes(), ledger(r)));
+        }
+        if (n + 1) % BASELINE_AT == 0 {
+            trace_mb.push(resident_bytes() as f64 / 1e6);
         }
     }
     r.finish().expect("frames in flight");
@@ -116,20 +130,26 @@ fn soak(r: &mut Renderer, motion: Motion, frames: u64) -> Soak {
         rss_end: resident_bytes(),
         ledger_baseline,
         ledger_end: ledger(r),
+        trace_mb,
         seconds: started.elapsed().as_secs_f64(),
     }
 }
 
 fn assert_holds_still(mode: Mode, motion: Motion) {
     let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let s = with_renderer(builtin("cornell").unwrap(), tiny(mode), |r| soak(r, motion, FRAMES));
-    let slope = s.slope(FRAMES);
+    let frames = match motion {
+        Motion::Dynamic => DYNAMIC_FRAMES,
+        Motion::Camera => CAMERA_FRAMES,
+    };
+    let s = with_renderer(builtin("cornell").unwrap(), tiny(mode), |r| soak(r, motion, frames));
+    let slope = s.slope(frames);
     println!(
-        "{mode:?} {motion:?}: {FRAMES} frames in {:.1} s; resident {:.1} MB after frame {BASELINE_AT}, \
-         {:.1} MB at the end: {slope:.0} B/frame",
+        "{mode:?} {motion:?}: {frames} frames in {:.1} s; resident {:.1} MB after frame {BASELINE_AT}, \
+         {:.1} MB at the end: {slope:.0} B/frame (every {BASELINE_AT} frames: {:.1?} MB)",
         s.seconds,
         s.rss_baseline as f64 / 1e6,
         s.rss_end as f64 / 1e6,
+        s.trace_mb,
     );
     assert!(slope < MAX_SLOPE_BYTES_PER_FRAME, "{mode:?} {motion:?}: {slope:.0} B/frame: {s:?}");
     assert_eq!(s.ledger_end, s.ledger_baseline, "{mode:?} {motion:?}: the ledger moved");
@@ -157,36 +177,34 @@ fn integrated_camera_frames_hold_still() {
 
 /// The reproducer kept as evidence: the same camera-only frames with the settle of
 /// src/gpu/inlining.rs turned off. On Mesa 22 lavapipe every frame then compiles (and
-/// keeps) a new vertex shader, a couple of hundred KB each; with it on, nothing grows.
-/// Elsewhere (another driver, a Mesa that caches its inlined variants) it only reports.
+/// keeps) a new vertex shader, some 290 KB each; with it on, nothing grows. Elsewhere
+/// (another driver, a Mesa that caches its inlined variants) it only reports the slope.
 #[test]
 fn lavapipe_recompiles_the_shade_vertex_shader_every_frame_without_the_settle() {
     let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     const SHORT: u64 = 500;
-    let (s, lavapipe, version) = with_renderer(builtin("cornell").unwrap(), tiny(Mode::Accurate), |r| {
+    let (s, lavapipe, driver) = with_renderer(builtin("cornell").unwrap(), tiny(Mode::Accurate), |r| {
         let lavapipe = r.gpu().inlining_settle();
         r.gpu().set_inlining_settle(false);
         let s = soak(r, Motion::Camera, SHORT);
         r.gpu().set_inlining_settle(lavapipe);
-        (s, lavapipe, r.gpu().driver_version())
+        (s, lavapipe, r.gpu().driver_info())
     });
     let slope = s.slope(SHORT);
-    println!("without the settle ({version:?}): {slope:.0} B/frame over {} frames", SHORT - BASELINE_AT);
-    if lavapipe && version.0 < 23 {
-        assert!(
-            slope > 50.0 * 1024.0,
-            "Mesa {version:?}: expected the per-bind recompile, got {slope:.0} B/frame"
-        );
+    println!("without the settle ({driver}): {slope:.0} B/frame over {} frames", SHORT - BASELINE_AT);
+    let mesa_major = driver.strip_prefix("Mesa ").and_then(|v| v.split('.').next()?.parse::<u32>().ok());
+    if lavapipe && mesa_major.is_some_and(|m| m <= 22) {
+        assert!(slope > 50.0 * 1024.0, "{driver}: expected the per-bind recompile, got {slope:.0} B/frame");
     }
 }
 
 /// `lightwave view` under Xvfb: a scripted run moving the camera every frame, its peak
-/// resident memory (GNU time) at two lengths. docs/long-runs.md has the 3,000-frame
-/// figure measured by hand; this keeps a shorter pair that fits the suite.
+/// resident memory (GNU time) after 300 and after 3,000 frames (about 275 frames a second
+/// at 64×36 with validation, so both take some 13 s).
 #[test]
 fn the_scripted_viewer_holds_still() {
     let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let (short, long) = (300u64, 1_300u64);
+    let (short, long) = (300u64, 3_000u64);
     let peak_short = viewer_peak_rss(short);
     let peak_long = viewer_peak_rss(long);
     let slope = (peak_long as f64 - peak_short as f64) / (long - short) as f64;
@@ -228,6 +246,8 @@ fn viewer_peak_rss(frames: u64) -> u64 {
     let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "view exited {:?}:\n{stdout}\n{stderr}", out.status.code());
     assert!(stdout.lines().any(|l| l.starts_with("validation: 0 errors")), "{stdout}");
+    let teardown = "teardown: 0 allocation(s) alive before the device was destroyed";
+    assert!(stdout.lines().any(|l| l == teardown), "{stdout}");
     let kb: u64 = stderr
         .lines()
         .find_map(|l| l.strip_prefix("peak-rss-kb "))

@@ -99,7 +99,7 @@ impl Gpu {
         let properties = unsafe { instance.get_physical_device_properties(physical) };
         let memory_properties = unsafe { instance.get_physical_device_memory_properties(physical) };
         let memory = RefCell::new(MemoryManager::new(memory_properties, options.budget));
-        let settle = Settle::new(driver_id(&instance, physical) == vk::DriverId::MESA_LLVMPIPE);
+        let settle = Settle::new(driver_properties(&instance, physical).0 == vk::DriverId::MESA_LLVMPIPE);
         log::info!("device: {}", device_name(&properties));
         Ok(Gpu(Rc::new(GpuInner {
             entry,
@@ -161,10 +161,10 @@ impl Gpu {
         self.0.settle.enabled()
     }
 
-    /// The driver's version as (major, minor, patch); Mesa's drivers report Mesa's own.
-    pub fn driver_version(&self) -> (u32, u32, u32) {
-        let v = self.0.properties.driver_version;
-        (vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
+    /// The driver's own description of its version (`VkPhysicalDeviceDriverProperties::
+    /// driverInfo`), e.g. "Mesa 22.3.6" for lavapipe, whose `driverVersion` is just 1.
+    pub fn driver_info(&self) -> String {
+        driver_properties(&self.0.instance, self.0.physical).1
     }
 
     /// Turns the settle off (or back on) for pipelines not yet settled. Only for the
@@ -256,13 +256,14 @@ impl Drop for PartialInstance {
     }
 }
 
-/// The driver's `VkDriverId` (core in Vulkan 1.2).
-fn driver_id(instance: &ash::Instance, physical: vk::PhysicalDevice) -> vk::DriverId {
+/// The driver's `VkDriverId` and `driverInfo` (core in Vulkan 1.2).
+fn driver_properties(instance: &ash::Instance, physical: vk::PhysicalDevice) -> (vk::DriverId, String) {
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
     let mut props = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
     // SAFETY: plain query with a chained struct the 1.3 device knows.
     unsafe { instance.get_physical_device_properties2(physical, &mut props) };
-    driver.driver_id
+    let info = driver.driver_info_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    (driver.driver_id, info)
 }
 
 fn device_name(props: &vk::PhysicalDeviceProperties) -> String {
