@@ -1,13 +1,13 @@
-//! `lightwave bench`: the seed's results tables re-measured on this device (`--table`),
+//! `lightwave bench`: the thesis's results tables re-measured on this device (`--table`),
 //! or the gather's throughput against the CPU reference (`--gather`, [`super::bench_gather`]).
 //!
-//! A table runs each of the seed's rows with the seed's parameters ([`seed`]), measures it
+//! A table runs each of the thesis's rows with the thesis's parameters ([`seed`]), measures it
 //! as `profile` does ([`super::profile::measure`]: dynamic frames, two in flight, per-pass
 //! GPU timestamps), and writes, into `--out`:
-//! * `table-<id>.md`: the seed's parameters, its GTX 465 FPS, the FPS measured here, the
+//! * `table-<id>.md`: the thesis's parameters, its GTX 465 FPS, the FPS measured here, the
 //!   GPU ms per pass (also printed on stdout);
-//! * `table-<id>.csv`: the same, one row per seed row;
-//! * `table-<id>.png`: measured FPS against the parameter, beside the seed's FPS scaled so
+//! * `table-<id>.csv`: the same, one row per thesis row;
+//! * `table-<id>.png`: measured FPS against the parameter, beside the thesis's FPS scaled so
 //!   that its first row equals the measured first row ([`plot`]);
 //! * `summary.md`: every table of the run, one after the other.
 //!
@@ -65,7 +65,7 @@ pub struct BenchArgs {
 /// How a sweep measures each row.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct BenchOptions {
-    /// Each screen side is divided by this (1: the seed's sizes; --quick: 4).
+    /// Each screen side is divided by this (1: the thesis's sizes; --quick: 4).
     pub screen_divisor: u32,
     pub frames: u32,
     pub warmup: u32,
@@ -89,14 +89,14 @@ impl BenchOptions {
     pub fn describe(&self) -> String {
         let mut s = format!(
             "Per row: {} frame(s) measured after {} warm-up, dynamic (the light moves 1 mm a frame, so \
-             everything is recomputed every frame, as in the seed).",
+             everything is recomputed every frame, as in the thesis).",
             self.frames, self.warmup
         );
         if self.screen_divisor > 1 {
             let (w, h) = self.screen((1280, 720));
             s += &format!(
                 " Quick: each screen side ÷{} (1280x720 ran at {w}x{h}), shadow maps still 3× the screen; \
-                 VPL counts, map counts and steps are the seed's.",
+                 VPL counts, map counts and steps are the thesis's.",
                 self.screen_divisor
             );
         }
@@ -257,10 +257,10 @@ pub fn estimate_ms(scene: &Scene, s: &RenderSettings, options: &BenchOptions, mo
     (per_motion + 800.0) as u64 // + building the renderer (pipelines, scene upload)
 }
 
-/// One seed row as measured here.
+/// One thesis row as measured here.
 #[derive(Clone, Debug, Serialize)]
 pub struct RowResult {
-    /// The seed's label of the row.
+    /// The thesis's label of the row.
     pub label: String,
     pub seed_scene: String,
     pub scene: String,
@@ -268,7 +268,7 @@ pub struct RowResult {
     pub mode: Mode,
     pub seed_width: u32,
     pub seed_height: u32,
-    /// The screen it ran at (the seed's unless --quick).
+    /// The screen it ran at (the thesis's unless --quick).
     pub width: u32,
     pub height: u32,
     pub angle: u32,
@@ -282,7 +282,7 @@ pub struct RowResult {
     pub seed_fps: f64,
     /// 1000 / the median GPU frame ms.
     pub fps: f64,
-    /// This row's FPS over the first row's, the seed's and ours.
+    /// This row's FPS over the first row's, the thesis's and ours.
     pub seed_rel: f64,
     pub rel: f64,
     pub gpu_frame_ms: f64,
@@ -303,7 +303,7 @@ pub struct TableResult {
     pub rows: Vec<RowResult>,
 }
 
-/// The settings of a seed row, at the sweep's screen size.
+/// The settings of a thesis row, at the sweep's screen size.
 /// The thesis's rows run the thesis's own wave (`--wave volume`): its VPL counts are
 /// the tables' columns, which the surface wave, tracing only lit rays, does not keep.
 pub fn row_settings(row: &SeedRow, options: &BenchOptions) -> RenderSettings {
@@ -416,8 +416,8 @@ fn ms_cell(v: Option<f64>) -> String {
 /// The Markdown of a seed table.
 pub fn table_markdown(t: &TableResult) -> String {
     let mut md = format!("## Table {}: {}\n\n{}\n", t.id, t.title, markdown_preamble(&t.device, &t.options));
-    md += "| # | seed row | scene | method | resolution | angle | K | VPLs | ISMs | steps | shadows \
-           | seed GTX 465 FPS | FPS here | seed rel. | rel. here | GPU frame ms | CPU frame ms \
+    md += "| # | thesis row | scene | method | resolution | angle | K | VPLs | ISMs | steps | shadows \
+           | thesis GTX 465 FPS | FPS here | thesis rel. | rel. here | GPU frame ms | CPU frame ms \
            | direct SM | indirect SMs | gather | final | readback |\n";
     md += "|---:|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     for (i, r) in t.rows.iter().enumerate() {
@@ -507,7 +507,7 @@ pub fn table_csv(t: &TableResult) -> String {
     csv
 }
 
-/// The plot of a seed table: measured FPS, and the seed's scaled to the first row.
+/// The plot of a seed table: measured FPS, and the thesis's scaled to the first row.
 pub fn table_chart(t: &TableResult, param: Param) -> plot::Chart {
     let scale = t.rows[0].fps / t.rows[0].seed_fps;
     let measured = t.rows.iter().map(|r| (r.x, r.fps)).collect();

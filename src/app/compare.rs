@@ -1,11 +1,11 @@
-//! The seed's "Image Comparison": the same view in the four modes, as a labelled 2×2 grid.
+//! The thesis's "Image Comparison": the same view in the four modes, as a labelled 2×2 grid.
 use super::font;
 use super::render::RenderedFrame;
 use crate::lightwave::settings::{Mode, RenderSettings};
 use image::{Rgba, RgbaImage};
 
 /// The four panels, in reading order: direct; indirect without shadows; accurate with
-/// 20 maps; integrated with 2 steps (the seed's defaults). Everything else (size, wave,
+/// 20 maps; integrated with 2 steps (the thesis's defaults). Everything else (size, wave,
 /// shadow-map ratio, seed) comes from `base`.
 pub fn grid_settings(base: &RenderSettings) -> Vec<RenderSettings> {
     let with = |mode, maps, steps| RenderSettings { mode, indirect_shadow_maps: maps, steps, ..base.clone() };

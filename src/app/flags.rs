@@ -58,7 +58,7 @@ pub struct FrameArgs {
     /// Integrated mode: steps between each pair's projections, 0..=64 [default: 2].
     #[arg(long)]
     pub steps: Option<u32>,
-    /// How shadow tests become visibility: the seed's one V_ind per vertex (global), or
+    /// How shadow tests become visibility: the thesis's one V_ind per vertex (global), or
     /// per VPL from its nearest shadow-mapped or interpolated VPL (clustered).
     #[arg(long, value_enum, default_value_t = Visibility::Global)]
     pub visibility: Visibility,
@@ -67,14 +67,14 @@ pub struct FrameArgs {
     /// thread).
     #[arg(long, value_enum, default_value_t = GatherSchedule::Auto)]
     pub gather_schedule: GatherSchedule,
-    /// What an indirect-shadow test outside its map's frustum counts as: lit (the seed's
+    /// What an indirect-shadow test outside its map's frustum counts as: lit (the thesis's
     /// clamp-to-border rule) or left out of the mean.
     #[arg(long, value_enum, default_value_t = OutsideMap::Lit)]
     pub outside_map: OutsideMap,
     /// Seed of the accurate mode's random VPL choice.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Evaluate direct light per vertex, as the seed does (default: per fragment).
+    /// Evaluate direct light per vertex, as the thesis does (default: per fragment).
     #[arg(long)]
     pub direct_per_vertex: bool,
 }

@@ -1,6 +1,6 @@
 //! `lightwave memory`: creates a configuration's real resources and prints the ledger
 //! (every allocation, its driver requirements, memory type and heap), subtotals by kind,
-//! and the seed's memory analysis beside the driver's figures. With `--plan --budget`,
+//! and the thesis's memory analysis beside the driver's figures. With `--plan --budget`,
 //! lists the configurations that fit a budget instead (as a Markdown table).
 use super::flags::{FrameArgs, GpuArgs};
 use super::render::{load_scene_args, parse_budget, SceneArgs, ValidationReport};
@@ -43,7 +43,7 @@ impl MemoryArgs {
     }
 }
 
-/// The seed's figures (MiB), for 3840×2160 maps: per map, accurate's 21, integrated's 6.
+/// The thesis's figures (MiB), for 3840×2160 maps: per map, accurate's 21, integrated's 6.
 pub const SEED_MAP_SIZE: (u32, u32) = (3840, 2160);
 pub const SEED_FIGURES: [(&str, u32, f64); 3] = [
     ("per shadow map", 1, 31.64),
@@ -71,7 +71,7 @@ pub struct MemoryReport {
     pub estimate_peak_bytes: u64,
     pub estimate_minus_ledger_bytes: i64,
     pub shadow_maps: ShadowMapFigures,
-    /// The seed's memory analysis beside the analytic and driver figures at 3840×2160.
+    /// The thesis's memory analysis beside the analytic and driver figures at 3840×2160.
     pub seed: Vec<SeedRow>,
     /// Allocations still in the ledger after the resources were dropped (0 = no leak).
     pub left_in_ledger_at_exit: usize,
@@ -307,7 +307,7 @@ fn shadow_map_figures(ledger: &LedgerReport, settings: &RenderSettings) -> Shado
     }
 }
 
-/// The seed's three figures beside w·h·4·n and the driver's bytes, at the seed's size:
+/// The thesis's three figures beside w·h·4·n and the driver's bytes, at the thesis's size:
 /// from the ledger where this run allocated exactly those maps, else the driver's
 /// requirement for one map (queried, not allocated) × n.
 fn seed_rows(gpu: &Gpu, ledger: &LedgerReport, settings: &RenderSettings) -> Result<Vec<SeedRow>, AppError> {
@@ -484,10 +484,10 @@ fn kind_label(kind: MemoryKind) -> &'static str {
 
 fn print_seed(r: &MemoryReport) {
     let (w, h) = SEED_MAP_SIZE;
-    println!("the seed's memory analysis, {w}x{h} D32 maps of w·h·4 bytes (MiB = 1024² B; the seed's \"MB\" is MiB):");
+    println!("the thesis's memory analysis, {w}x{h} D32 maps of w·h·4 bytes (MiB = 1024² B; the thesis's \"MB\" is MiB):");
     println!(
         "  {:<24} {:>4} {:>11}   {:>26}   {:>26} {:<9} {:>10}",
-        "", "maps", "seed", "analytic w·h·4·n", "driver VkMemoryRequirements", "", "difference"
+        "", "maps", "thesis", "analytic w·h·4·n", "driver VkMemoryRequirements", "", "difference"
     );
     for s in &r.seed {
         let analytic = format!("{} B = {:.2} MiB", grouped(s.analytic_bytes), s.analytic_mib);

@@ -31,14 +31,14 @@ pub struct Cli {
 pub enum Command {
     /// Render one frame headless and write a PNG.
     Render(render::RenderArgs),
-    /// Memory of a configuration: the ledger's allocations beside the seed's analysis, and
+    /// Memory of a configuration: the ledger's allocations beside the thesis's analysis, and
     /// budget planning.
     Memory(memory::MemoryArgs),
     /// Write a built-in scene as glTF 2.0 (`.gltf` + `.bin`) into a folder.
     ExportScene(ExportArgs),
     /// Per-pass GPU timings over many frames (timestamp queries), as median/p5/p95/mean.
     Profile(profile::ProfileArgs),
-    /// Benchmarks: the seed's results tables (`--table`), or the gather's throughput
+    /// Benchmarks: the thesis's results tables (`--table`), or the gather's throughput
     /// against the rayon CPU reference (`--gather`).
     Bench(bench::BenchArgs),
     /// Every mode against the exact-visibility reference: images, error maps, a table and

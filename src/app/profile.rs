@@ -6,7 +6,7 @@
 //! report as it comes back, and drains the rest with [`Renderer::finish`], so reading the
 //! timings never stalls the loop.
 //!
-//! * Dynamic (default), as the seed measured: the light moves 1 mm along x every frame
+//! * Dynamic (default), as the thesis measured: the light moves 1 mm along x every frame
 //!   (alternately either side of where it was), which recomputes the VPLs, every shadow
 //!   map and the gather. A frame that did not recompute all of it is an error.
 //! * `--static`: one frame computes everything, then nothing moves, so the picture in the
@@ -105,7 +105,7 @@ fn adapt_render_arg(arg: clap::Arg) -> clap::Arg {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Motion {
-    /// The light moves every frame: everything is recomputed (the seed's measurements).
+    /// The light moves every frame: everything is recomputed (the thesis's measurements).
     Dynamic,
     /// Only the camera moves: the lighting is reused, the final raster runs.
     Camera,

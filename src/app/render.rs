@@ -35,7 +35,7 @@ pub struct RenderArgs {
     /// Where an --animate sequence writes frame_000.png, frame_001.png, ...
     #[arg(long)]
     pub out_dir: Option<PathBuf>,
-    /// Render the seed's "Image Comparison" instead: direct, indirect without shadows,
+    /// Render the thesis's "Image Comparison" instead: direct, indirect without shadows,
     /// accurate (20 maps) and integrated (2 steps) of one view, as a labelled 2×2 grid.
     #[arg(long)]
     pub compare: bool,

@@ -2,7 +2,7 @@
 //! costs nothing and leaks nothing.
 use serde::Serialize;
 
-/// The seed's comparison rows.
+/// The thesis's comparison rows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
@@ -45,7 +45,7 @@ impl Wave {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Visibility {
-    /// The seed's: one V_ind per vertex, the mean of all its tests, times the whole gather.
+    /// The thesis's: one V_ind per vertex, the mean of all its tests, times the whole gather.
     #[default]
     Global,
     /// Ours: each VPL takes the test of its nearest shadow-mapped VPL (accurate) or of
@@ -53,7 +53,7 @@ pub enum Visibility {
     Clustered,
 }
 
-/// The modes in the seed's comparison order.
+/// The modes in the thesis's comparison order.
 pub const ALL_MODES: [Mode; 4] = [Mode::Direct, Mode::IndirectNoShadows, Mode::Accurate, Mode::Integrated];
 
 impl Mode {
@@ -84,7 +84,7 @@ impl Mode {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum OutsideMap {
-    /// Lit, as a clamp-to-border shadow map answers: the seed's implied rule.
+    /// Lit, as a clamp-to-border shadow map answers: the thesis's implied rule.
     #[default]
     Lit,
     /// No answer: left out of the mean (V_ind = 1 when no test answers).
@@ -113,7 +113,7 @@ pub const INTEGRATED_PAIRS: u32 = 10;
 pub const MAX_INDIRECT_MAPS: u32 = 64;
 pub const MAX_STEPS: u32 = 64;
 
-/// Shadow-map size as a multiple of the screen (the seed: 0.5, 1, 2 or 3; default 3).
+/// Shadow-map size as a multiple of the screen (the thesis: 0.5, 1, 2 or 3; default 3).
 pub const SM_RATIOS: [f32; 4] = [0.5, 1.0, 2.0, 3.0];
 pub const MAX_SCREEN: u32 = 8192;
 
@@ -210,7 +210,7 @@ impl RenderSettings {
         }
     }
 
-    /// All shadow maps: the direct one plus the indirect ones (the seed's 21 and 6).
+    /// All shadow maps: the direct one plus the indirect ones (the thesis's 21 and 6).
     pub fn shadow_map_count(&self) -> u32 {
         1 + self.indirect_map_count()
     }

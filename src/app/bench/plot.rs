@@ -29,7 +29,7 @@ const INK: Rgba<u8> = Rgba([0, 0, 0, 255]);
 pub struct Series {
     pub name: String,
     pub color: [u8; 3],
-    /// Drawn dashed (the seed's curve, a fit) rather than solid (what was measured).
+    /// Drawn dashed (the thesis's curve, a fit) rather than solid (what was measured).
     pub dashed: bool,
     /// A marker on every point (squares when dashed, dots when solid).
     pub markers: bool,
@@ -110,7 +110,7 @@ fn min_max(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// A tick at each distinct x of the first series (what was measured): other series may
-/// sit at nearby x (the seed's vertex counts), whose labels would overprint.
+/// sit at nearby x (the thesis's vertex counts), whose labels would overprint.
 fn data_ticks(chart: &Chart) -> Vec<(f64, String)> {
     let mut xs: Vec<f64> =
         chart.series.first().map(|s| s.points.iter().map(|p| p.0).collect()).unwrap_or_default();

@@ -1,9 +1,9 @@
-//! The seed's results tables, transcribed from the thesis defence ("Results" and "Scene
-//! Complexity" slides): each row's parameters, as the seed states them, and its GTX 465
-//! FPS. One table per constant, rows in the seed's order, labels the seed's own cells.
+//! The thesis's results tables, transcribed from the thesis defence ("Results" and "Scene
+//! Complexity" slides): each row's parameters, as the thesis states them, and its GTX 465
+//! FPS. One table per constant, rows in the thesis's order, labels the thesis's own cells.
 use crate::lightwave::settings::Mode;
 
-/// The seed's two scene sizes, and the built-in scene that matches each.
+/// The thesis's two scene sizes, and the built-in scene that matches each.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SeedScene {
     /// 6565 vertices / 3249 triangles: `cornell`.
@@ -19,7 +19,7 @@ impl SeedScene {
             SeedScene::Dense => "cornell-dense",
         }
     }
-    /// The seed's "vertices/triangles" scene cell.
+    /// The thesis's "vertices/triangles" scene cell.
     pub fn seed_label(self) -> &'static str {
         match self {
             SeedScene::Small => "6565/3249",
@@ -57,7 +57,7 @@ impl Param {
 /// One row of a seed table.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SeedRow {
-    /// The seed's cell that names the row (its method, or the value the table varies).
+    /// The thesis's cell that names the row (its method, or the value the table varies).
     pub label: &'static str,
     pub scene: SeedScene,
     pub mode: Mode,
@@ -69,9 +69,9 @@ pub struct SeedRow {
     pub maps: u32,
     /// Integrated: NumSteps.
     pub steps: u32,
-    /// The seed's total VPL count for the row (0 where the mode has no VPLs).
+    /// The thesis's total VPL count for the row (0 where the mode has no VPLs).
     pub vpls: usize,
-    /// The seed's FPS on the GTX 465.
+    /// The thesis's FPS on the GTX 465.
     pub fps: f64,
 }
 
@@ -297,7 +297,7 @@ pub const COMPLEXITY_INTEGRATED: SeedTable = SeedTable {
     ],
 };
 
-/// Every seed table, in the seed's order (`--table all` adds `shape` after them).
+/// Every seed table, in the thesis's order (`--table all` adds `shape` after them).
 pub const SEED_TABLES: [SeedTable; 9] = [
     TABLE_5_1,
     TABLE_5_2,

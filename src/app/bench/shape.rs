@@ -1,6 +1,6 @@
 //! `bench --table shape`: the figures the README reports, measured side by side in one
 //! run on one device, so their ratios compare like with like:
-//! * integrated at 10 steps (120 shadows) against accurate with 20 maps (the seed: 1.6×
+//! * integrated at 10 steps (120 shadows) against accurate with 20 maps (the thesis: 1.6×
 //!   slower for integrated, 55 against 34 FPS; the target: ≤ 0.6×);
 //! * a static frame against a dynamic one, accurate with 20 maps (target: ≤ 5%), and a
 //!   frame in which only the camera moved (the lighting reused, the raster re-run);
@@ -8,7 +8,7 @@
 //!   vertex count (cornell, a refined cornell, cornell-dense): least-squares lines, called
 //!   near-linear when R² ≥ [`NEAR_LINEAR_R2`].
 //!
-//! Everything runs on the seed's default frame (1280×720, shadow maps 3×, 6485 VPLs),
+//! Everything runs on the thesis's default frame (1280×720, shadow maps 3×, 6485 VPLs),
 //! screens scaled as `--quick` says.
 use super::seed::{self, SeedTable};
 use super::{estimate_ms as row_estimate_ms, markdown_preamble, plot, Bench, BenchOptions};
@@ -116,7 +116,7 @@ pub struct Measurement {
     pub fps: f64,
 }
 
-/// A ratio of two frame times beside the seed's and the target.
+/// A ratio of two frame times beside the thesis's and the target.
 #[derive(Clone, Debug, Serialize)]
 pub struct Ratio {
     pub numerator_ms: f64,
@@ -176,7 +176,7 @@ pub struct Scaling {
     /// Last over first: how much the frame time and the count grew.
     pub time_ratio: f64,
     pub count_ratio: f64,
-    /// The seed's (count, frame ms = 1000 / FPS), and its line if it has 3 points or more.
+    /// The thesis's (count, frame ms = 1000 / FPS), and its line if it has 3 points or more.
     pub seed_points: Vec<(f64, f64)>,
     pub seed_fit: Option<Fit>,
     pub near_linear: bool,
@@ -251,7 +251,7 @@ fn measurement(step: &Step, scene: &Scene, motion: Motion, summary: &Summary) ->
     }
 }
 
-/// The seed's (count, frame ms) of some rows of a table.
+/// The thesis's (count, frame ms) of some rows of a table.
 fn seed_ms(table: &SeedTable, rows: &[usize], count: impl Fn(&seed::SeedRow) -> f64) -> Vec<(f64, f64)> {
     rows.iter().map(|&i| &table.rows[i]).map(|r| (count(r), 1000.0 / r.fps)).collect()
 }
@@ -334,7 +334,7 @@ pub fn markdown(r: &ShapeResult) -> String {
          R² ≥ {NEAR_LINEAR_R2} for a least-squares line through the GPU frame times.\n\n",
         markdown_preamble(&r.device, &r.options)
     );
-    md += "| figure | here | seed GTX 465 | target | met |\n|---|---|---|---|---|\n";
+    md += "| figure | here | thesis GTX 465 | target | met |\n|---|---|---|---|---|\n";
     let ia = &r.integrated_over_accurate;
     md += &format!(
         "| integrated 10 steps / accurate 20 maps, GPU frame time | {:.2}× ({:.1} / {:.1} ms) | {:.2}× (55 / 34 FPS) | ≤ {}× | {} |\n",
@@ -446,7 +446,7 @@ pub fn csv(r: &ShapeResult) -> String {
 }
 
 /// Frame time against VPLs (`table-shape.png`) and against vertices (`-vertices`), each
-/// with its fit and the seed's times scaled to the first measured point.
+/// with its fit and the thesis's times scaled to the first measured point.
 pub fn charts(r: &ShapeResult) -> Vec<(&'static str, plot::Chart)> {
     let quick = if r.options.screen_divisor > 1 { " (QUICK)" } else { "" };
     vec![
