@@ -151,3 +151,34 @@ fn a_moved_object_is_drawn_where_its_transform_puts_it() {
     // Depth along the axis (straight down) shrinks by the lift, within a texel's slope.
     assert!((rest - raised - 0.5).abs() < 0.02, "rest {rest}, raised {raised}");
 }
+
+#[test]
+fn a_frame_begun_but_never_submitted_is_dropped_at_once() {
+    // begin() resets the fence; if nothing is then submitted (a failure or a panic
+    // between the two), that fence never signals, and a drop that waited for it blocked
+    // forever. A watchdog ends the process if it does (a test cannot time itself out).
+    use lightwave::gpu::{Frame, Gpu, GpuOptions};
+    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let watched = done.clone();
+    std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_secs(20));
+        if !watched.load(std::sync::atomic::Ordering::SeqCst) {
+            eprintln!("dropping a frame that was never submitted hung");
+            std::process::exit(1);
+        }
+    });
+    let gpu = Gpu::new(&GpuOptions { validate: true, ..Default::default() }).expect("a Vulkan device");
+    let counts = gpu.validation();
+    let started = std::time::Instant::now();
+    {
+        let frame = Frame::new(&gpu).unwrap();
+        frame.begin().unwrap();
+        assert!(frame.is_done(), "nothing is in flight");
+        frame.wait().unwrap();
+        // Dropped here without a submit.
+    }
+    assert!(started.elapsed().as_secs_f64() < 5.0, "took {:?}", started.elapsed());
+    done.store(true, std::sync::atomic::Ordering::SeqCst);
+    drop(gpu);
+    assert_eq!(counts.errors(), 0, "validation errors: {:#?}", counts.first_errors());
+}

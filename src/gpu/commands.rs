@@ -1,7 +1,31 @@
 //! Command buffers: the per-frame one (with its fence), one-shot submits, barriers and
 //! readback copies.
-use super::{Buffer, Gpu, GpuError, GpuResult, Image};
+use super::{Buffer, Gpu, GpuError, GpuResult, Image, FENCE_TIMEOUT_S};
 use ash::vk;
+use std::cell::Cell;
+
+/// Waits for `fence` at most [`FENCE_TIMEOUT_S`]; a time-out is [`GpuError::Hung`].
+fn wait_for(gpu: &Gpu, fence: vk::Fence, what: &'static str) -> GpuResult<()> {
+    // SAFETY: valid fence of this device.
+    match unsafe { gpu.device().wait_for_fences(&[fence], true, FENCE_TIMEOUT_S * 1_000_000_000) } {
+        Ok(()) => Ok(()),
+        Err(vk::Result::TIMEOUT) => Err(GpuError::Hung(what)),
+        Err(e) => Err(GpuError::vk("vkWaitForFences", e)),
+    }
+}
+
+/// Where a frame's fence is. A fence that was reset but whose submission never happened
+/// (recording failed, or a panic came between `begin` and `submit`) will never signal:
+/// waiting for it would block forever, so only a submitted fence is waited for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum FenceState {
+    /// Signalled: nothing in flight.
+    Idle,
+    /// Reset by `begin`, not yet submitted: nothing in flight either.
+    Recording,
+    /// Submitted: signals when the GPU is done.
+    InFlight,
+}
 
 /// One frame's command pool, command buffer and fence. The fence starts signalled so the
 /// first `begin` does not wait.
@@ -10,6 +34,7 @@ pub struct Frame {
     pool: vk::CommandPool,
     pub cmd: vk::CommandBuffer,
     fence: vk::Fence,
+    state: Cell<FenceState>,
 }
 
 impl Frame {
@@ -19,8 +44,13 @@ impl Frame {
         // SAFETY: valid device and create infos; `frame` owns and destroys each handle.
         let pool = unsafe { device.create_command_pool(&info, None) }
             .map_err(|e| GpuError::vk("vkCreateCommandPool", e))?;
-        let mut frame =
-            Frame { gpu: gpu.clone(), pool, cmd: vk::CommandBuffer::null(), fence: vk::Fence::null() };
+        let mut frame = Frame {
+            gpu: gpu.clone(),
+            pool,
+            cmd: vk::CommandBuffer::null(),
+            fence: vk::Fence::null(),
+            state: Cell::new(FenceState::Idle),
+        };
         let alloc = vk::CommandBufferAllocateInfo::default().command_pool(pool).command_buffer_count(1);
         frame.cmd = unsafe { device.allocate_command_buffers(&alloc) }
             .map_err(|e| GpuError::vk("vkAllocateCommandBuffers", e))?[0];
@@ -38,6 +68,7 @@ impl Frame {
         // SAFETY: the fence says the GPU is done with the pool's command buffer.
         unsafe {
             device.reset_fences(&[self.fence]).map_err(|e| GpuError::vk("vkResetFences", e))?;
+            self.state.set(FenceState::Recording);
             device
                 .reset_command_pool(self.pool, vk::CommandPoolResetFlags::empty())
                 .map_err(|e| GpuError::vk("vkResetCommandPool", e))?;
@@ -79,31 +110,43 @@ impl Frame {
             device.end_command_buffer(self.cmd).map_err(|e| GpuError::vk("vkEndCommandBuffer", e))?;
             device
                 .queue_submit2(self.gpu.0.queue, &[submit], self.fence)
-                .map_err(|e| GpuError::vk("vkQueueSubmit2", e))
+                .map_err(|e| GpuError::vk("vkQueueSubmit2", e))?;
         }
+        self.state.set(FenceState::InFlight);
+        Ok(())
     }
 
-    /// Blocks until this frame's last submission finished.
+    /// Blocks until this frame's last submission finished (at most [`FENCE_TIMEOUT_S`]);
+    /// returns at once when nothing was submitted.
     pub fn wait(&self) -> GpuResult<()> {
-        // SAFETY: valid fence.
-        unsafe { self.gpu.device().wait_for_fences(&[self.fence], true, u64::MAX) }
-            .map_err(|e| GpuError::vk("vkWaitForFences", e))
+        if self.state.get() != FenceState::InFlight {
+            return Ok(());
+        }
+        wait_for(&self.gpu, self.fence, "a frame")?;
+        self.state.set(FenceState::Idle);
+        Ok(())
     }
 
-    /// Whether the last submission finished (never blocks).
+    /// Whether the last submission finished (never blocks); true when none is in flight.
     pub fn is_done(&self) -> bool {
         // SAFETY: valid fence.
-        unsafe { self.gpu.device().get_fence_status(self.fence) }.unwrap_or(false)
+        self.state.get() != FenceState::InFlight
+            || unsafe { self.gpu.device().get_fence_status(self.fence) }.unwrap_or(false)
     }
 }
 
 impl Drop for Frame {
     fn drop(&mut self) {
         let device = self.gpu.device();
-        // SAFETY: wait so nothing is in flight, then destroy what `new` made.
+        // Only a submitted fence is waited for, and not forever: a device that never
+        // finishes is reported and its objects are left to the driver rather than hang.
+        if let Err(e) = self.wait() {
+            log::error!("{e}");
+            return;
+        }
+        // SAFETY: nothing of this frame is in flight; destroy what `new` made.
         unsafe {
             if self.fence != vk::Fence::null() {
-                let _ = device.wait_for_fences(&[self.fence], true, u64::MAX);
                 device.destroy_fence(self.fence, None);
             }
             device.destroy_command_pool(self.pool, None);
@@ -133,9 +176,7 @@ pub fn one_shot(gpu: &Gpu, record: impl FnOnce(vk::CommandBuffer)) -> GpuResult<
         let submitted = device
             .queue_submit2(gpu.0.queue, &[submit], fence)
             .map_err(|e| GpuError::vk("vkQueueSubmit2", e));
-        let waited = submitted.and_then(|_| {
-            device.wait_for_fences(&[fence], true, u64::MAX).map_err(|e| GpuError::vk("vkWaitForFences", e))
-        });
+        let waited = submitted.and_then(|_| wait_for(gpu, fence, "an upload or readback"));
         device.destroy_fence(fence, None);
         waited
     })();

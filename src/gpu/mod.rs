@@ -55,7 +55,14 @@ pub enum GpuError {
     OverBudget { name: String, bytes: u64, in_use: u64, budget: u64 },
     #[error("{0}")]
     Unsupported(String),
+    #[error("device lost or hung: {0} did not finish within {FENCE_TIMEOUT_S} s")]
+    Hung(&'static str),
 }
+
+/// How long any wait for the GPU may take before the device counts as hung: far longer
+/// than any frame here (a lavapipe frame at the thesis's sizes takes under a second), and
+/// short enough that a lost device ends the program instead of blocking it forever.
+pub const FENCE_TIMEOUT_S: u64 = 10;
 
 impl GpuError {
     pub(crate) fn vk(call: &'static str, result: vk::Result) -> Self {
