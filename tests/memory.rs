@@ -240,13 +240,13 @@ fn the_json_report_carries_the_seed_beside_the_driver() {
     let (code, stdout, stderr) = lightwave(&["memory", "--json", "--validate"]);
     assert_eq!(code, 0, "{stderr}");
     let r = json(&stdout);
-    let seed = r["seed"].as_array().expect("seed rows");
+    let seed = r["thesis"].as_array().expect("the thesis's rows");
     let rows: Vec<(u64, f64, f64)> = seed
         .iter()
         .map(|s| {
             (
                 s["maps"].as_u64().unwrap(),
-                s["seed_mib"].as_f64().unwrap(),
+                s["thesis_mib"].as_f64().unwrap(),
                 s["analytic_mib"].as_f64().unwrap(),
             )
         })

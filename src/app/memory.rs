@@ -72,6 +72,7 @@ pub struct MemoryReport {
     pub estimate_minus_ledger_bytes: i64,
     pub shadow_maps: ShadowMapFigures,
     /// The thesis's memory analysis beside the analytic and driver figures at 3840×2160.
+    #[serde(rename = "thesis")]
     pub seed: Vec<SeedRow>,
     /// Allocations still in the ledger after the resources were dropped (0 = no leak).
     pub left_in_ledger_at_exit: usize,
@@ -150,6 +151,7 @@ pub struct ShadowMapFigures {
 pub struct SeedRow {
     pub label: String,
     pub maps: u32,
+    #[serde(rename = "thesis_mib")]
     pub seed_mib: f64,
     /// 3840·2160·4·n.
     pub analytic_bytes: u64,
