@@ -1,5 +1,5 @@
 // Shared declarations: the frame uniforms and the scene's structure-of-arrays buffers.
-// Every stage that includes this sees the same set-0 layout (see src/lightwave/frame.rs).
+// Every stage that includes this sees the same set-0 layout (src/lightwave/shading.rs).
 
 const float PI = 3.14159265358979;
 
@@ -16,7 +16,8 @@ layout(std140, set = 0, binding = 0) uniform FrameUniforms {
     vec4 cone;             // x = falloff scale, y = falloff offset
     vec4 shadow;           // xy = one texel of the direct shadow map (uv), z = normal offset (m)
     uvec4 counts;          // x = vertices, y = VPLs, z = mode, w = direct per vertex (1) or per fragment (0)
-    vec4 gather;           // x = d_min^2
+    vec4 gather;           // x = d_min^2, y = squared distance under which a VPL gives nothing (the
+                           // near field's; 0 = none), z = weight of a near sample (1/rays; 0 = off)
     uvec4 shadows;         // x = visibility method (0 none, 1 accurate, 2 integrated), y = indirect maps, z = steps S, w = clustered
     vec4 indirect_size;    // xy = indirect shadow-map size in texels, z = 1: a test outside a map counts as lit
     uvec4 clusters;        // x = number of visibility clusters

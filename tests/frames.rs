@@ -21,8 +21,13 @@ fn small(mode: Mode) -> RenderSettings {
     }
 }
 
-const EVERYTHING: Recomputed = Recomputed { vpls: true, shadow_maps: true, gather: true, shading: true };
-const NOTHING: Recomputed = Recomputed { vpls: false, shadow_maps: false, gather: false, shading: false };
+/// The first frame, or one after an object moved (with the surface wave's near field).
+const EVERYTHING: Recomputed =
+    Recomputed { vpls: true, near_field: true, shadow_maps: true, gather: true, shading: true };
+/// The light moved: the near field depends on the geometry alone, so it is reused.
+const LIGHT_MOVED: Recomputed = Recomputed { near_field: false, ..EVERYTHING };
+const NOTHING: Recomputed =
+    Recomputed { vpls: false, near_field: false, shadow_maps: false, gather: false, shading: false };
 /// Only the camera moved: the lighting is reused, the picture is shaded again.
 const RASTER_ONLY: Recomputed = Recomputed { shading: true, ..NOTHING };
 
@@ -39,7 +44,8 @@ fn a_moving_light_recomputes_everything_every_frame_with_two_frames_in_flight() 
     });
     assert_eq!(reports.iter().map(|r| r.frame).collect::<Vec<_>>(), (0..6).collect::<Vec<_>>());
     for r in &reports {
-        assert_eq!(r.recomputed, EVERYTHING, "frame {}", r.frame);
+        let expected = if r.frame == 0 { EVERYTHING } else { LIGHT_MOVED };
+        assert_eq!(r.recomputed, expected, "frame {}", r.frame);
         for p in pass::ALL {
             assert!(r.pass_ms(p).is_some_and(|ms| ms >= 0.0), "frame {}: pass {p} timed", r.frame);
         }
@@ -103,14 +109,21 @@ fn light_then_object_moves(wave: Wave) {
         let direct_before = r.read_direct_shadow_map().unwrap();
         r.scene.light.position += Vec3::new(0.2, 0.0, 0.1);
         let moved = r.render().unwrap();
-        assert_eq!(moved.recomputed, EVERYTHING);
+        let near_field = r.settings.uses_near_field();
+        assert_eq!(moved.recomputed, LIGHT_MOVED);
+        assert_eq!(moved.near_field_cpu_ms, 0.0, "the near field is reused when the light moves");
         assert_ne!(r.read_direct_shadow_map().unwrap(), direct_before, "the direct map follows the light");
         let tall = r.scene.objects.iter().position(|o| o.name == "tall-box").unwrap();
         let (maps_before, vpls_before) = (r.read_indirect_shadow_maps().unwrap(), r.vpls().to_vec());
         r.scene.objects[tall].transform = Mat4::from_translation(Vec3::new(0.3, 0.0, 0.2));
         let slid = r.render().unwrap();
         let surface = wave == Wave::Surface;
-        assert_eq!(slid.recomputed, Recomputed { vpls: surface, ..EVERYTHING });
+        assert_eq!(slid.recomputed, Recomputed { vpls: surface, near_field, ..EVERYTHING });
+        assert_eq!(
+            slid.near_field_cpu_ms > 0.0,
+            near_field,
+            "an object moved: the near field is traced again"
+        );
         assert_eq!(r.vpls() != vpls_before.as_slice(), surface, "{wave:?}");
         assert_ne!(r.read_indirect_shadow_maps().unwrap(), maps_before, "the maps see the box elsewhere");
     });

@@ -123,18 +123,24 @@ fn gpu_schedule_matches_cpu(
             None => assert!(!vpls.is_empty() && vpls.len() <= thesis_count, "{} VPLs", vpls.len()),
         }
         let mesh = &r.scene.mesh;
-        (gpu, reference::gather_cpu(&mesh.positions, &mesh.normals, &vpls, r.d_min))
+        // The VPLs' sum, and the surface wave's near field: exact but for the shadow
+        // tests that rounding could tip, which bound it.
+        let vpl_sum = reference::gather_cpu(&mesh.positions, &mesh.normals, &vpls, r.falloff);
+        let near = common::near_field_bounds(r);
+        let cpu: Vec<(Vec3, Vec3)> =
+            vpl_sum.iter().zip(near).map(|(e, (lo, hi))| (*e + lo, *e + hi)).collect();
+        (gpu, cpu)
     });
     assert_eq!(gpu.len(), cpu.len(), "one irradiance per vertex");
 
-    let max = cpu.iter().map(|e| f64::from(e.max_element())).fold(0.0, f64::max);
+    let max = cpu.iter().map(|e| f64::from(e.1.max_element())).fold(0.0, f64::max);
     assert!(max > 0.0, "the reference lights something");
     let floor = FLOOR_FRACTION * max;
     let (mut worst, mut worst_at, mut failures, mut first_failure) = (0.0f64, 0, 0, None);
-    for (v, (g, c)) in gpu.iter().zip(&cpu).enumerate() {
+    for (v, (g, (lo, hi))) in gpu.iter().zip(&cpu).enumerate() {
         for ch in 0..3 {
-            let (g, c) = (f64::from(g[ch]), f64::from(c[ch]));
-            let err = (g - c).abs();
+            let (g, lo, c) = (f64::from(g[ch]), f64::from(lo[ch]), f64::from(hi[ch]));
+            let err = if g < lo { lo - g } else { (g - c).max(0.0) };
             // A NaN from the GPU fails too (an infinity fails the comparison itself).
             if err.is_nan() || err > REL_TOLERANCE * c.abs() + floor {
                 failures += 1;
@@ -320,7 +326,9 @@ fn wall_near_the_light_gets_more_indirect_light() {
         let gpu = r.read_irradiance().expect("irradiance readback");
         let vpls = r.vpls().to_vec();
         let mesh = &r.scene.mesh;
-        (gpu, reference::gather_cpu(&mesh.positions, &mesh.normals, &vpls, r.d_min))
+        let near = common::near_field_bounds(r);
+        let vpl_sum = reference::gather_cpu(&mesh.positions, &mesh.normals, &vpls, r.falloff);
+        (gpu, vpl_sum.iter().zip(near).map(|(e, (_, hi))| *e + hi).collect::<Vec<_>>())
     });
     let mean = |e: &[Vec3], vertices: &[u32]| {
         vertices.iter().map(|&v| luminance(e[v as usize])).sum::<f32>() / vertices.len() as f32

@@ -8,7 +8,7 @@ use common::lightwave;
 use common::with_renderer;
 use glam::{Mat4, Vec3};
 use lightwave::lightwave::ground_truth::{reference_irradiance, reference_irradiance_with_stats};
-use lightwave::lightwave::reference::gather_cpu;
+use lightwave::lightwave::reference::{gather_cpu, Falloff};
 use lightwave::lightwave::renderer::Renderer;
 use lightwave::lightwave::settings::{Mode, RenderSettings, Visibility, Wave};
 use lightwave::lightwave::vpl::{generate_wave, Vpl, WaveParams};
@@ -114,22 +114,22 @@ fn settings(mode: Mode, angle: u32, vpls_per_ray: u32) -> RenderSettings {
 }
 
 /// One frame in `mode`; the per-vertex indirect irradiance and the VPLs used.
-fn gpu_irradiance(scene: &Scene, s: RenderSettings) -> (Vec<Vec3>, Vec<Vpl>, f32) {
+fn gpu_irradiance(scene: &Scene, s: RenderSettings) -> (Vec<Vec3>, Vec<Vpl>, Falloff) {
     with_renderer(scene.clone(), s, |r: &mut Renderer| {
         r.render().expect("frame");
-        (r.read_irradiance().expect("readback"), r.vpls().to_vec(), r.d_min)
+        (r.read_irradiance().expect("readback"), r.vpls().to_vec(), r.falloff)
     })
 }
 
-/// The wave a renderer would use for `scene`, and its d_min.
-fn wave(scene: &Scene, angle: u32, vpls_per_ray: u32) -> (Vec<Vpl>, f32) {
+/// The wave a renderer would use for `scene`, and its falloff (d_min).
+fn wave(scene: &Scene, angle: u32, vpls_per_ray: u32) -> (Vec<Vpl>, Falloff) {
     let reach = scene.bounds().farthest_corner_distance(scene.light.position);
     let vpls = generate_wave(&scene.light, &WaveParams::new(angle, vpls_per_ray, reach));
-    (vpls, lightwave::lightwave::reference::default_d_min(&scene.bounds()))
+    (vpls, Falloff::clamped(lightwave::lightwave::reference::default_d_min(&scene.bounds())))
 }
 
-fn reference_of(scene: &Scene, vpls: &[Vpl], d_min: f32) -> Vec<Vec3> {
-    reference_irradiance(&scene.mesh, &scene.mesh.positions, &scene.mesh.normals, vpls, d_min)
+fn reference_of(scene: &Scene, vpls: &[Vpl], falloff: Falloff) -> Vec<Vec3> {
+    reference_irradiance(&scene.mesh, &scene.mesh.positions, &scene.mesh.normals, vpls, falloff)
 }
 
 /// sqrt(Σ|a − b|² / Σ|b|²) over vertices: the error of `a` relative to `b`.
@@ -146,15 +146,15 @@ fn close(a: Vec3, b: Vec3, rel: f32, floor: f32) -> bool {
 #[test]
 fn without_occluders_the_reference_is_the_unshadowed_gather() {
     let scene = open_floor();
-    let (vpls, d_min) = wave(&scene, 10, 3);
+    let (vpls, falloff) = wave(&scene, 10, 3);
     let (reference, stats) = reference_irradiance_with_stats(
         &scene.mesh,
         &scene.mesh.positions,
         &scene.mesh.normals,
         &vpls,
-        d_min,
+        falloff,
     );
-    let unshadowed = gather_cpu(&scene.mesh.positions, &scene.mesh.normals, &vpls, d_min);
+    let unshadowed = gather_cpu(&scene.mesh.positions, &scene.mesh.normals, &vpls, falloff);
     assert_eq!(stats.occluded, 0, "nothing to hit");
     assert!(stats.rays > 0 && stats.rays < stats.pairs, "VPLs below the floor cast no ray: {stats:?}");
     assert_eq!(reference, unshadowed, "the same sums in the same order");
@@ -173,11 +173,11 @@ fn the_bvh_reference_matches_brute_force_ray_casting_in_the_cornell_box() {
     // Receivers that are not the mesh's own vertices get no corner nudge, so the rule is
     // exactly: offset ε along the normal, blocked by any hit in (0, |d| − ε).
     let scene = builtin("cornell").unwrap();
-    let (vpls, d_min) = wave(&scene, 30, 5);
+    let (vpls, falloff) = wave(&scene, 30, 5);
     let picks: Vec<usize> = (0..scene.mesh.vertex_count()).step_by(97).collect();
     let positions: Vec<Vec3> = picks.iter().map(|&i| scene.mesh.positions[i]).collect();
     let normals: Vec<Vec3> = picks.iter().map(|&i| scene.mesh.normals[i]).collect();
-    let fast = reference_irradiance(&scene.mesh, &positions, &normals, &vpls, d_min);
+    let fast = reference_irradiance(&scene.mesh, &positions, &normals, &vpls, falloff);
     let eps = lightwave::lightwave::ground_truth::ray_epsilon(&scene.mesh);
     let brute: Vec<Vec3> = positions
         .iter()
@@ -186,7 +186,7 @@ fn the_bvh_reference_matches_brute_force_ray_casting_in_the_cornell_box() {
             let origin = x + n * eps;
             vpls.iter()
                 .filter(|v| !brute_blocked(&scene.mesh, origin, v.position(), eps))
-                .map(|v| lightwave::lightwave::reference::vpl_irradiance(v, x, n, d_min).as_dvec3())
+                .map(|v| lightwave::lightwave::reference::vpl_irradiance(v, x, n, falloff).as_dvec3())
                 .sum::<glam::DVec3>()
                 .as_vec3()
         })
@@ -207,14 +207,14 @@ fn brute_blocked(mesh: &Mesh, origin: Vec3, to: Vec3, eps: f32) -> bool {
 #[test]
 fn visibility_only_removes_light_and_corners_do_not_leak() {
     let scene = builtin("cornell").unwrap();
-    let (vpls, d_min) = wave(&scene, 30, 5);
+    let (vpls, falloff) = wave(&scene, 30, 5);
     let started = std::time::Instant::now();
     let (reference, stats) = reference_irradiance_with_stats(
         &scene.mesh,
         &scene.mesh.positions,
         &scene.mesh.normals,
         &vpls,
-        d_min,
+        falloff,
     );
     let seconds = started.elapsed().as_secs_f64();
     println!(
@@ -226,7 +226,7 @@ fn visibility_only_removes_light_and_corners_do_not_leak() {
         seconds,
         stats.rays as f64 / seconds / 1e6
     );
-    let unshadowed = gather_cpu(&scene.mesh.positions, &scene.mesh.normals, &vpls, d_min);
+    let unshadowed = gather_cpu(&scene.mesh.positions, &scene.mesh.normals, &vpls, falloff);
     for (v, (r, u)) in reference.iter().zip(&unshadowed).enumerate() {
         assert!(r.cmple(*u * (1.0 + 1e-6)).all(), "vertex {v}: reference {r} above unshadowed {u}");
     }
@@ -234,7 +234,7 @@ fn visibility_only_removes_light_and_corners_do_not_leak() {
     // A VPL just outside the left wall lights nothing inside the room, not even the
     // floor and ceiling vertices on the wall's very edge.
     let outside = Vpl::new(Vec3::new(-1.3, 1.0, 0.0), Vec3::X, Vec3::ONE, 1, 0);
-    let leak = reference_of(&scene, &[outside], d_min);
+    let leak = reference_of(&scene, &[outside], falloff);
     let lit: Vec<usize> = (0..leak.len()).filter(|&v| leak[v] != Vec3::ZERO).collect();
     let inside = |v: usize| scene.mesh.positions[v].x > -1.0 + 1e-4;
     assert!(lit.iter().all(|&v| !inside(v)), "lit inside the room: {:?}", &lit[..lit.len().min(8)]);
@@ -245,7 +245,7 @@ fn visibility_only_removes_light_and_corners_do_not_leak() {
 /// to shadow-map resolution. Returns (vertices judged, vertices that differ).
 fn every_powered_vpl_mapped(vpls_per_ray: u32, visibility: Visibility) -> (usize, Vec<usize>) {
     let scene = wall_behind_a_plate();
-    let (vpls, d_min) = wave(&scene, 90, vpls_per_ray);
+    let (vpls, falloff) = wave(&scene, 90, vpls_per_ray);
     let powered: Vec<_> =
         vpls.iter().copied().filter(|v| v.radiant_intensity().max_element() > 0.0).collect();
     assert_eq!(
@@ -253,7 +253,7 @@ fn every_powered_vpl_mapped(vpls_per_ray: u32, visibility: Visibility) -> (usize
         (5 * vpls_per_ray as usize, vpls_per_ray as usize),
         "the pole's shells"
     );
-    let reference = reference_of(&scene, &vpls, d_min);
+    let reference = reference_of(&scene, &vpls, falloff);
     let s = RenderSettings {
         indirect_shadow_maps: powered.len() as u32,
         visibility,
@@ -264,7 +264,7 @@ fn every_powered_vpl_mapped(vpls_per_ray: u32, visibility: Visibility) -> (usize
     let wall_vertices = wall.first_vertex..wall.first_vertex + wall.vertex_count;
     let max = reference.iter().map(|e| e.max_element()).fold(0.0, f32::max);
     // Some VPL hidden from a good part of the wall, not all of it: the test discriminates.
-    let unshadowed = gather_cpu(&scene.mesh.positions, &scene.mesh.normals, &vpls, d_min);
+    let unshadowed = gather_cpu(&scene.mesh.positions, &scene.mesh.normals, &vpls, falloff);
     let shadowed = wall_vertices.clone().filter(|&v| reference[v].x < 0.999 * unshadowed[v].x).count();
     let n = wall.vertex_count;
     assert!(shadowed > n / 5 && shadowed < n * 4 / 5, "{shadowed} of {n} wall vertices in a shadow");
@@ -276,7 +276,7 @@ fn every_powered_vpl_mapped(vpls_per_ray: u32, visibility: Visibility) -> (usize
     // Per offset (none, then ±y, ±z) and per powered VPL: which wall vertices it reaches.
     let sees = |offset: Vec3| -> Vec<Vec<bool>> {
         let moved: Vec<Vec3> = wall_list.iter().map(|&v| scene.mesh.positions[v] + offset).collect();
-        let one = |v: &Vpl| reference_irradiance(&scene.mesh, &moved, &normals, &[*v], d_min);
+        let one = |v: &Vpl| reference_irradiance(&scene.mesh, &moved, &normals, &[*v], falloff);
         powered.iter().map(|v| one(v).iter().map(|e| *e != Vec3::ZERO).collect()).collect()
     };
     let offsets = [Vec3::ZERO, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z].map(|d| sees(d * 0.04));
@@ -309,8 +309,8 @@ fn clustered_accurate_with_every_powered_vpl_mapped_is_the_reference() {
 #[test]
 fn where_visibility_matters_accurate_20_beats_no_shadows() {
     let scene = floor_with_plate();
-    let (vpls, d_min) = wave(&scene, 30, 5);
-    let reference = reference_of(&scene, &vpls, d_min);
+    let (vpls, falloff) = wave(&scene, 30, 5);
+    let reference = reference_of(&scene, &vpls, falloff);
     let error = |mode, maps, steps| {
         let s = RenderSettings { indirect_shadow_maps: maps, steps, ..settings(mode, 30, 5) };
         let (gpu, gpu_vpls, _) = gpu_irradiance(&scene, s);

@@ -303,19 +303,23 @@ fn clustered_matches_reference(wave: Wave, mode: Mode, maps: u32, steps: u32) {
         let maps = depth_maps(r, &depths);
         let clusters = r.clusters().expect("clustered visibility groups the VPLs").clone();
         let (p, n) = (r.scene.world_positions(), r.scene.world_normals());
+        // The near field (surface wave) adds to every vertex whatever V_ind says.
+        let near = common::near_field_bounds(r);
         let bounds: Vec<(Vec3, Vec3)> = p
             .iter()
             .zip(&n)
-            .map(|(&x, &n)| {
-                lightwave::lightwave::visibility::clustered_irradiance(
+            .zip(near)
+            .map(|((&x, &n), (near_lo, near_hi))| {
+                let (lo, hi) = lightwave::lightwave::visibility::clustered_irradiance(
                     &maps,
                     steps,
                     &clusters,
                     r.vpls(),
                     (x, n),
-                    r.d_min,
+                    r.falloff,
                     r.settings.outside_map,
-                )
+                );
+                (lo + near_lo, hi + near_hi)
             })
             .collect();
         (gpu, bounds)

@@ -16,10 +16,7 @@ use common::with_renderer;
 use glam::Vec3;
 use image::RgbaImage;
 use lightwave::app::quality::flip;
-use lightwave::lightwave::ground_truth::reference_irradiance;
-use lightwave::lightwave::reference::default_d_min;
 use lightwave::lightwave::settings::{Mode, RenderSettings, Visibility, Wave};
-use lightwave::lightwave::surface_wave::{trace_surface_wave, SurfaceScene};
 use lightwave::scene::{builtin, Scene};
 use lightwave::truth::{self, PathOptions, TruthScene};
 use std::path::PathBuf;
@@ -90,8 +87,9 @@ fn the_surface_wave_with_exact_visibility_is_close_to_the_path_traced_truth() {
     assert!(f_surface <= 0.08, "surface wave FLIP {f_surface:.4}");
     assert!(f_volume > f_surface + 0.05, "volume {f_volume:.4} vs surface {f_surface:.4}");
     let rel = relative_rmse(&e_surface, &truth.indirect);
+    println!("Cornell box: FLIP {f_surface:.4}, per-vertex relative RMSE {rel:.4}");
     assert!(
-        rel < 0.25,
+        rel <= 0.10,
         "per-vertex relative RMSE {rel:.4} (volume: {:.4})",
         relative_rmse(&e_volume, &truth.indirect)
     );
@@ -133,20 +131,15 @@ fn colour_bleeds_from_the_walls_onto_the_tall_box() {
 
 #[test]
 fn more_bounces_of_the_surface_wave_converge_to_the_multi_bounce_truth() {
-    // The CPU reference of the same gather (exact visibility), K = 1 and K = 3, against
-    // the path tracer's three-bounce irradiance: K = 3 must be closer.
+    // The surface wave with exact visibility (its near field included), K = 1 and K = 3,
+    // against the path tracer's three-bounce irradiance: K = 3 must be closer.
     let scene = builtin("cornell").unwrap();
     let traced = TruthScene::new(&scene);
     let opts = PathOptions { bounces: 3, spp: 1, seed: 3 };
     let truth: Vec<Vec3> =
         truth::vertex_irradiance(&traced, 1024, &opts).into_iter().map(|v| v.indirect).collect();
-    let surfaces = SurfaceScene::new(&scene);
-    let d_min = default_d_min(&scene.bounds());
-    let error = |k: u32| {
-        let vpls = trace_surface_wave(&scene.light, 5, k, &surfaces);
-        let mesh = &scene.mesh;
-        relative_rmse(&reference_irradiance(mesh, &mesh.positions, &mesh.normals, &vpls, d_min), &truth)
-    };
+    let error =
+        |k: u32| relative_rmse(&render(&scene, settings(Wave::Surface, Mode::Reference, k)).1, &truth);
     let (one, three) = (error(1), error(3));
     assert!(three < 0.8 * one, "K = 3: {three:.4}, K = 1: {one:.4}");
 }
@@ -197,7 +190,8 @@ fn the_surface_wave_is_close_to_the_truth_on_a_textured_gltf_scene() {
     assert!(f_surface <= 0.08, "surface wave FLIP {f_surface:.4} (volume {f_volume:.4})");
     assert!(f_surface < f_volume, "surface {f_surface:.4}, volume {f_volume:.4}");
     let rel = relative_rmse(&e_surface, &truth.indirect);
-    assert!(rel < 0.25, "per-vertex relative RMSE {rel:.4}");
+    println!("textured glTF box: FLIP {f_surface:.4}, per-vertex relative RMSE {rel:.4}");
+    assert!(rel <= 0.10, "per-vertex relative RMSE {rel:.4}");
     // The texture changes the colour of the light the box sends onto the floor: per
     // channel, the floor's light with the checker over its light without, as the truth
     // has it (the untextured truth is the plain Cornell box's).

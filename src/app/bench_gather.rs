@@ -300,19 +300,19 @@ fn bench_scene(
     // CPU: the same inputs the GPU had.
     let vpls = renderer.vpls().to_vec();
     let (positions, normals) = (&renderer.scene.mesh.positions, &renderer.scene.mesh.normals);
-    let d_min = renderer.d_min;
-    let mut cpu_irradiance = reference::gather_cpu(positions, normals, &vpls, d_min);
+    let falloff = renderer.falloff;
+    let mut cpu_irradiance = reference::gather_cpu(positions, normals, &vpls, falloff);
     let mut cpu_samples = Vec::with_capacity(runs as usize);
     for _ in 0..runs {
         let start = Instant::now();
-        cpu_irradiance = reference::gather_cpu(positions, normals, &vpls, d_min);
+        cpu_irradiance = reference::gather_cpu(positions, normals, &vpls, falloff);
         cpu_samples.push(start.elapsed().as_secs_f64() * 1e3);
     }
-    let mut fast_irradiance = reference::gather_cpu_fast(positions, normals, &vpls, d_min);
+    let mut fast_irradiance = reference::gather_cpu_fast(positions, normals, &vpls, falloff);
     let mut fast_samples = Vec::with_capacity(runs as usize);
     for _ in 0..runs {
         let start = Instant::now();
-        fast_irradiance = reference::gather_cpu_fast(positions, normals, &vpls, d_min);
+        fast_irradiance = reference::gather_cpu_fast(positions, normals, &vpls, falloff);
         fast_samples.push(start.elapsed().as_secs_f64() * 1e3);
     }
     // The fast CPU side is checked like the GPU: an opponent that is fast and wrong

@@ -2,7 +2,9 @@
 //! `view`, `bench` and `compare` spell, default and document them alike.
 use super::AppError;
 use crate::gpu::GpuOptions;
-use crate::lightwave::settings::{GatherSchedule, Mode, OutsideMap, RenderSettings, Visibility, Wave};
+use crate::lightwave::settings::{
+    GatherSchedule, Mode, NearField, OutsideMap, RenderSettings, Visibility, Wave,
+};
 
 /// Which device runs the command, and whether the validation layer watches it.
 #[derive(clap::Args, Debug, Clone)]
@@ -45,6 +47,11 @@ pub struct FrameArgs {
     /// shells in the air around the light).
     #[arg(long, value_enum, default_value_t = Wave::Surface)]
     pub wave: Wave,
+    /// The surface wave's near field: on (light from surfaces nearer than d_min, 3% of
+    /// the scene's diagonal, is traced per vertex where VPLs cannot resolve it) or off
+    /// (VPLs only, clamped at d_min). No effect on the volume wave.
+    #[arg(long, value_enum, default_value_t = NearField::On)]
+    pub near_field: NearField,
     /// VPL angle step in degrees; must divide 90.
     #[arg(long, default_value_t = 5)]
     pub angle: u32,
@@ -90,6 +97,7 @@ impl FrameArgs {
             sm_ratio: self.sm_ratio,
             mode,
             wave: self.wave,
+            near_field: self.near_field,
             angle: self.angle,
             vpls_per_ray: self.vpls_per_ray,
             direct_per_vertex: self.direct_per_vertex,

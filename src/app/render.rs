@@ -136,6 +136,8 @@ pub struct RenderReport {
     pub gpu_ms: Vec<PassTiming>,
     pub gpu_frame_ms: f64,
     pub cold_start: ColdStart,
+    /// The surface wave's traced near field (absent when it is off or not used).
+    pub near_field: Option<NearFieldReport>,
     pub validation: ValidationReport,
     pub output: String,
     /// For glTF scenes: counts before and after refinement, and the warnings.
@@ -153,6 +155,17 @@ pub struct ColdStart {
     /// Where the pipeline cache's data came from: `loaded`, `empty` (pipelines compiled
     /// from scratch), `ignored` (a corrupt or foreign file) or `off`.
     pub pipeline_cache: crate::gpu::pipeline_cache::CacheOrigin,
+}
+
+/// The near field as the first frame traced it (it is reused until an object moves).
+#[derive(Serialize, Clone, Copy, Debug)]
+pub struct NearFieldReport {
+    /// Rays traced per vertex (32, fewer if the samples had to fit the buffer).
+    pub rays_per_vertex: u32,
+    /// Rays that landed within d_min, over all vertices.
+    pub samples: usize,
+    /// CPU time of the trace, hierarchy included.
+    pub trace_ms: f64,
 }
 
 #[derive(Serialize)]
@@ -228,6 +241,7 @@ impl RenderReport {
             gpu_ms: frame.report.passes.clone(),
             gpu_frame_ms: frame.report.gpu_frame_ms,
             cold_start: frame.cold.clone(),
+            near_field: frame.near_field,
             validation,
             output: output.display().to_string(),
             gltf: None,
@@ -288,6 +302,12 @@ fn print_summary(r: &RenderReport) {
         "  cold start: setup {:.1} ms ({cache}), first frame {:.3} ms on the GPU; the times above are the third's",
         c.setup_ms, c.first_frame_gpu_ms
     );
+    if let Some(n) = &r.near_field {
+        println!(
+            "  near field: {} samples from {} rays a vertex, traced in {:.1} ms (again only when an object moves)",
+            n.samples, n.rays_per_vertex, n.trace_ms
+        );
+    }
     let mib = |b: u64| b as f64 / (1u64 << 20) as f64;
     println!(
         "  memory: {:.2} MiB in {} allocations ({} shadow maps: {:.2} MiB)",
@@ -306,6 +326,7 @@ pub struct RenderedFrame {
     /// The third frame's: the steady state.
     pub report: FrameReport,
     pub cold: ColdStart,
+    pub near_field: Option<NearFieldReport>,
     pub ledger: LedgerReport,
     pub vertices: usize,
     pub triangles: usize,
@@ -364,6 +385,11 @@ fn render_one(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) -> Result<Ren
             steady_frame_gpu_ms: report.gpu_frame_ms,
             pipeline_cache: gpu.pipeline_cache_origin(),
         },
+        near_field: settings.uses_near_field().then(|| NearFieldReport {
+            rays_per_vertex: renderer.near_field().rays_per_vertex,
+            samples: renderer.near_field().samples.len(),
+            trace_ms: first.near_field_cpu_ms,
+        }),
         report,
         ledger: gpu.ledger(),
         vertices: scene.mesh.vertex_count(),

@@ -12,7 +12,8 @@
 use crate::gpu::image::texel_bytes;
 use crate::gpu::memory::{RangeAllocator, ARENA_BLOCK_BYTES, DEDICATED_THRESHOLD};
 use crate::gpu::{vk, Budget, Gpu, GpuResult, Image, ImageDesc, MemoryKind, MemoryLocation};
-use crate::lightwave::renderer::FRAMES_IN_FLIGHT;
+use crate::lightwave::near_field;
+use crate::lightwave::renderer::{self, FRAMES_IN_FLIGHT};
 use crate::lightwave::scene_gpu;
 use crate::lightwave::settings::{Mode, RenderSettings, INTEGRATED_MAPS, SM_RATIOS};
 use crate::lightwave::shading::{FrameUniforms, COLOR_FORMAT, DEPTH_FORMAT};
@@ -199,7 +200,20 @@ fn renderer_steps(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) -> Vec<St
             K::Uniform,
             maps * size_of::<IndirectMapInfo>() as u64,
         ));
+        steps.push(b("visibility clusters", K::VplBuffer, renderer::cluster_capacity(settings) * 16));
         steps.push(b("object transforms", K::SceneBuffer, objects * 64));
+        let vertices = mesh.vertex_count();
+        steps.push(b(
+            "near-field ranges",
+            K::PerVertexBuffer,
+            near_field::range_capacity(settings, vertices) * 8,
+        ));
+        let sample = size_of::<near_field::NearSample>() as u64;
+        steps.push(b(
+            "near-field samples",
+            K::PerVertexBuffer,
+            near_field::sample_capacity(settings, vertices) * sample,
+        ));
     }
     steps
 }

@@ -16,7 +16,7 @@
 //! - the receiver is in shadow if any triangle is hit strictly between the origin and
 //!   ε short of the VPL.
 use super::bvh::Bvh;
-use super::reference::vpl_irradiance;
+use super::reference::{vpl_irradiance, Falloff};
 use super::vpl::Vpl;
 use crate::scene::Mesh;
 use glam::{DVec3, Vec3};
@@ -48,9 +48,9 @@ pub fn reference_irradiance(
     positions: &[Vec3],
     normals: &[Vec3],
     vpls: &[Vpl],
-    d_min: f32,
+    falloff: Falloff,
 ) -> Vec<Vec3> {
-    reference_irradiance_with_stats(mesh, positions, normals, vpls, d_min).0
+    reference_irradiance_with_stats(mesh, positions, normals, vpls, falloff).0
 }
 
 /// [`reference_irradiance`], and how many rays it cast.
@@ -59,7 +59,7 @@ pub fn reference_irradiance_with_stats(
     positions: &[Vec3],
     normals: &[Vec3],
     vpls: &[Vpl],
-    d_min: f32,
+    falloff: Falloff,
 ) -> (Vec<Vec3>, RayStats) {
     assert_eq!(positions.len(), normals.len(), "one normal per position");
     let bvh = Bvh::new(mesh);
@@ -70,7 +70,7 @@ pub fn reference_irradiance_with_stats(
         .map(|i| {
             let origin = positions[i] + (normals[i] + inward[i]) * epsilon;
             let receiver = Receiver { x: positions[i], n: normals[i], origin };
-            vertex_irradiance(&bvh, &receiver, vpls, d_min, epsilon)
+            vertex_irradiance(&bvh, &receiver, vpls, falloff, epsilon)
         })
         .collect();
     let (irradiance, per_vertex): (Vec<Vec3>, Vec<RayStats>) = results.into_iter().unzip();
@@ -108,11 +108,17 @@ struct Receiver {
 /// The sum over the VPLs the receiver sees, accumulated in f64 as the CPU gather is
 /// ([`super::reference::gather_vertex`]), so the two agree to rounding when nothing
 /// is in the way.
-fn vertex_irradiance(bvh: &Bvh, r: &Receiver, vpls: &[Vpl], d_min: f32, epsilon: f32) -> (Vec3, RayStats) {
+fn vertex_irradiance(
+    bvh: &Bvh,
+    r: &Receiver,
+    vpls: &[Vpl],
+    falloff: Falloff,
+    epsilon: f32,
+) -> (Vec3, RayStats) {
     let mut sum = DVec3::ZERO;
     let mut stats = RayStats { pairs: vpls.len() as u64, ..Default::default() };
     for v in vpls {
-        let e = vpl_irradiance(v, r.x, r.n, d_min);
+        let e = vpl_irradiance(v, r.x, r.n, falloff);
         if e == Vec3::ZERO {
             continue; // contributes nothing visible or not: no ray
         }
@@ -129,7 +135,7 @@ fn vertex_irradiance(bvh: &Bvh, r: &Receiver, vpls: &[Vpl], d_min: f32, epsilon:
 /// Per receiver, the unit direction from the vertex towards the centroid of the first
 /// triangle that uses it (zero for a receiver that is no mesh vertex, or when the
 /// receivers are not the mesh's vertices).
-fn inward_directions(mesh: &Mesh, positions: &[Vec3]) -> Vec<Vec3> {
+pub(super) fn inward_directions(mesh: &Mesh, positions: &[Vec3]) -> Vec<Vec3> {
     let mut inward = vec![Vec3::ZERO; positions.len()];
     if positions.len() != mesh.vertex_count() {
         return inward;
@@ -152,7 +158,7 @@ fn inward_directions(mesh: &Mesh, positions: &[Vec3]) -> Vec<Vec3> {
 /// no margin at the origin, unlike `raycast::occluded`: the origin is off its surface
 /// already, and a margin there would let rays slip through a wall that meets the
 /// receiver's surface at a corner.
-fn blocked(bvh: &Bvh, origin: Vec3, to: Vec3, epsilon: f32) -> bool {
+pub(super) fn blocked(bvh: &Bvh, origin: Vec3, to: Vec3, epsilon: f32) -> bool {
     let d = to - origin;
     let len = d.length();
     len > epsilon && bvh.any_hit(origin, d / len, 0.0, len - epsilon)
@@ -161,7 +167,7 @@ fn blocked(bvh: &Bvh, origin: Vec3, to: Vec3, epsilon: f32) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lightwave::reference::gather_cpu;
+    use crate::lightwave::reference::{gather_cpu, Falloff};
 
     fn quad(y: f32, normal_up: bool) -> Mesh {
         let positions = vec![
@@ -180,8 +186,8 @@ mod tests {
         let (x, n) = ([Vec3::ZERO, Vec3::X], [Vec3::Y, Vec3::Y]);
         assert_eq!(ray_epsilon(&Mesh::default()), 0.0);
         assert_eq!(
-            reference_irradiance(&Mesh::default(), &x, &n, &vpls, 0.1),
-            gather_cpu(&x, &n, &vpls, 0.1)
+            reference_irradiance(&Mesh::default(), &x, &n, &vpls, Falloff::clamped(0.1)),
+            gather_cpu(&x, &n, &vpls, Falloff::clamped(0.1))
         );
     }
 
@@ -189,11 +195,16 @@ mod tests {
     fn a_plate_between_receiver_and_vpl_blocks_it_and_its_own_surface_does_not() {
         let vpl = Vpl::new(Vec3::new(0.0, 2.0, 0.0), Vec3::NEG_Y, Vec3::ONE, 1, 0);
         let plate = quad(1.0, true);
-        let below = reference_irradiance(&plate, &[Vec3::ZERO], &[Vec3::Y], &[vpl], 0.1);
+        let below = reference_irradiance(&plate, &[Vec3::ZERO], &[Vec3::Y], &[vpl], Falloff::clamped(0.1));
         assert_eq!(below[0], Vec3::ZERO);
         // The plate's own vertices, on its surface, see the VPL above them.
-        let (e, stats) =
-            reference_irradiance_with_stats(&plate, &plate.positions, &plate.normals, &[vpl], 0.1);
+        let (e, stats) = reference_irradiance_with_stats(
+            &plate,
+            &plate.positions,
+            &plate.normals,
+            &[vpl],
+            Falloff::clamped(0.1),
+        );
         assert!(e.iter().all(|v| v.x > 0.0), "{e:?}");
         assert_eq!((stats.pairs, stats.rays, stats.occluded), (4, 4, 0));
     }

@@ -16,6 +16,7 @@
 pub mod budget;
 pub mod bvh;
 pub mod ground_truth;
+pub mod near_field;
 pub mod overlay;
 pub mod preflight;
 pub mod reference;

@@ -13,6 +13,44 @@ use crate::scene::{Aabb, SpotLight};
 /// d_min as a fraction of the scene's bounding-box diagonal (see [`default_d_min`]).
 pub const D_MIN_FRACTION: f32 = 0.03;
 
+/// How a VPL's light falls off with the distance d to a receiver: 1 / max(d², d_min²).
+/// With the surface wave's near field on, a VPL nearer than d_min gives nothing at all:
+/// that region is traced instead (near_field.rs), and counting its VPLs too would count
+/// its light twice. Beyond d_min the clamp never applies, so only the near field differs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Falloff {
+    pub d_min: f32,
+    pub near_field: bool,
+}
+
+impl Falloff {
+    /// The clamp alone (the volume wave, and the surface wave with `--near-field off`).
+    pub fn clamped(d_min: f32) -> Self {
+        Falloff { d_min, near_field: false }
+    }
+    /// The clamp, and nothing from VPLs nearer than d_min.
+    pub fn with_near_field(d_min: f32) -> Self {
+        Falloff { d_min, near_field: true }
+    }
+    /// The squared distance under which a VPL gives nothing (0: none), as the shaders
+    /// read it (`FrameUniforms.gather.y`).
+    pub fn cut2(self) -> f32 {
+        if self.near_field {
+            self.d_min * self.d_min
+        } else {
+            0.0
+        }
+    }
+    /// 1/d² as clamped, or 0 inside the cut, for a squared distance `dist2`.
+    pub fn inverse_square(self, dist2: f32) -> f32 {
+        if dist2 < self.cut2() {
+            0.0
+        } else {
+            1.0 / dist2.max(self.d_min * self.d_min)
+        }
+    }
+}
+
 /// Irradiance (rgb, W/m²) at point `x` with unit normal `n` from one VPL (DESIGN §2):
 ///
 /// ```text
@@ -20,43 +58,43 @@ pub const D_MIN_FRACTION: f32 = 0.03;
 /// ```
 ///
 /// where e is the VPL's lobe: the volume wave's obliquity (1 + cos χ)/2, or a surface
-/// VPL's max(0, cos χ).
+/// VPL's max(0, cos χ); with the near field on, 0 for |d| < d_min ([`Falloff`]).
 ///
 /// A receiver at the VPL itself (|d| = 0) gets nothing rather than NaN: its direction
 /// is undefined, and the d_min clamp already caps what any nearby receiver gets.
-pub fn vpl_irradiance(vpl: &Vpl, x: Vec3, n: Vec3, d_min: f32) -> Vec3 {
+pub fn vpl_irradiance(vpl: &Vpl, x: Vec3, n: Vec3, falloff: Falloff) -> Vec3 {
     let d = vpl.position() - x;
     let Some(to_vpl) = d.try_normalize() else {
         return Vec3::ZERO;
     };
     let cos_receiver = n.dot(to_vpl).max(0.0);
     let cos_chi = vpl.direction().dot(-to_vpl);
-    let falloff = d.length_squared().max(d_min * d_min);
-    vpl.radiant_intensity() * (cos_receiver * vpl.emission(cos_chi) / falloff)
+    vpl.radiant_intensity()
+        * (cos_receiver * vpl.emission(cos_chi) * falloff.inverse_square(d.length_squared()))
 }
 
 /// Indirect irradiance at one vertex: the sum over all VPLs. Accumulated in f64 so the
 /// oracle's own rounding stays far below the 1e-3 the GPU is held to.
-pub fn gather_vertex(vpls: &[Vpl], x: Vec3, n: Vec3, d_min: f32) -> Vec3 {
-    vpls.iter().map(|v| vpl_irradiance(v, x, n, d_min).as_dvec3()).sum::<DVec3>().as_vec3()
+pub fn gather_vertex(vpls: &[Vpl], x: Vec3, n: Vec3, falloff: Falloff) -> Vec3 {
+    vpls.iter().map(|v| vpl_irradiance(v, x, n, falloff).as_dvec3()).sum::<DVec3>().as_vec3()
 }
 
 /// [`gather_vertex`] for every vertex, in parallel over vertices (the GPU's split too).
 ///
 /// # Panics
 /// If `positions` and `normals` differ in length.
-pub fn gather_cpu(positions: &[Vec3], normals: &[Vec3], vpls: &[Vpl], d_min: f32) -> Vec<Vec3> {
+pub fn gather_cpu(positions: &[Vec3], normals: &[Vec3], vpls: &[Vpl], falloff: Falloff) -> Vec<Vec3> {
     assert_eq!(positions.len(), normals.len(), "one normal per position");
-    positions.par_iter().zip(normals.par_iter()).map(|(&x, &n)| gather_vertex(vpls, x, n, d_min)).collect()
+    positions.par_iter().zip(normals.par_iter()).map(|(&x, &n)| gather_vertex(vpls, x, n, falloff)).collect()
 }
 
 /// The same gather written for speed, as the shaders are (the benchmark's fair CPU
 /// side): f32 sums, both cosines from dot products with d and one inverse square root,
 /// and VPLs behind the receiver's plane skipped. Equal to [`gather_cpu`] up to f32
 /// rounding.
-pub fn gather_cpu_fast(positions: &[Vec3], normals: &[Vec3], vpls: &[Vpl], d_min: f32) -> Vec<Vec3> {
+pub fn gather_cpu_fast(positions: &[Vec3], normals: &[Vec3], vpls: &[Vpl], falloff: Falloff) -> Vec<Vec3> {
     assert_eq!(positions.len(), normals.len(), "one normal per position");
-    let d_min2 = d_min * d_min;
+    let (d_min2, cut2) = (falloff.d_min * falloff.d_min, falloff.cut2());
     // Unpacked once: the hot loop then reads plain vectors, and the lobe as the two
     // coefficients of max(0, a + b·cos χ) that the shaders derive from its code.
     let unpacked: Vec<(Vec3, Vec3, Vec3, f32, f32)> = vpls
@@ -74,10 +112,10 @@ pub fn gather_cpu_fast(positions: &[Vec3], normals: &[Vec3], vpls: &[Vpl], d_min
             for &(p, omega, intensity, a, b) in &unpacked {
                 let d = p - x;
                 let nd = n.dot(d);
-                if nd <= 0.0 {
+                let dist2 = d.length_squared();
+                if nd <= 0.0 || dist2 < cut2 {
                     continue;
                 }
-                let dist2 = d.length_squared();
                 let inv = dist2.sqrt().recip();
                 let emission = (a - b * omega.dot(d) * inv).max(0.0);
                 sum += intensity * (nd * inv * emission / dist2.max(d_min2));
@@ -135,7 +173,7 @@ mod tests {
     fn vpl_straight_above_a_floor_point_gives_i_over_h_squared() {
         let (h, i) = (1.5, 3.0);
         let v = vpl(Vec3::new(0.2, h, -0.1), Vec3::NEG_Y, i);
-        let e = vpl_irradiance(&v, Vec3::new(0.2, 0.0, -0.1), Vec3::Y, 0.01);
+        let e = vpl_irradiance(&v, Vec3::new(0.2, 0.0, -0.1), Vec3::Y, Falloff::clamped(0.01));
         assert!(close(e, Vec3::splat(i / (h * h)), 1e-6), "{e}");
     }
 
@@ -145,7 +183,7 @@ mod tests {
         let v = vpl(Vec3::ZERO, Vec3::Y, 1.0);
         let x = Vec3::new(1.0, -1.0, 0.0);
         let n = (v.position() - x).normalize();
-        let e = vpl_irradiance(&v, x, n, 0.01);
+        let e = vpl_irradiance(&v, x, n, Falloff::clamped(0.01));
         let expected = 0.5 * (1.0 - std::f32::consts::FRAC_1_SQRT_2) / 2.0;
         assert!(e.x > 0.0 && (e.x - expected).abs() < 1e-6, "{e}");
     }
@@ -154,15 +192,15 @@ mod tests {
     fn receiver_straight_behind_the_vpl_gets_nothing() {
         // χ = 180°: O(χ) = 0 even though the receiver faces the VPL.
         let v = vpl(Vec3::ZERO, Vec3::Y, 1.0);
-        let e = vpl_irradiance(&v, Vec3::new(0.0, -2.0, 0.0), Vec3::Y, 0.01);
+        let e = vpl_irradiance(&v, Vec3::new(0.0, -2.0, 0.0), Vec3::Y, Falloff::clamped(0.01));
         assert!(e.abs().max_element() < 1e-7, "{e}");
     }
 
     #[test]
     fn receiver_facing_away_gets_nothing() {
         let v = vpl(Vec3::new(0.0, 1.0, 0.0), Vec3::NEG_Y, 1.0);
-        assert_eq!(vpl_irradiance(&v, Vec3::ZERO, Vec3::NEG_Y, 0.01), Vec3::ZERO);
-        let e = vpl_irradiance(&v, Vec3::ZERO, Vec3::X, 0.01);
+        assert_eq!(vpl_irradiance(&v, Vec3::ZERO, Vec3::NEG_Y, Falloff::clamped(0.01)), Vec3::ZERO);
+        let e = vpl_irradiance(&v, Vec3::ZERO, Vec3::X, Falloff::clamped(0.01));
         assert_eq!(e, Vec3::ZERO, "grazing: n·d̂ = 0");
     }
 
@@ -170,18 +208,33 @@ mod tests {
     fn d_min_clamps_close_receivers() {
         let (h, d_min) = (0.01, 0.1);
         let v = vpl(Vec3::new(0.0, h, 0.0), Vec3::NEG_Y, 2.0);
-        let e = vpl_irradiance(&v, Vec3::ZERO, Vec3::Y, d_min);
+        let e = vpl_irradiance(&v, Vec3::ZERO, Vec3::Y, Falloff::clamped(d_min));
         assert!(close(e, Vec3::splat(2.0 / (d_min * d_min)), 1e-6), "{e}");
         // Beyond d_min the clamp does nothing.
-        let far = vpl_irradiance(&v, Vec3::ZERO, Vec3::Y, 0.001);
+        let far = vpl_irradiance(&v, Vec3::ZERO, Vec3::Y, Falloff::clamped(0.001));
         assert!(close(far, Vec3::splat(2.0 / (h * h)), 1e-5), "{far}");
+    }
+
+    #[test]
+    fn with_the_near_field_a_vpl_nearer_than_d_min_gives_nothing_and_a_farther_one_is_unclamped() {
+        let d_min = 0.1;
+        let near = vpl(Vec3::new(0.0, 0.099, 0.0), Vec3::NEG_Y, 2.0);
+        let far = vpl(Vec3::new(0.0, 0.101, 0.0), Vec3::NEG_Y, 2.0);
+        let cut = Falloff::with_near_field(d_min);
+        assert_eq!(vpl_irradiance(&near, Vec3::ZERO, Vec3::Y, cut), Vec3::ZERO);
+        let e = vpl_irradiance(&far, Vec3::ZERO, Vec3::Y, cut);
+        assert!(close(e, Vec3::splat(2.0 / (0.101 * 0.101)), 1e-5), "{e}");
+        assert_eq!(e, vpl_irradiance(&far, Vec3::ZERO, Vec3::Y, Falloff::clamped(d_min)));
+        assert_eq!((cut.cut2(), Falloff::clamped(d_min).cut2()), (d_min * d_min, 0.0));
+        let fast = gather_cpu_fast(&[Vec3::ZERO], &[Vec3::Y], &[near, far], cut);
+        assert!(close(fast[0], e, 1e-5), "{} vs {e}", fast[0]);
     }
 
     #[test]
     fn receiver_at_the_vpl_gets_zero_not_nan() {
         let v = vpl(Vec3::ONE, Vec3::Y, 1.0);
-        assert_eq!(vpl_irradiance(&v, Vec3::ONE, Vec3::Y, 0.0), Vec3::ZERO);
-        assert_eq!(vpl_irradiance(&v, Vec3::ONE, Vec3::Y, 0.1), Vec3::ZERO);
+        assert_eq!(vpl_irradiance(&v, Vec3::ONE, Vec3::Y, Falloff::clamped(0.0)), Vec3::ZERO);
+        assert_eq!(vpl_irradiance(&v, Vec3::ONE, Vec3::Y, Falloff::clamped(0.1)), Vec3::ZERO);
     }
 
     #[test]
@@ -198,7 +251,7 @@ mod tests {
             for j in 0..sectors {
                 let phi = std::f32::consts::TAU * (j as f32 + 0.5) / sectors as f32;
                 let out = Vec3::new(sin_t * phi.cos(), cos_t, sin_t * phi.sin());
-                let e = vpl_irradiance(&v, v.position() + out * r, -out, 0.01);
+                let e = vpl_irradiance(&v, v.position() + out * r, -out, Falloff::clamped(0.01));
                 let area = 4.0 * std::f32::consts::PI * r * r / (bands * sectors) as f32;
                 flux += f64::from(e.x * area);
             }
@@ -215,9 +268,9 @@ mod tests {
             vpl(Vec3::new(-1.0, 2.0, 1.0), Vec3::Y, 2.0),
         ];
         let (x, n, d_min) = (Vec3::new(0.1, 0.0, 0.2), Vec3::Y, 0.05);
-        let sum: Vec3 = vpls.iter().map(|v| vpl_irradiance(v, x, n, d_min)).sum();
-        assert!(close(gather_vertex(&vpls, x, n, d_min), sum, 1e-6));
-        assert_eq!(gather_vertex(&[], x, n, d_min), Vec3::ZERO);
+        let sum: Vec3 = vpls.iter().map(|v| vpl_irradiance(v, x, n, Falloff::clamped(d_min))).sum();
+        assert!(close(gather_vertex(&vpls, x, n, Falloff::clamped(d_min)), sum, 1e-6));
+        assert_eq!(gather_vertex(&[], x, n, Falloff::clamped(d_min)), Vec3::ZERO);
     }
 
     #[test]
@@ -228,10 +281,10 @@ mod tests {
             (0..200).map(|i| Vec3::new((i % 20) as f32 * 0.1 - 1.0, (i / 20) as f32 * 0.2, -0.5)).collect();
         let normals: Vec<Vec3> =
             (0..200).map(|i| Vec3::new((i as f32).sin(), 1.0, (i as f32).cos()).normalize()).collect();
-        let got = gather_cpu(&positions, &normals, &vpls, 0.05);
+        let got = gather_cpu(&positions, &normals, &vpls, Falloff::clamped(0.05));
         assert_eq!(got.len(), positions.len());
         for ((e, &x), &n) in got.iter().zip(&positions).zip(&normals) {
-            assert_eq!(*e, gather_vertex(&vpls, x, n, 0.05));
+            assert_eq!(*e, gather_vertex(&vpls, x, n, Falloff::clamped(0.05)));
             assert!(e.is_finite() && e.min_element() >= 0.0);
         }
     }
@@ -273,7 +326,10 @@ mod fast_tests {
         );
         let d_min = default_d_min(&scene.bounds());
         let (p, n) = (&scene.mesh.positions, &scene.mesh.normals);
-        let (fast, oracle) = (gather_cpu_fast(p, n, &vpls, d_min), gather_cpu(p, n, &vpls, d_min));
+        let (fast, oracle) = (
+            gather_cpu_fast(p, n, &vpls, Falloff::clamped(d_min)),
+            gather_cpu(p, n, &vpls, Falloff::clamped(d_min)),
+        );
         let max = oracle.iter().map(|e| e.max_element()).fold(0.0, f32::max);
         for (f, o) in fast.iter().zip(&oracle) {
             assert!((*f - *o).abs().max_element() <= 1e-4 * o.max_element() + 1e-6 * max, "{f} vs {o}");

@@ -11,6 +11,8 @@
 //! pool); the GPU-side results (maps, per-vertex buffers, targets) are shared, and the
 //! passes' barriers order the second frame's writes after the first frame's reads (on
 //! one queue, barriers cover everything submitted earlier).
+use super::near_field::{self, NearFieldCache, NearSample};
+use super::reference::Falloff;
 use super::scene_gpu::{SceneBuffers, TextureAtlas};
 use super::settings::{Mode, OutsideMap, RenderSettings, Visibility};
 use super::shading::{self, FrameInputs, FrameUniforms, GatherPass, ShadePass, COLOR_FORMAT, DEPTH_FORMAT};
@@ -46,6 +48,8 @@ pub mod pass {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Recomputed {
     pub vpls: bool,
+    /// The near field was traced again (an object moved, or the first frame).
+    pub near_field: bool,
     pub shadow_maps: bool,
     pub gather: bool,
     /// The final raster: whenever anything it reads changed (the camera, the light, an
@@ -66,6 +70,9 @@ pub struct FrameReport {
     /// Of `cpu_ms`, the time spent recomputing the VPLs (0 when they were reused): for the
     /// surface wave, tracing its rays through the scene.
     pub vpl_cpu_ms: f64,
+    /// Of `cpu_ms`, the time spent tracing the near field (0 when it was reused: it is
+    /// traced again only when an object moved).
+    pub near_field_cpu_ms: f64,
     pub recomputed: Recomputed,
 }
 
@@ -86,6 +93,7 @@ struct Submitted {
     frame: u64,
     cpu_ms: f64,
     vpl_cpu_ms: f64,
+    near_field_cpu_ms: f64,
     recomputed: Recomputed,
 }
 
@@ -101,8 +109,13 @@ struct FrameSlot {
     indirect_info: Buffer,
     transforms: Buffer,
     clusters: Buffer,
+    /// Per vertex, its range of `near_samples` (see near_field.rs).
+    near_ranges: Buffer,
+    near_samples: Buffer,
     /// The wave generation `vpls` holds (0: none yet, or clustered order).
     vpl_generation: u64,
+    /// The near-field generation the near buffers hold (0: none yet).
+    near_generation: u64,
     submitted: Option<Submitted>,
 }
 
@@ -132,6 +145,7 @@ pub struct Renderer {
     _atlas: TextureAtlas,
     buffers: SceneBuffers,
     wave: WaveCache,
+    near: NearFieldCache,
     computed_for: Option<Pose>,
     /// The uniforms the colour target was last shaded with.
     shaded_with: Option<FrameUniforms>,
@@ -142,7 +156,8 @@ pub struct Renderer {
     gpu: Gpu,
     pub scene: Scene,
     pub settings: RenderSettings,
-    pub d_min: f32,
+    /// The VPLs' falloff: d_min, and whether the near field cuts out the VPLs nearer.
+    pub falloff: Falloff,
 }
 
 impl Renderer {
@@ -179,6 +194,11 @@ impl Renderer {
             .collect::<GpuResult<Vec<_>>>()?;
         fault("renderer: frame slots");
         let d_min = super::reference::default_d_min(&scene.bounds());
+        let falloff = if settings.uses_near_field() {
+            Falloff::with_near_field(d_min)
+        } else {
+            Falloff::clamped(d_min)
+        };
         let shade = ShadePass::new(gpu, &frame_layout)?;
         let gather = GatherPass::new(gpu, &frame_layout, settings.gather_schedule)?;
         fault("renderer: passes");
@@ -194,6 +214,7 @@ impl Renderer {
             _atlas: atlas,
             buffers,
             wave: WaveCache::new(),
+            near: NearFieldCache::default(),
             computed_for: None,
             shaded_with: None,
             clusters: None,
@@ -203,7 +224,7 @@ impl Renderer {
             gpu: gpu.clone(),
             scene,
             settings,
-            d_min,
+            falloff,
         })
     }
 
@@ -257,7 +278,9 @@ impl Renderer {
         self.frames_submitted += 1;
         let cpu_ms = started.elapsed().as_secs_f64() * 1e3;
         let vpl_cpu_ms = if recomputed.vpls { self.wave.last_cpu_ms } else { 0.0 };
-        self.slots[index].submitted = Some(Submitted { frame, cpu_ms, vpl_cpu_ms, recomputed });
+        let near_field_cpu_ms = if recomputed.near_field { self.near.last_cpu_ms } else { 0.0 };
+        let done = Submitted { frame, cpu_ms, vpl_cpu_ms, near_field_cpu_ms, recomputed };
+        self.slots[index].submitted = Some(done);
         Ok(earlier)
     }
 
@@ -287,6 +310,7 @@ impl Renderer {
             gpu_frame_ms,
             cpu_ms: done.cpu_ms,
             vpl_cpu_ms: done.vpl_cpu_ms,
+            near_field_cpu_ms: done.near_field_cpu_ms,
             recomputed: done.recomputed,
         }))
     }
@@ -308,7 +332,9 @@ impl Renderer {
         let pose = Pose { light: self.scene.light, transforms: self.object_transforms() };
         let moved = self.computed_for.as_ref() != Some(&pose);
         self.slots[index].transforms.write(0, bytemuck::cast_slice(&pose.transforms));
+        let mut near_field_traced = false;
         if moved {
+            near_field_traced = self.update_near_field(index);
             let chosen = shadow_casting_vpls(&self.settings, self.wave.vpls(), &self.scene.light);
             self.write_vpls(index, &chosen);
             let frame = shadows::MapFrame::for_mode(self.settings.mode);
@@ -330,10 +356,32 @@ impl Renderer {
         self.shaded_with = Some(uniforms);
         Ok(Recomputed {
             vpls: vpls_recomputed,
+            near_field: near_field_traced,
             shadow_maps: moved,
             gather: moved && self.settings.mode.has_indirect(),
             shading: !same_picture,
         })
+    }
+
+    /// Traces the near field again if an object moved, and brings the slot's copy up to
+    /// date; returns whether it traced. Nothing to do without the near field.
+    fn update_near_field(&mut self, index: usize) -> bool {
+        if !self.settings.uses_near_field() {
+            return false;
+        }
+        let vertices = self.scene.mesh.vertex_count();
+        let capacity = near_field::sample_capacity(&self.settings, vertices);
+        let traced = self.near.get(&self.scene, self.falloff.d_min, capacity).1;
+        let slot = &mut self.slots[index];
+        if slot.near_generation != self.near.generation {
+            let field = self.near.field();
+            slot.near_ranges.write(0, bytemuck::cast_slice(&field.ranges));
+            if !field.samples.is_empty() {
+                slot.near_samples.write(0, bytemuck::cast_slice(&field.samples));
+            }
+            slot.near_generation = self.near.generation;
+        }
+        traced
     }
 
     /// The slot's VPLs: in wave order, or, for the clustered estimator, in cluster order
@@ -372,13 +420,17 @@ impl Renderer {
         let mut world = self.scene.mesh.clone();
         world.positions = self.scene.world_positions();
         world.normals = self.scene.world_normals();
-        let e = super::ground_truth::reference_irradiance(
+        let mut e = super::ground_truth::reference_irradiance(
             &world,
             &world.positions,
             &world.normals,
             self.wave.vpls(),
-            self.d_min,
+            self.falloff,
         );
+        if let Some(surfaces) = self.near.surfaces().filter(|_| self.settings.uses_near_field()) {
+            let near = near_field::near_irradiance_exact(self.near.field(), surfaces, &self.scene.light);
+            e.iter_mut().zip(near).for_each(|(e, near)| *e += near);
+        }
         let data: Vec<[f32; 4]> = e.iter().map(|v| v.extend(0.0).to_array()).collect();
         let shaders = vk::PipelineStageFlags2::VERTEX_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER;
         gpu::readback::write_buffer(&self.gpu, &self.targets.irradiance, bytemuck::cast_slice(&data), shaders)
@@ -458,7 +510,12 @@ impl Renderer {
             cone: [scale, offset, 0.0, 0.0],
             shadow: [1.0 / sm_w as f32, 1.0 / sm_h as f32, normal_offset, 0.0],
             counts: [self.buffers.vertex_count, vpl_count, s.mode as u32, s.direct_per_vertex as u32],
-            gather: [self.d_min * self.d_min, 0.0, 0.0, 0.0],
+            gather: [
+                self.falloff.d_min * self.falloff.d_min,
+                self.falloff.cut2(),
+                self.near_field_weight(),
+                0.0,
+            ],
             shadows: [
                 s.mode.visibility_method(),
                 self.targets.indirect.projections.len() as u32,
@@ -468,6 +525,36 @@ impl Renderer {
             indirect_size: [sm_w as f32, sm_h as f32, (s.outside_map == OutsideMap::Lit) as u32 as f32, 0.0],
             clusters: [self.cluster_count, 0, 0, 0],
         }
+    }
+
+    /// What one near sample weighs in the gather: 1 / its rays, or 0 with the near field
+    /// off (the shader then reads no sample).
+    fn near_field_weight(&self) -> f32 {
+        if self.settings.uses_near_field() {
+            self.near.field().weight()
+        } else {
+            0.0
+        }
+    }
+
+    /// The spot's shadow map as the CPU models it, on `depths` (from
+    /// [`read_direct_shadow_map`](Self::read_direct_shadow_map)).
+    pub fn direct_depth_map<'a>(&self, depths: &'a [f32]) -> visibility::DepthMap<'a> {
+        let projection = self.light_projection();
+        let (width, height) = self.settings.shadow_map_size();
+        visibility::DepthMap {
+            view_proj: projection.view_proj(),
+            eye: self.scene.light.position,
+            normal_offset: NORMAL_OFFSET_TEXELS * projection.texel_footprint(height),
+            width,
+            height,
+            depths,
+        }
+    }
+
+    /// The near field of the last frame that traced it (empty without one).
+    pub fn near_field(&self) -> &near_field::NearField {
+        self.near.field()
     }
 
     /// The picture of the last frame that finished, as 8-bit sRGB. Call after
@@ -609,7 +696,7 @@ struct SlotContext<'a> {
 
 /// Clusters the clustered estimator can have: one per map (accurate) or per test
 /// (integrated); at least one, as a storage buffer cannot be empty.
-fn cluster_capacity(settings: &RenderSettings) -> u64 {
+pub(super) fn cluster_capacity(settings: &RenderSettings) -> u64 {
     match settings.mode {
         Mode::Accurate => settings.indirect_shadow_maps.max(1) as u64,
         Mode::Integrated => settings.num_indirect_shadows() as u64,
@@ -661,6 +748,23 @@ impl FrameSlot {
             ssbo,
             host,
         )?;
+        let vertices = c.buffers.vertex_count as usize;
+        let near_ranges = buffer(
+            gpu,
+            "near-field ranges",
+            MemoryKind::PerVertexBuffer,
+            near_field::range_capacity(c.settings, vertices) * 8,
+            ssbo,
+            host,
+        )?;
+        let near_samples = buffer(
+            gpu,
+            "near-field samples",
+            MemoryKind::PerVertexBuffer,
+            near_field::sample_capacity(c.settings, vertices) * std::mem::size_of::<NearSample>() as u64,
+            ssbo,
+            host,
+        )?;
         let t = c.targets;
         let inputs = FrameInputs {
             uniforms: &uniforms,
@@ -676,6 +780,8 @@ impl FrameSlot {
             transforms: &transforms,
             atlas: c.atlas,
             clusters: &clusters,
+            near_ranges: &near_ranges,
+            near_samples: &near_samples,
         };
         Ok(FrameSlot {
             frame_set: shading::frame_set(gpu, c.layout, &inputs)?,
@@ -691,7 +797,10 @@ impl FrameSlot {
             indirect_info,
             transforms,
             clusters,
+            near_ranges,
+            near_samples,
             vpl_generation: 0,
+            near_generation: 0,
             submitted: None,
         })
     }

@@ -41,6 +41,18 @@ impl Wave {
     }
 }
 
+/// Whether the surface wave traces its near field (`--near-field`, see near_field.rs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum NearField {
+    /// Light from surfaces nearer than d_min is traced per vertex, and VPLs there left
+    /// out: the default, since the VPLs cannot resolve where two surfaces meet.
+    #[default]
+    On,
+    /// VPLs only, clamped at d_min, as the gather alone computes.
+    Off,
+}
+
 /// How the shadow tests become visibility (`--visibility`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
@@ -126,6 +138,8 @@ pub struct RenderSettings {
     pub mode: Mode,
     /// Where the VPLs sit: on the surfaces the wave's rays reach, or in the air.
     pub wave: Wave,
+    /// The surface wave's traced near field (no effect on the volume wave).
+    pub near_field: NearField,
     /// VPL angle step `a` in degrees.
     pub angle: u32,
     /// VPLs per ray `K`.
@@ -151,6 +165,7 @@ impl Default for RenderSettings {
             sm_ratio: 3.0,
             mode: Mode::Direct,
             wave: Wave::Surface,
+            near_field: NearField::On,
             angle: 5,
             vpls_per_ray: 5,
             direct_per_vertex: false,
@@ -182,6 +197,12 @@ pub enum SettingsError {
 }
 
 impl RenderSettings {
+    /// Whether frames trace and gather the near field: the surface wave's, with
+    /// indirect light, unless `--near-field off`.
+    pub fn uses_near_field(&self) -> bool {
+        self.wave == Wave::Surface && self.near_field == NearField::On && self.mode.has_indirect()
+    }
+
     /// Checks everything that does not need the device.
     pub fn validate(&self) -> Result<(), SettingsError> {
         let screen_ok = |v: u32| (1..=MAX_SCREEN).contains(&v);

@@ -76,6 +76,9 @@ pub struct FrameInputs<'a> {
     pub atlas: &'a TextureAtlas,
     /// The clustered estimator's table (one uvec4 per cluster).
     pub clusters: &'a Buffer,
+    /// The near field: per vertex its range of samples, and the samples.
+    pub near_ranges: &'a Buffer,
+    pub near_samples: &'a Buffer,
 }
 
 /// The layout of the frame set (common.glsl's bindings), shared by both passes.
@@ -100,6 +103,10 @@ pub fn frame_layout(gpu: &Gpu) -> GpuResult<SetLayout> {
         Binding::storage(14, S::FRAGMENT),
         Binding::sampled(15, S::FRAGMENT, 1),
         Binding::storage(16, S::COMPUTE),
+        Binding::storage(17, S::COMPUTE),
+        Binding::storage(18, S::COMPUTE),
+        // The direct shadow map again, unfiltered: the near field's visibility.
+        Binding::images(19, S::COMPUTE, 1),
     ];
     SetLayout::new(gpu, &bindings, None)
 }
@@ -122,6 +129,8 @@ pub fn frame_set(gpu: &Gpu, layout: &SetLayout, inputs: &FrameInputs) -> GpuResu
         (13, &scene.texcoords),
         (14, &inputs.atlas.rects),
         (16, inputs.clusters),
+        (17, inputs.near_ranges),
+        (18, inputs.near_samples),
     ];
     for (binding, buffer) in storage {
         set.write_storage(binding, buffer);
@@ -135,6 +144,7 @@ pub fn frame_set(gpu: &Gpu, layout: &SetLayout, inputs: &FrameInputs) -> GpuResu
         .collect();
     set.write_sampled_images(8, &views, read_only);
     set.write_sampler(9, inputs.nearest_sampler);
+    set.write_sampled_images(19, &[inputs.direct_shadow_map.view], read_only);
     set.write_images(15, &[inputs.atlas.image.view], inputs.atlas.sampler.handle, read_only);
     Ok(set)
 }

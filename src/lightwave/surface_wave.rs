@@ -47,12 +47,12 @@ pub struct SurfaceScene {
 }
 
 /// Where a ray landed, and what the surface is like there.
-struct Landing {
+pub(super) struct Landing {
     /// The landing point, lifted off the surface by the offset on the side the ray came from.
-    point: Vec3,
+    pub(super) point: Vec3,
     /// The shading normal (interpolated like the raster's), facing the incoming ray.
-    normal: Vec3,
-    albedo: Vec3,
+    pub(super) normal: Vec3,
+    pub(super) albedo: Vec3,
 }
 
 impl SurfaceScene {
@@ -65,9 +65,19 @@ impl SurfaceScene {
         SurfaceScene { bvh: Bvh::new(&mesh), materials: Materials::new(&scene.textures), mesh, offset }
     }
 
-    /// The nearest surface along `origin + t·dir`, t > 0.
-    fn land(&self, origin: Vec3, dir: Vec3) -> Option<Landing> {
-        let hit = self.bvh.closest_hit(origin, dir, 0.0, f32::INFINITY)?;
+    /// The hierarchy over [`mesh`](Self::mesh)'s triangles.
+    pub(super) fn bvh(&self) -> &Bvh {
+        &self.bvh
+    }
+
+    /// The scene's triangles in world space (its snapshot's poses).
+    pub(super) fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+
+    /// The nearest surface along `origin + t·dir`, 0 < t < `t_max`.
+    pub(super) fn land(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Landing> {
+        let hit = self.bvh.closest_hit(origin, dir, 0.0, t_max)?;
         let t = hit.triangle;
         let point = origin + dir * hit.t;
         let bary = barycentric(&self.mesh, t, point);
@@ -88,7 +98,7 @@ impl SurfaceScene {
 
 /// The i-th point of the R2 sequence (Roberts 2018), shifted per bounce: well spread in
 /// [0, 1)² for any run of consecutive i.
-fn r2_point(i: usize, bounce: u32) -> Vec2 {
+pub(super) fn r2_point(i: usize, bounce: u32) -> Vec2 {
     const A1: f64 = 0.754_877_666_246_692_7; // 1/g, g the plastic number
     const A2: f64 = 0.569_840_290_998_053_2; // 1/g²
     let n = i as f64 + f64::from(bounce) * 0.618_033_988_749_895 * 1e3;
@@ -97,7 +107,7 @@ fn r2_point(i: usize, bounce: u32) -> Vec2 {
 
 /// A cosine-distributed direction about unit `normal` for the point `u` of [0, 1)²
 /// (Malley's method: uniform on the disc, lifted to the hemisphere).
-fn cosine_direction(normal: Vec3, u: Vec2) -> Vec3 {
+pub(super) fn cosine_direction(normal: Vec3, u: Vec2) -> Vec3 {
     let (r, phi) = (u.x.sqrt(), 2.0 * PI * u.y);
     let (t, b) = normal.any_orthonormal_pair();
     let up = (1.0 - u.x).max(0.0).sqrt();
@@ -117,7 +127,7 @@ fn trace_ray(
     let mut vpls = Vec::with_capacity(bounces as usize);
     let (mut origin, mut dir, mut flux) = (origin, dir, power);
     for k in 1..=bounces {
-        let Some(landing) = surfaces.land(origin, dir) else { break };
+        let Some(landing) = surfaces.land(origin, dir, f32::INFINITY) else { break };
         flux *= landing.albedo;
         if flux.max_element() <= 0.0 {
             break;

@@ -459,7 +459,7 @@ pub fn clustered_irradiance(
     clusters: &Clusters,
     vpls: &[Vpl],
     (x, n): (glam::Vec3, glam::Vec3),
-    d_min: f32,
+    falloff: super::reference::Falloff,
     rule: OutsideMap,
 ) -> (glam::Vec3, glam::Vec3) {
     let integrated = clusters.ranges.iter().any(|r| matches!(r.2, ClusterTest::Step { .. }));
@@ -472,7 +472,7 @@ pub fn clustered_irradiance(
     for &(first, count, test) in &clusters.ranges {
         let members = &clusters.order[first as usize..(first + count) as usize];
         let part: glam::Vec3 =
-            members.iter().map(|&v| super::reference::vpl_irradiance(&vpls[v], x, n, d_min)).sum();
+            members.iter().map(|&v| super::reference::vpl_irradiance(&vpls[v], x, n, falloff)).sum();
         let (a, b) = cluster_answer(one_test(maps, steps, test, x, n).under(rule), &global);
         lo += part * a;
         hi += part * b;

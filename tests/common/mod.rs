@@ -132,3 +132,16 @@ pub fn lightwave_without_driver(args: &[&str]) -> std::process::Output {
         .output()
         .expect("run lightwave")
 }
+
+/// The near field's CPU oracle for the renderer's last frame: per vertex, the least and
+/// the most near-field irradiance the gather may add (they differ only where a shadow
+/// test of the direct map is ambiguous). Zero without the near field.
+pub fn near_field_bounds(r: &Renderer) -> Vec<(glam::Vec3, glam::Vec3)> {
+    let vertices = r.scene.mesh.vertex_count();
+    if !r.settings.uses_near_field() {
+        return vec![(glam::Vec3::ZERO, glam::Vec3::ZERO); vertices];
+    }
+    let depths = r.read_direct_shadow_map().expect("direct shadow map readback");
+    let direct = r.direct_depth_map(&depths);
+    lightwave::lightwave::near_field::near_irradiance_bounds(r.near_field(), &r.scene.light, &direct)
+}

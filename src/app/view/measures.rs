@@ -77,6 +77,7 @@ mod tests {
             gpu_frame_ms: 0.0,
             cpu_ms: 0.5,
             vpl_cpu_ms: 0.0,
+            near_field_cpu_ms: 0.0,
             recomputed: Recomputed::default(),
             passes,
         }
