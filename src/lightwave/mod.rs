@@ -1,6 +1,7 @@
 //! The LightWave technique, one file per idea:
 //! - [`vpl`]: the wave of virtual point lights (pure math), and the thesis's volume wave;
 //! - [`surface_wave`]: the wave traced into the scene, its VPLs on the surfaces;
+//! - [`near_field`]: the surface wave's light from surfaces nearer than d_min, traced;
 //! - [`wave`]: the current wave, recomputed only when what it depends on moved;
 //! - [`reference`]: the CPU reference of the per-vertex math (the tests' oracle);
 //! - [`settings`]: what a frame is asked to do, validated before any Vulkan object;

@@ -8,6 +8,8 @@
 //! each wave the VPLs are generated, the shadow-casting VPLs are chosen for accurate and
 //! for integrated, their maps are aimed, and the clustered estimator groups the VPLs.
 
+use super::near_field::{self, NearField, NearFieldCache};
+use super::reference::default_d_min;
 use super::renderer::shadow_casting_vpls;
 use super::settings::{Mode, RenderSettings, Wave};
 use super::shadows::{map_projections, LightProjection, MapFrame};
@@ -33,6 +35,8 @@ pub struct Preflight {
     pub vpls: [usize; 2],
     /// Indirect shadow maps aimed (accurate and integrated, both waves).
     pub maps: usize,
+    /// The surface wave's near samples.
+    pub near_samples: usize,
 }
 
 /// Runs the CPU side of a frame for `scene` under `settings`, in both waves and both
@@ -49,6 +53,18 @@ pub fn preflight(scene: &Scene, settings: &RenderSettings) -> Result<Preflight, 
     let params = WaveParams::new(settings.angle, settings.vpls_per_ray, reach);
     params.validate().map_err(|e| refused(e.to_string()))?;
     let mut out = Preflight::default();
+    // The near field as the surface wave's indirect modes would trace it.
+    let traced = RenderSettings {
+        wave: Wave::Surface,
+        mode: Mode::IndirectNoShadows,
+        near_field: super::settings::NearField::On,
+        ..settings.clone()
+    };
+    let vertices = scene.mesh.vertex_count();
+    let capacity = near_field::sample_capacity(&traced, vertices);
+    let near = NearFieldCache::default().get(scene, default_d_min(&bounds), capacity).0.clone();
+    check_near_field(&near, vertices)?;
+    out.near_samples = near.samples.len();
     for (i, wave) in [Wave::Surface, Wave::Volume].into_iter().enumerate() {
         let mut cache = WaveCache::new();
         let vpls = cache.get_wave(wave, scene, &params).0;
@@ -93,6 +109,35 @@ fn check_vpls(vpls: &[super::vpl::Vpl], wave: Wave) -> Result<(), PreflightError
         }
     }
     Ok(())
+}
+
+/// One range per vertex, contiguous and within the samples, which are finite and within
+/// the buffer the renderer allocates.
+fn check_near_field(near: &NearField, vertices: usize) -> Result<(), PreflightError> {
+    let defect = |what: String| Err(PreflightError::Defect(format!("near field: {what}")));
+    if near.ranges.len() != vertices
+        || near.samples.len() as u64 > (vertices as u64 * near_field::SAMPLES_PER_VERTEX).max(1)
+    {
+        return defect(format!(
+            "{} ranges, {} samples for {vertices} vertices",
+            near.ranges.len(),
+            near.samples.len()
+        ));
+    }
+    let mut next = 0u64;
+    for (v, &[first, count]) in near.ranges.iter().enumerate() {
+        if u64::from(first) != next {
+            return defect(format!("vertex {v}'s range starts at {first}, not {next}"));
+        }
+        next += u64::from(count);
+    }
+    if next != near.samples.len() as u64 {
+        return defect(format!("the ranges cover {next} of {} samples", near.samples.len()));
+    }
+    match near.samples.iter().position(|s| !(s.position().is_finite() && s.normal().is_finite())) {
+        Some(i) => defect(format!("sample {i} is not finite: {:?}", near.samples[i])),
+        None => Ok(()),
+    }
 }
 
 fn finite_projection(p: &LightProjection, what: &str) -> Result<(), PreflightError> {
