@@ -7,6 +7,12 @@ crops of a real comparison grid (docs/quality-grid.png). For every pair, NVIDIA'
 flip-evaluator gives the mean LDR-FLIP; for a few small ones it also gives the whole
 per-pixel map, kept as raw little-endian f32, row-major (<name>.map.f32).
 
+The HDR pairs (tests/data/flip/hdr/) are linear RGB as PFM (little-endian f32, the
+bottom row first, as the format has it), scored with NVIDIA's HDR-FLIP (ACES tone
+mapper, exposure range and count computed from the reference, the maximum over
+exposures); their values come from +, -, *, / on integers and powers of two, except the
+render pair (sRGB decoded with the standard formula).
+
 Usage: python flip-reference.py <repo root>
 """
 
@@ -29,6 +35,7 @@ VIEWING = [0.7, 3840.0, 0.7]
 
 # The pairs whose whole error maps are recorded (small ones: 12-25 KiB each).
 WITH_MAP = {"noise", "edges", "checkerboard"}
+HDR_WITH_MAP = {"hdr-highlight"}
 
 
 def hash_u8(seed, h, w, c=3):
@@ -164,6 +171,141 @@ def pairs():
     return out
 
 
+def write_pfm(path, img):
+    """Colour PFM: "PF", the size, -1.0 (little-endian), then rows bottom to top."""
+    h, w, _ = img.shape
+    with open(path, "wb") as f:
+        f.write(f"PF\n{w} {h}\n-1.0\n".encode("ascii"))
+        f.write(np.ascontiguousarray(img[::-1].astype("<f4")).tobytes())
+
+
+def srgb_to_linear(u8):
+    c = u8.astype(np.float64) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def hdr_pairs():
+    """(name, reference, test, note), linear RGB (h, w, 3) float32, values >= 0."""
+    out = []
+    # A colourful picture up to 2 with a lamp of ~40, and multiplicative noise of +-10 %.
+    base = colourful(64, 96).astype(np.float64) / 127.5
+    y, x = grid(64, 96)
+    lamp = (x >= 40) & (x < 56) & (y >= 4) & (y < 10)
+    base[lamp] = [40.0, 36.0, 30.0]
+    noise = 1.0 + (hash_u8(3, 64, 96) - 127.5) / 1275.0
+    out.append(("hdr-noise", base, base * noise, "96x64 picture up to 2, lamp 40, noise x(1 +- 0.1)"))
+    # Eight octaves left to right (1/32 .. 8), tinted, against 1.25 x brighter.
+    y, x = grid(48, 128)
+    octave = np.power(2.0, (x // 16) - 5) * (1.0 + (x % 16) / 16.0)
+    tint = np.stack([np.ones_like(y), 0.75 + (y % 12) / 48.0, 0.5 + (y // 12) / 8.0], axis=-1)
+    ramp = octave[..., None] * tint
+    out.append(("hdr-exposure", ramp, ramp * 1.25, "128x48 ramp over 8 octaves (1/32..8), test x1.25"))
+    # A dim room with a hot spot of 120, moved 2 px and halved.
+    def hot(dx, value):
+        y, x = grid(60, 80)
+        img = np.stack([0.05 + x / 320.0, 0.08 + y / 300.0, 0.3 - (x + y) / 700.0], axis=-1)
+        spot = (x - 30 - dx) ** 2 + (y - 30) ** 2 <= 25
+        img[spot] = [value, value * 0.9, value * 0.7]
+        return img
+    out.append(("hdr-highlight", hot(0, 120.0), hot(2, 60.0), "80x60 dim (0.05-0.3), spot 120 moved 2 px and halved"))
+    # A real render, linear, x2, with its ceiling lamp's rows lifted to 25.
+    def render(tile_col, tile_row):
+        img = srgb_to_linear(grid_crop(tile_col, tile_row, 88, 40, 128, 96)) * 2.0
+        img[:3, 40:88] = [25.0, 24.0, 20.0]
+        return img
+    out.append(("hdr-render", render(0, 0), render(3, 0), "truth vs surface accurate N=5 crop, linear x2, lamp 25"))
+    same = colourful(54, 72).astype(np.float64) / 25.5
+    out.append(("hdr-identical", same, same.copy(), "72x54 picture up to 10, twice"))
+    return out
+
+
+def hdr_main(version):
+    out_dir = os.path.join(OUT, "hdr")
+    os.makedirs(out_dir, exist_ok=True)
+    records = []
+    for name, ref, test, note in hdr_pairs():
+        ref = np.ascontiguousarray(ref.astype(np.float32))
+        test = np.ascontiguousarray(test.astype(np.float32))
+        write_pfm(os.path.join(out_dir, f"{name}.ref.pfm"), ref)
+        write_pfm(os.path.join(out_dir, f"{name}.test.pfm"), test)
+        error_map, mean, params = flip_evaluator.evaluate(
+            ref, test, "HDR", applyMagma=False, computeMeanError=True, parameters={"vc": VIEWING}
+        )
+        error_map = np.asarray(error_map, dtype=np.float32).reshape(ref.shape[0], ref.shape[1])
+        record = {
+            "name": name,
+            "note": note,
+            "width": int(ref.shape[1]),
+            "height": int(ref.shape[0]),
+            "mean": float(mean),
+            "map_mean": float(np.mean(error_map, dtype=np.float64)),
+            "start_exposure": float(params["startExposure"]),
+            "stop_exposure": float(params["stopExposure"]),
+            "num_exposures": int(params["numExposures"]),
+            "tonemapper": str(params["tonemapper"]),
+        }
+        if name in HDR_WITH_MAP:
+            record["map"] = f"{name}.map.f32"
+            error_map.astype("<f4").tofile(os.path.join(out_dir, record["map"]))
+        records.append(record)
+        print(
+            f"{name:18} {ref.shape[1]:4}x{ref.shape[0]:<4} HDR mean {mean:.6f} (of its map: {record['map_mean']:.6f}),"
+            f" exposures {record['start_exposure']:.3f}..{record['stop_exposure']:.3f} x{record['num_exposures']}"
+        )
+    doc = {
+        "implementation": "flip-evaluator (NVIDIA's FLIP, Python bindings to its C++), HDR",
+        "version": version,
+        "pixels_per_degree": float(params["ppd"]),
+        "viewing_conditions": {"distance_m": VIEWING[0], "width_px": VIEWING[1], "width_m": VIEWING[2]},
+        "image_format": "PFM: PF, width height, -1.0, little-endian f32 RGB, bottom row first",
+        "map_format": "raw little-endian f32, row-major from the top row, width x height",
+        "pairs": records,
+    }
+    with open(os.path.join(out_dir, "reference.json"), "w") as f:
+        json.dump(doc, f, indent=1)
+        f.write("\n")
+    print(f"HDR: {len(records)} pairs in {out_dir}")
+
+
+# Rectangles (x0, y0, x1, y1, half-open) of some pairs, for `lightwave score --crop`:
+# NVIDIA's FLIP of the cropped images (HDR: exposures from the cropped reference).
+CROPS = [
+    ("render-accurate", False, (16, 8, 112, 72)),
+    ("edges", False, (5, 10, 45, 50)),
+    ("hdr-highlight", True, (10, 12, 70, 48)),
+    ("hdr-render", True, (0, 0, 64, 40)),
+]
+
+
+def read_pfm(path):
+    with open(path, "rb") as f:
+        assert f.readline().strip() == b"PF"
+        w, h = map(int, f.readline().split())
+        scale = float(f.readline())
+        data = np.frombuffer(f.read(), dtype="<f4" if scale < 0 else ">f4")
+    return data.reshape(h, w, 3)[::-1]
+
+
+def crops_main():
+    records = []
+    for name, hdr, (x0, y0, x1, y1) in CROPS:
+        if hdr:
+            load = lambda which: read_pfm(os.path.join(OUT, "hdr", f"{name}.{which}.pfm"))
+        else:
+            load = lambda which: np.asarray(Image.open(os.path.join(OUT, f"{name}.{which}.png")).convert("RGB")).astype(np.float32) / np.float32(255.0)
+        ref = np.ascontiguousarray(load("ref")[y0:y1, x0:x1], dtype=np.float32)
+        test = np.ascontiguousarray(load("test")[y0:y1, x0:x1], dtype=np.float32)
+        error_map, mean, _ = flip_evaluator.evaluate(
+            ref, test, "HDR" if hdr else "LDR", applyMagma=False, computeMeanError=True, parameters={"vc": VIEWING}
+        )
+        map_mean = float(np.mean(np.asarray(error_map, dtype=np.float32), dtype=np.float64))
+        records.append({"name": name, "hdr": hdr, "crop": [x0, y0, x1, y1], "mean": float(mean), "map_mean": map_mean})
+        print(f"{name:18} crop {x0},{y0},{x1},{y1} {'HDR' if hdr else 'LDR'} mean {mean:.6f} (of its map: {map_mean:.6f})")
+    with open(os.path.join(OUT, "crops.json"), "w") as f:
+        json.dump({"pairs": records}, f, indent=1)
+        f.write("\n")
+
+
 def main():
     os.makedirs(OUT, exist_ok=True)
     version = metadata.version("flip-evaluator")
@@ -208,6 +350,8 @@ def main():
         json.dump(doc, f, indent=1)
         f.write("\n")
     print(f"flip-evaluator {version}, {params['ppd']:.4f} PPD: {len(records)} pairs in {OUT}")
+    hdr_main(version)
+    crops_main()
 
 
 if __name__ == "__main__":

@@ -20,6 +20,12 @@
 //! RGB → XYZ matrix (`rgb_to_xyz`); the filters, the border handling (edge pixels
 //! repeated) and the rest of the pipeline already matched. docs/flip.md has the
 //! tables. The unit tests below check properties that follow from the definition.
+//!
+//! HDR-FLIP (Andersson et al., Eurographics 2021; [`hdr_flip_map`], used by `lightwave
+//! score --hdr`) follows NVIDIA's FLIP.h step by step: exposures from the reference
+//! ([`hdr_exposures`]), ACES tone mapping, clamping, LDR-FLIP on linear values, the
+//! per-pixel maximum. `tests/score.rs` checks it against flip-evaluator's HDR mode on the
+//! pairs in `tests/data/flip/hdr/`.
 use glam::{Mat3, Vec3};
 use image::RgbaImage;
 use rayon::prelude::*;
@@ -201,18 +207,21 @@ fn csf_filter(p: &Plane, channel: usize, ppd: f32) -> Plane {
     out
 }
 
-/// The image's YCxCz channels.
-fn opponent(img: &RgbaImage) -> [Plane; 3] {
-    let (w, h) = (img.width() as usize, img.height() as usize);
+/// The YCxCz channels of a linear RGB image (`w`×`h`, row-major).
+fn opponent(pixels: &[Vec3], w: usize, h: usize) -> [Plane; 3] {
     let m = rgb_to_xyz();
-    let c: Vec<Vec3> = img
-        .pixels()
+    let c: Vec<Vec3> = pixels.iter().map(|&rgb| xyz_to_ycxcz(m * rgb)).collect();
+    [0, 1, 2].map(|k| Plane { w, h, data: c.iter().map(|v| v[k]).collect() })
+}
+
+/// An 8-bit sRGB image as linear RGB in [0, 1] (byte / 255, then the sRGB curve).
+fn decode_srgb(img: &RgbaImage) -> Vec<Vec3> {
+    img.pixels()
         .map(|p| {
             let rgb = Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32) / 255.0;
-            xyz_to_ycxcz(m * Vec3::new(srgb_to_linear(rgb.x), srgb_to_linear(rgb.y), srgb_to_linear(rgb.z)))
+            Vec3::new(srgb_to_linear(rgb.x), srgb_to_linear(rgb.y), srgb_to_linear(rgb.z))
         })
-        .collect();
-    [0, 1, 2].map(|k| Plane { w, h, data: c.iter().map(|v| v[k]).collect() })
+        .collect()
 }
 
 /// Per pixel, the Hunt-adjusted Lab of the CSF-filtered image.
@@ -262,8 +271,20 @@ fn feature_magnitude(y: &Plane, ppd: f32, second_derivative: bool) -> Plane {
 /// If the sizes differ.
 pub fn flip_map(reference: &RgbaImage, test: &RgbaImage, pixels_per_degree: f32) -> Vec<f32> {
     assert_eq!(reference.dimensions(), test.dimensions(), "FLIP compares images of one size");
+    let (w, h) = (reference.width() as usize, reference.height() as usize);
+    ldr_flip_linear(&decode_srgb(reference), &decode_srgb(test), w, h, pixels_per_degree)
+}
+
+/// LDR-FLIP of two linear RGB images in [0, 1] (`w`×`h`, row-major).
+fn ldr_flip_linear(
+    reference: &[Vec3],
+    test: &[Vec3],
+    w: usize,
+    h: usize,
+    pixels_per_degree: f32,
+) -> Vec<f32> {
     let ppd = pixels_per_degree;
-    let (r, t) = (opponent(reference), opponent(test));
+    let (r, t) = (opponent(reference, w, h), opponent(test, w, h));
     let (lab_r, lab_t) = (filtered_lab(&r, ppd), filtered_lab(&t, ppd));
     let cmax = cmax();
     // The achromatic channel, normalised to [0, 1]: Y/Y_white.
@@ -281,6 +302,96 @@ pub fn flip_map(reference: &RgbaImage, test: &RgbaImage, pixels_per_degree: f32)
             color.powf(1.0 - feature)
         })
         .collect()
+}
+
+/// HDR-FLIP's exposures (Andersson et al., "Visualizing Errors in Rendered High Dynamic
+/// Range Images", Eurographics 2021 short paper), in stops: `count` exposures evenly
+/// from `start` to `stop`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Exposures {
+    pub start: f32,
+    pub stop: f32,
+    pub count: u32,
+}
+
+/// The ACES filmic fit HDR-FLIP tone-maps with, (x²·A + x·B + C) / (x²·D + x·E + F) per
+/// channel, with NVIDIA's 0.6 pre-exposure folded into the coefficients (in f32, in the
+/// order NVIDIA's FLIP.h writes them).
+const ACES: [f32; 6] = [0.6 * 0.6 * 2.51, 0.6 * 0.03, 0.0, 0.6 * 0.6 * 2.43, 0.6 * 0.59, 0.14];
+
+fn aces(c: f32) -> f32 {
+    let [a, b, cc, d, e, f] = ACES;
+    ((c * c) * a + c * b + cc) / ((c * c) * d + c * e + f)
+}
+
+/// Why HDR-FLIP cannot pick its exposures from a reference.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExposureError {
+    /// Every pixel of the reference is black (or not positive).
+    Black,
+    /// At least half of the reference is black: its median luminance is 0.
+    DarkMedian,
+}
+
+/// The exposure range NVIDIA's FLIP computes from the reference: the exposure at which
+/// the tone mapper takes the brightest luminance to 0.85 starts it, the one that takes
+/// the median luminance (the upper median, element n/2 in order) to 0.85 ends it, with
+/// max(2, ⌈stop − start⌉) exposures. Luminance is 0.2126 R + 0.7152 G + 0.0722 B.
+pub fn hdr_exposures(reference: &[Vec3]) -> Result<Exposures, ExposureError> {
+    let [a, b, c, d, e, f] = ACES;
+    let t = 0.85f32;
+    let (qa, qb, qc) = (a - t * d, b - t * e, c - t * f);
+    // The larger root of qa·x² + qb·x + qc = 0, as FLIP.h's solveSecondDegree has it.
+    let d1 = -0.5 * (qb / qa);
+    let x_max = d1 + (d1 * d1 - qc / qa).sqrt();
+    let mut luminance: Vec<f32> =
+        reference.iter().map(|p| 0.2126 * p.x + 0.7152 * p.y + 0.0722 * p.z).collect();
+    let y_max = luminance.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    if y_max.is_nan() || y_max <= 0.0 {
+        return Err(ExposureError::Black);
+    }
+    let middle = luminance.len() / 2;
+    let (_, &mut y_median, _) = luminance.select_nth_unstable_by(middle, f32::total_cmp);
+    if y_median.is_nan() || y_median <= 0.0 {
+        return Err(ExposureError::DarkMedian);
+    }
+    // FLIP.h's log2 of a float is C's log2 (double), rounded back to float.
+    let stops = |y: f32| (f64::from(x_max / y)).log2() as f32;
+    let (start, stop) = (stops(y_max), stops(y_median));
+    let count = 2f32.max((stop - start).ceil()) as u32;
+    Ok(Exposures { start, stop, count })
+}
+
+/// HDR-FLIP as NVIDIA defines it: both linear RGB images (`w`×`h`, row-major, values
+/// ≥ 0) exposed by 2^e for each of the reference's exposures, tone-mapped with ACES,
+/// clamped to [0, 1], scored with LDR-FLIP (on linear values: no sRGB curve), and the
+/// per-pixel maximum over exposures kept.
+pub fn hdr_flip_map(
+    reference: &[Vec3],
+    test: &[Vec3],
+    w: usize,
+    h: usize,
+    pixels_per_degree: f32,
+) -> Result<(Vec<f32>, Exposures), ExposureError> {
+    assert_eq!(reference.len(), w * h, "reference is w*h pixels");
+    assert_eq!(test.len(), w * h, "test is w*h pixels");
+    let exposures = hdr_exposures(reference)?;
+    let step = (exposures.stop - exposures.start) / (exposures.count - 1) as f32;
+    let mut map = vec![0.0f32; w * h];
+    for i in 0..exposures.count {
+        let scale = 2f32.powf(exposures.start + i as f32 * step);
+        let tone_map = |img: &[Vec3]| -> Vec<Vec3> {
+            img.iter()
+                .map(|&p| {
+                    let p = p * scale;
+                    Vec3::new(aces(p.x), aces(p.y), aces(p.z)).clamp(Vec3::ZERO, Vec3::ONE)
+                })
+                .collect()
+        };
+        let ldr = ldr_flip_linear(&tone_map(reference), &tone_map(test), w, h, pixels_per_degree);
+        map.iter_mut().zip(&ldr).for_each(|(m, &v)| *m = m.max(v));
+    }
+    Ok((map, exposures))
 }
 
 /// The mean of a FLIP map: the number FLIP reports.
