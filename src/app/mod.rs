@@ -10,6 +10,7 @@ pub mod devices;
 pub mod flags;
 pub mod font;
 pub mod memory;
+pub mod plot_text;
 pub mod profile;
 pub mod quality;
 pub mod render;

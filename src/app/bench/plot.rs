@@ -1,13 +1,13 @@
-//! Line charts as PNG: plotters draws the grid, the lines and the markers; our 5×7 bitmap
-//! font ([`super::super::font`]) writes the title, the tick labels and the legend (plotters
-//! is built without a font backend, so it never draws text itself).
+//! Line charts as PNG: plotters draws the grid, the lines, the markers and the text (the
+//! title, the tick labels and the legend) in DejaVu Sans ([`crate::app::plot_text`]).
 //!
 //! Every chart is [`PLOT_WIDTH`]×[`PLOT_HEIGHT`] pixels: the title on top, the legend in
 //! one row at the bottom (outside the data, so it never hides a point). A log y axis plots
 //! log10(y) on a linear axis and labels the ticks with the original values.
-use crate::app::font::{draw_text, text_size};
-use image::{Rgba, RgbaImage};
+use crate::app::plot_text;
+use image::RgbaImage;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
 use std::path::Path;
 
 pub const PLOT_WIDTH: u32 = 800;
@@ -22,7 +22,9 @@ const RIGHT: u32 = 24;
 pub const MEASURED: [u8; 3] = [31, 119, 180];
 pub const SEED: [u8; 3] = [255, 127, 14];
 const GRID: RGBColor = RGBColor(225, 225, 225);
-const INK: Rgba<u8> = Rgba([0, 0, 0, 255]);
+/// Text sizes in pixels: the title, and everything else.
+const TITLE_SIZE: f64 = 22.0;
+const LABEL_SIZE: f64 = 15.0;
 
 /// One line of a chart.
 #[derive(Clone, Debug)]
@@ -40,7 +42,7 @@ pub struct Series {
 impl Series {
     /// What this device measured: solid, with dots.
     pub fn measured_here(points: Vec<(f64, f64)>) -> Series {
-        Series { name: "MEASURED HERE".into(), color: MEASURED, dashed: false, markers: true, points }
+        Series { name: "Measured here".into(), color: MEASURED, dashed: false, markers: true, points }
     }
 }
 
@@ -59,11 +61,9 @@ pub struct Chart {
 pub fn render(chart: &Chart) -> Result<RgbaImage, String> {
     let mut rgb = vec![255u8; (PLOT_WIDTH * PLOT_HEIGHT * 3) as usize];
     let frame = Frame::of(chart);
-    let labels = draw_graphics(chart, &frame, &mut rgb).map_err(|e| format!("plotting: {e}"))?;
+    draw(chart, &frame, &mut rgb).map_err(|e| format!("plotting: {e}"))?;
     let image = image::RgbImage::from_raw(PLOT_WIDTH, PLOT_HEIGHT, rgb).expect("w*h*3 bytes");
-    let mut image = image::DynamicImage::ImageRgb8(image).to_rgba8();
-    draw_labels(&mut image, chart, &labels);
-    Ok(image)
+    Ok(image::DynamicImage::ImageRgb8(image).to_rgba8())
 }
 
 /// Renders `chart` and writes it as a PNG.
@@ -160,15 +160,7 @@ pub fn tick_label(v: f64) -> String {
     }
 }
 
-/// Where the text goes, in pixels, once plotters is done.
-struct Labels {
-    x_ticks: Vec<(i32, String)>,
-    y_ticks: Vec<(i32, String)>,
-    /// Top-left of each legend entry's text.
-    legend: Vec<(i32, i32)>,
-}
-
-fn draw_graphics(chart: &Chart, frame: &Frame, rgb: &mut [u8]) -> Result<Labels, Box<dyn std::error::Error>> {
+fn draw(chart: &Chart, frame: &Frame, rgb: &mut [u8]) -> Result<(), Box<dyn std::error::Error>> {
     let root = BitMapBackend::with_buffer(rgb, (PLOT_WIDTH, PLOT_HEIGHT)).into_drawing_area();
     root.fill(&WHITE)?;
     let area = root.margin(TOP, BOTTOM, LEFT, RIGHT);
@@ -185,11 +177,24 @@ fn draw_graphics(chart: &Chart, frame: &Frame, rgb: &mut [u8]) -> Result<Labels,
     for s in chart.series.iter().rev() {
         draw_series(&mut plot, chart.log_y, frame, s)?;
     }
-    let legend = draw_legend(&root, chart)?;
-    let x_ticks = frame.x_ticks.iter().map(|(x, l)| (plot.backend_coord(&(*x, y0)).0, l.clone())).collect();
-    let y_ticks = frame.y_ticks.iter().map(|(y, l)| (plot.backend_coord(&(x0, *y)).1, l.clone())).collect();
+    draw_legend(&root, chart)?;
+    // The text: title, axis labels, ticks.
+    let (w, h) = (PLOT_WIDTH as i32, PLOT_HEIGHT as i32);
+    let (left, top, bottom) = (LEFT as i32, TOP as i32, h - BOTTOM as i32);
+    root.draw_text(&chart.title, &plot_text::style(TITLE_SIZE, HPos::Center, VPos::Top), (w / 2, 10))?;
+    let label = |h, v| plot_text::style(LABEL_SIZE, h, v);
+    root.draw_text(&chart.y_label, &label(HPos::Left, VPos::Bottom), (8, top - 6))?;
+    root.draw_text(&chart.x_label, &label(HPos::Center, VPos::Top), (w / 2, bottom + 30))?;
+    for (x, text) in &frame.x_ticks {
+        let px = plot.backend_coord(&(*x, y0)).0;
+        root.draw_text(text, &label(HPos::Center, VPos::Top), (px, bottom + 7))?;
+    }
+    for (y, text) in &frame.y_ticks {
+        let py = plot.backend_coord(&(x0, *y)).1;
+        root.draw_text(text, &label(HPos::Right, VPos::Center), (left - 6, py))?;
+    }
     root.present()?;
-    Ok(Labels { x_ticks, y_ticks, legend })
+    Ok(())
 }
 
 type Plot<'a, 'b> = ChartContext<
@@ -222,45 +227,26 @@ fn draw_series(
     Ok(())
 }
 
-/// The legend's swatches, in one centred row at the bottom; returns where each name goes.
+/// The legend: a swatch and the series' name per entry, in one centred row at the bottom.
 fn draw_legend(
     root: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
     chart: &Chart,
-) -> Result<Vec<(i32, i32)>, Box<dyn std::error::Error>> {
+) -> Result<(), Box<dyn std::error::Error>> {
     const SWATCH: i32 = 24;
     const GAP: i32 = 28;
-    let widths: Vec<i32> = chart.series.iter().map(|s| SWATCH + 6 + text_size(&s.name, 1).0 as i32).collect();
+    let style = plot_text::style(LABEL_SIZE, HPos::Left, VPos::Center);
+    let widths: Vec<i32> =
+        chart.series.iter().map(|s| SWATCH + 6 + plot_text::size(&s.name, &style).0).collect();
     let total = widths.iter().sum::<i32>() + GAP * (widths.len() as i32 - 1).max(0);
     let mut x = (PLOT_WIDTH as i32 - total).max(0) / 2;
-    let y = PLOT_HEIGHT as i32 - 22;
-    let mut spots = Vec::new();
+    let y = PLOT_HEIGHT as i32 - 18;
     for (s, w) in chart.series.iter().zip(&widths) {
         let color = RGBColor(s.color[0], s.color[1], s.color[2]);
-        root.draw(&PathElement::new(vec![(x, y + 3), (x + SWATCH, y + 3)], color.stroke_width(2)))?;
-        spots.push((x + SWATCH + 6, y));
+        root.draw(&PathElement::new(vec![(x, y), (x + SWATCH, y)], color.stroke_width(2)))?;
+        root.draw_text(&s.name, &style, (x + SWATCH + 6, y))?;
         x += w + GAP;
     }
-    Ok(spots)
-}
-
-fn draw_labels(image: &mut RgbaImage, chart: &Chart, labels: &Labels) {
-    let (title_w, _) = text_size(&chart.title, 2);
-    draw_text(image, PLOT_WIDTH.saturating_sub(title_w) / 2, 12, &chart.title, 2, INK);
-    draw_text(image, 8, TOP - 14, &chart.y_label, 1, INK);
-    let (xl_w, _) = text_size(&chart.x_label, 1);
-    let axis_y = PLOT_HEIGHT - BOTTOM;
-    draw_text(image, (PLOT_WIDTH.saturating_sub(xl_w)) / 2, axis_y + 26, &chart.x_label, 1, INK);
-    for (x, label) in &labels.x_ticks {
-        let (w, _) = text_size(label, 1);
-        draw_text(image, (*x - w as i32 / 2).max(0) as u32, axis_y + 8, label, 1, INK);
-    }
-    for (y, label) in &labels.y_ticks {
-        let (w, _) = text_size(label, 1);
-        draw_text(image, LEFT.saturating_sub(w + 6), (*y - 3).max(0) as u32, label, 1, INK);
-    }
-    for (s, (x, y)) in chart.series.iter().zip(&labels.legend) {
-        draw_text(image, *x as u32, *y as u32, &s.name, 1, INK);
-    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -269,19 +255,19 @@ mod tests {
 
     fn chart(log_y: bool) -> Chart {
         Chart {
-            title: "TEST".into(),
-            x_label: "X".into(),
+            title: "Test".into(),
+            x_label: "x".into(),
             y_label: "FPS".into(),
             series: vec![
                 Series {
-                    name: "MEASURED".into(),
+                    name: "Measured".into(),
                     color: MEASURED,
                     dashed: false,
                     markers: true,
                     points: vec![(1.0, 3.0), (2.0, 30.0)],
                 },
                 Series {
-                    name: "SEED".into(),
+                    name: "Seed".into(),
                     color: SEED,
                     dashed: true,
                     markers: true,

@@ -44,12 +44,12 @@ pub enum Param {
 impl Param {
     pub fn axis_label(self) -> &'static str {
         match self {
-            Param::Angle => "ANGLE BETWEEN VPL RAYS (DEG)",
-            Param::VplsPerRay => "VPLS PER RAY",
-            Param::Width => "SCREEN WIDTH (PX, SEED SIZE)",
-            Param::IndirectMaps => "INDIRECT SHADOW MAPS",
-            Param::Steps => "NUMSTEPS",
-            Param::Row => "ROW",
+            Param::Angle => "Angle between VPL rays (°)",
+            Param::VplsPerRay => "VPLs per ray",
+            Param::Width => "Screen width (px, seed size)",
+            Param::IndirectMaps => "Indirect shadow maps",
+            Param::Steps => "numSteps",
+            Param::Row => "Row",
         }
     }
 }

@@ -448,12 +448,12 @@ pub fn csv(r: &ShapeResult) -> String {
 /// Frame time against VPLs (`table-shape.png`) and against vertices (`-vertices`), each
 /// with its fit and the thesis's times scaled to the first measured point.
 pub fn charts(r: &ShapeResult) -> Vec<(&'static str, plot::Chart)> {
-    let quick = if r.options.screen_divisor > 1 { " (QUICK)" } else { "" };
+    let quick = if r.options.screen_divisor > 1 { " (quick)" } else { "" };
     vec![
-        ("", scaling_chart(&format!("SHAPE: FRAME TIME VS VPLS{quick}"), "VPLS (K = 1..6)", &r.vpls)),
+        ("", scaling_chart(&format!("Shape: frame time vs VPLs{quick}"), "VPLs (K = 1..6)", &r.vpls)),
         (
             "-vertices",
-            scaling_chart(&format!("SHAPE: FRAME TIME VS VERTICES{quick}"), "VERTICES", &r.vertices),
+            scaling_chart(&format!("Shape: frame time vs vertices{quick}"), "Vertices", &r.vertices),
         ),
     ]
 }
@@ -466,18 +466,18 @@ fn scaling_chart(title: &str, x_label: &str, s: &Scaling) -> plot::Chart {
     plot::Chart {
         title: title.to_owned(),
         x_label: x_label.to_owned(),
-        y_label: "GPU FRAME MS".into(),
+        y_label: "GPU frame (ms)".into(),
         series: vec![
             plot::Series::measured_here(measured),
             plot::Series {
-                name: format!("LINEAR FIT, R2 {:.3}", s.frame_fit.r2),
+                name: format!("Linear fit, R² {:.3}", s.frame_fit.r2),
                 color: [120, 120, 120],
                 dashed: true,
                 markers: false,
                 points: fit,
             },
             plot::Series {
-                name: format!("SEED GTX 465 X {scale:.2}"),
+                name: format!("Seed, GTX 465 × {scale:.2}"),
                 color: plot::SEED,
                 dashed: true,
                 markers: true,

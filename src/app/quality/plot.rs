@@ -1,10 +1,10 @@
 //! The cost-versus-error scatter plot of `lightwave compare`: two panels (image FLIP and
 //! per-vertex relative RMSE) against the cost per frame on a log axis. plotters draws
-//! the marks in pixel coordinates; the text is the hand-made bitmap font, since
-//! plotters is built without a font backend.
-use crate::app::font::{draw_text, text_size};
-use image::{RgbImage, Rgba, RgbaImage};
+//! the marks in pixel coordinates and the text in DejaVu Sans ([`crate::app::plot_text`]).
+use crate::app::plot_text;
+use image::{RgbImage, RgbaImage};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
 
 /// Which curve a point belongs to (one colour each).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -38,12 +38,12 @@ impl Family {
     }
     fn name(self) -> &'static str {
         match self {
-            Family::Baseline => "DIRECT / NO SHADOWS",
-            Family::Accurate => "ACCURATE",
-            Family::Integrated => "INTEGRATED",
-            Family::ClusteredAccurate => "CLUSTERED ACCURATE",
-            Family::ClusteredIntegrated => "CLUSTERED INTEGRATED",
-            Family::Reference => "REFERENCE (CPU)",
+            Family::Baseline => "Direct / no shadows",
+            Family::Accurate => "Accurate",
+            Family::Integrated => "Integrated",
+            Family::ClusteredAccurate => "Clustered accurate",
+            Family::ClusteredIntegrated => "Clustered integrated",
+            Family::Reference => "Reference (CPU)",
         }
     }
 }
@@ -64,7 +64,17 @@ const HEIGHT: u32 = 600;
 const LEGEND_H: u32 = 60;
 /// Plot area inside a panel: left, right, top, bottom margins.
 const MARGINS: (u32, u32, u32, u32) = (70, 44, 40, 56);
-const SCALE: u32 = 2;
+/// Text size in pixels (plotters' size, about the line height).
+const TEXT_SIZE: f64 = 17.0;
+
+fn text_style(h: HPos, v: VPos) -> TextStyle<'static> {
+    plot_text::style(TEXT_SIZE, h, v)
+}
+
+/// A tag's width and height in pixels.
+fn tag_size(tag: &str) -> (i32, i32) {
+    plot_text::size(tag, &text_style(HPos::Left, VPos::Top))
+}
 
 /// An axis: the data range drawn and its tick values.
 struct Axis {
@@ -130,14 +140,13 @@ fn overlaps(a: Rect, b: Rect) -> bool {
 /// positions around it that overlaps no tag placed yet and no mark (the first position
 /// when all collide), so clustered points stay readable.
 fn place_tags(marks: &[(i32, i32)], tags: &[String]) -> Vec<(i32, i32)> {
-    let h = 7 * SCALE as i32;
     let mark_boxes: Vec<Rect> = marks.iter().map(|&(x, y)| (x - 6, y - 6, 12, 12)).collect();
     let mut placed: Vec<Rect> = Vec::new();
     marks
         .iter()
         .zip(tags)
         .map(|(&(x, y), tag)| {
-            let w = text_size(tag, SCALE).0 as i32;
+            let (w, h) = tag_size(tag);
             // Two rings of eight positions, the nearer first.
             let candidates: Vec<(i32, i32)> = [0, 16]
                 .iter()
@@ -236,8 +245,13 @@ fn draw_points(area: &Area, p: &Panel, points: &[Point], value: Metric) -> DrawR
     Ok(())
 }
 
-/// Draws the marks with plotters into an RGB buffer.
-fn draw_graphics(buffer: &mut [u8], panels: &[(Panel, Metric)], points: &[Point]) -> DrawResult {
+/// Draws the marks and the text with plotters into an RGB buffer.
+fn draw_graphics(
+    buffer: &mut [u8],
+    panels: &[(Panel, Metric)],
+    titles: [&str; 2],
+    points: &[Point],
+) -> DrawResult {
     let area = BitMapBackend::with_buffer(buffer, (2 * PANEL_W, HEIGHT)).into_drawing_area();
     area.fill(&WHITE)?;
     for (panel, value) in panels {
@@ -248,6 +262,7 @@ fn draw_graphics(buffer: &mut [u8], panels: &[(Panel, Metric)], points: &[Point]
         let (x, y) = legend_position(i);
         area.draw(&Rectangle::new([(x, y), (x + 14, y + 14)], rgb(family.color()).filled()))?;
     }
+    draw_labels(&area, panels, titles, points)?;
     area.present()?;
     Ok(())
 }
@@ -257,37 +272,36 @@ fn legend_position(i: usize) -> (i32, i32) {
     (20 + (i as i32 / 2) * 400, 10 + (i as i32 % 2) * 22)
 }
 
-fn text(img: &mut RgbaImage, x: i32, y: i32, s: &str) {
-    draw_text(img, x.max(0) as u32, y.max(0) as u32, s, SCALE, Rgba([20, 20, 20, 255]));
-}
-
 /// Tick labels, titles, tags and the legend's names.
-fn draw_labels(img: &mut RgbaImage, panels: &[(Panel, Metric)], titles: [&str; 2], points: &[Point]) {
-    let char_h = 7 * SCALE as i32;
+fn draw_labels(area: &Area, panels: &[(Panel, Metric)], titles: [&str; 2], points: &[Point]) -> DrawResult {
+    let top_left = text_style(HPos::Left, VPos::Top);
     for ((p, value), title) in panels.iter().zip(titles) {
-        text(img, p.x0, p.y0 - char_h - 10, title);
+        area.draw_text(title, &text_style(HPos::Left, VPos::Bottom), (p.x0, p.y0 - 8))?;
         for &t in &p.x.ticks {
-            let s = tick_text(t, p.x.digits);
             let (x, _) = p.pixel(t, p.y.lo);
-            text(img, x - text_size(&s, SCALE).0 as i32 / 2, p.y0 + p.h + 8, &s);
+            area.draw_text(
+                &tick_text(t, p.x.digits),
+                &text_style(HPos::Center, VPos::Top),
+                (x, p.y0 + p.h + 8),
+            )?;
         }
         for &t in &p.y.ticks {
-            let s = tick_text(t, p.y.digits);
             let (_, y) = p.pixel(p.x.ticks[0], t);
-            text(img, p.x0 - text_size(&s, SCALE).0 as i32 - 6, y - char_h / 2, &s);
+            area.draw_text(&tick_text(t, p.y.digits), &text_style(HPos::Right, VPos::Center), (p.x0 - 6, y))?;
         }
-        let axis = "MS PER FRAME (LOG)";
-        text(img, p.x0 + (p.w - text_size(axis, SCALE).0 as i32) / 2, p.y0 + p.h + 30, axis);
+        let axis = "ms per frame (log)";
+        area.draw_text(axis, &text_style(HPos::Center, VPos::Top), (p.x0 + p.w / 2, p.y0 + p.h + 30))?;
         let marks: Vec<(i32, i32)> = points.iter().map(|q| p.pixel(q.cost_ms, value(q))).collect();
         let tags: Vec<String> = points.iter().map(|q| q.tag.clone()).collect();
         for ((x, y), tag) in place_tags(&marks, &tags).into_iter().zip(&tags) {
-            text(img, x, y, tag);
+            area.draw_text(tag, &top_left, (x, y))?;
         }
     }
     for (i, family) in Family::ALL.iter().enumerate() {
         let (x, y) = legend_position(i);
-        text(img, x + 22, y, family.name());
+        area.draw_text(family.name(), &text_style(HPos::Left, VPos::Center), (x + 22, y + 7))?;
     }
+    Ok(())
 }
 
 /// The two-panel plot of `points`.
@@ -300,11 +314,10 @@ pub fn cost_error_plot(points: &[Point]) -> Result<RgbaImage, String> {
         (Panel::new(1, Axis::log(cost()), Axis::linear(points.iter().map(vertex))), vertex as Metric),
     ];
     let mut buffer = vec![0u8; (2 * PANEL_W * HEIGHT * 3) as usize];
-    draw_graphics(&mut buffer, &panels, points).map_err(|e| format!("drawing the plot: {e}"))?;
+    let titles = ["Image FLIP", "Per-vertex relative RMSE, indirect"];
+    draw_graphics(&mut buffer, &panels, titles, points).map_err(|e| format!("drawing the plot: {e}"))?;
     let rgb_image = RgbImage::from_raw(2 * PANEL_W, HEIGHT, buffer).expect("w*h*3 bytes");
-    let mut img = image::DynamicImage::ImageRgb8(rgb_image).to_rgba8();
-    draw_labels(&mut img, &panels, ["IMAGE FLIP", "PER-VERTEX RELATIVE RMSE, INDIRECT"], points);
-    Ok(img)
+    Ok(image::DynamicImage::ImageRgb8(rgb_image).to_rgba8())
 }
 
 #[cfg(test)]
@@ -331,7 +344,7 @@ mod tests {
         let marks = [(100, 100), (104, 102), (98, 97)];
         let tags = ["A10".to_string(), "CA10".to_string(), "I2".to_string()];
         let at = place_tags(&marks, &tags);
-        let rect = |i: usize| (at[i].0, at[i].1, text_size(&tags[i], SCALE).0 as i32, 7 * SCALE as i32);
+        let rect = |i: usize| (at[i].0, at[i].1, tag_size(&tags[i]).0, tag_size(&tags[i]).1);
         for i in 0..3 {
             for j in 0..i {
                 assert!(!overlaps(rect(i), rect(j)), "{i} and {j}: {at:?}");
