@@ -1,4 +1,4 @@
-//! The command line: `lightwave render …` (more subcommands as the issues land).
+//! The command line: `lightwave render …`, `lightwave score …` and the rest (see `Command`).
 //!
 //! Exit codes: 0 success, 2 bad input (flags, sizes, paths; clap's own usage errors are
 //! 2 as well), 1 anything else (no Vulkan device, a driver failure).
@@ -14,6 +14,7 @@ pub mod plot_text;
 pub mod profile;
 pub mod quality;
 pub mod render;
+pub mod score;
 pub mod view;
 
 use clap::{Parser, Subcommand};
@@ -51,6 +52,19 @@ pub enum Command {
     /// Every Vulkan device: type, driver, memory heaps (with budgets where the driver
     /// reports them), timestamp limits and extensions; the default device is marked.
     Devices(devices::DevicesArgs),
+    /// FLIP, RMSE and PSNR of two images of one size: any render against any reference.
+    ///
+    /// PNG (8-bit sRGB) by default: LDR-FLIP (the paper's observer, 67.02 pixels per
+    /// degree; agrees with NVIDIA's flip-evaluator to 1e-5 on the mean), RMSE over the
+    /// RGB channels on [0, 1] (byte / 255; alpha ignored) and PSNR = −20·log10(RMSE),
+    /// exactly as `compare` computes them. With --hdr: linear PFM or OpenEXR, HDR-FLIP as
+    /// NVIDIA defines it (ACES tone mapping at the exposures the reference's luminance
+    /// gives, the per-pixel maximum over exposures), RMSE over the linear RGB values, and
+    /// PSNR = 20·log10(peak / RMSE) with the peak the reference's largest channel value
+    /// (in the crop). Identical images give RMSE 0 and PSNR inf (`null` in --json).
+    /// Exit 2 for bad input (missing or unreadable file, different sizes, a crop outside
+    /// the images, an HDR file without --hdr).
+    Score(score::ScoreArgs),
 }
 
 /// An error with the exit code it deserves.
@@ -103,6 +117,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
         Command::Compare(args) => quality::run(&args),
         Command::View(args) => view::run(&args),
         Command::Devices(args) => devices::run(&args),
+        Command::Score(args) => score::run(&args),
     }
 }
 
