@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Regenerates tests/data/flip/: the image pairs and NVIDIA's LDR-FLIP figures for them
 # (reference.json, and whole maps for a few pairs), which tests/flip.rs checks the
-# project's FLIP against. Needs python3 and PyPI; the tests themselves need neither.
+# project's FLIP against; the linear PFM pairs and NVIDIA's HDR-FLIP figures in hdr/,
+# and crops.json (FLIP of cropped pairs), which tests/score.rs checks `lightwave score`
+# against. Needs python3 and PyPI; the tests themselves need neither.
 #
 #   bash scripts/flip-reference.sh                 # flip-evaluator 1.7, as recorded
 #   FLIP_EVALUATOR=flip-evaluator bash scripts/flip-reference.sh   # the newest
