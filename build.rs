@@ -4,12 +4,26 @@
 //! `.spv` file is ever committed. Shared code lives in `*.glsl` include files, which are
 //! not compiled on their own. A GLSL error fails the build with the file name and the
 //! compiler's message.
+//!
+//! The shader interface (binding numbers, constants, the frame uniform block) is defined
+//! once in `src/lightwave/interface.rs`; this script writes it as `interface.glsl` and
+//! `frame_uniforms.glsl` in `OUT_DIR`, where the shaders' `#include`s find them.
 use std::path::{Path, PathBuf};
+
+#[path = "src/lightwave/interface.rs"]
+#[allow(dead_code)] // the build uses the GLSL text; the crate uses the rest
+mod interface;
 
 fn main() {
     let src_dir = Path::new("shaders-glsl");
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     println!("cargo:rerun-if-changed={}", src_dir.display());
+    println!("cargo:rerun-if-changed=src/lightwave/interface.rs");
+    for (name, text) in
+        [("interface.glsl", interface::glsl()), ("frame_uniforms.glsl", interface::frame_uniforms_glsl())]
+    {
+        std::fs::write(out_dir.join(name), text).expect("OUT_DIR is writable");
+    }
 
     let compiler = shaderc::Compiler::new().expect("shaderc compiler");
     let mut failures = Vec::new();
@@ -56,7 +70,10 @@ fn compile(
     options.set_optimization_level(shaderc::OptimizationLevel::Performance);
     options.set_warnings_as_errors();
     options.set_include_callback(|name, _ty, _from, _depth| {
-        let include = Path::new("shaders-glsl").join(name);
+        let include = match name {
+            "interface.glsl" | "frame_uniforms.glsl" => out_dir.join(name),
+            _ => Path::new("shaders-glsl").join(name),
+        };
         std::fs::read_to_string(&include)
             .map(|content| shaderc::ResolvedInclude { resolved_name: include.display().to_string(), content })
             .map_err(|e| format!("cannot include {}: {e}", include.display()))

@@ -12,16 +12,16 @@
 struct Vpl { vec4 position; vec4 normal; vec4 intensity; };
 // albedo = packUnorm4x8(rgba); normal faces the vertex (std430: 32 bytes, as near_field.rs).
 struct NearSample { vec3 position; uint albedo; vec4 normal; };
-layout(std430, set = 0, binding = 4) writeonly buffer Irradiance { vec4 irradiance[]; };
-layout(std430, set = 0, binding = 5) readonly buffer Vpls { Vpl vpls[]; };
+layout(std430, set = 0, binding = BINDING_FRAME_IRRADIANCE) writeonly buffer Irradiance { vec4 irradiance[]; };
+layout(std430, set = 0, binding = BINDING_FRAME_VPLS) readonly buffer Vpls { Vpl vpls[]; };
 // x = V_ind, y = the number of depth tests behind it.
-layout(std430, set = 0, binding = 10) writeonly buffer Visibility { vec4 visibility[]; };
+layout(std430, set = 0, binding = BINDING_FRAME_VISIBILITY) writeonly buffer Visibility { vec4 visibility[]; };
 // Vertex v's near samples are near_samples[r.x .. r.x + r.y], r = near_ranges[v].
 // direct_depth is the spot's shadow map, read texel by texel (the raster filters it
 // through a comparison sampler instead).
-layout(std430, set = 0, binding = 17) readonly buffer NearRanges { uvec2 near_ranges[]; };
-layout(std430, set = 0, binding = 18) readonly buffer NearSamples { NearSample near_samples[]; };
-layout(set = 0, binding = 19) uniform texture2D direct_depth;
+layout(std430, set = 0, binding = BINDING_FRAME_NEAR_RANGES) readonly buffer NearRanges { uvec2 near_ranges[]; };
+layout(std430, set = 0, binding = BINDING_FRAME_NEAR_SAMPLES) readonly buffer NearSamples { NearSample near_samples[]; };
+layout(set = 0, binding = BINDING_FRAME_DIRECT_DEPTH) uniform texture2D direct_depth;
 
 // The same value as the CPU reference, arranged for speed: no normalised direction
 // vector (both cosines come from dot products with d and one inverse square root), and
@@ -30,13 +30,13 @@ layout(set = 0, binding = 19) uniform texture2D direct_depth;
 // group and really skips work. n.d <= 0 also covers |d| = 0, so there is no 0/0.
 // intensity.w is the lobe's code w: e = max(0, a + b cos chi), a = (1 - w)/2, b = (1 + w)/2,
 // so both lobes cost the same two multiply-adds and no branch.
-// With the near field on, VPLs nearer than d_min (dist2 < frame.gather.y) give nothing:
+// With the near field on, VPLs nearer than d_min (dist2 < frame.near_cut2) give nothing:
 // their region is traced instead.
 vec3 vpl_irradiance(vec3 x, vec3 n, vec3 p, vec3 omega, vec4 intensity, float d_min2) {
     vec3 d = p - x;
     float nd = dot(n, d);
     float dist2 = dot(d, d);
-    if (nd <= 0.0 || dist2 < frame.gather.y) return vec3(0.0);
+    if (nd <= 0.0 || dist2 < frame.near_cut2) return vec3(0.0);
     float inv = inversesqrt(dist2);
     float emission = max(0.0, (0.5 - 0.5 * intensity.w) - (0.5 + 0.5 * intensity.w) * dot(omega, d) * inv);
     return intensity.rgb * (nd * inv * emission / max(dist2, d_min2));
@@ -47,7 +47,7 @@ vec3 vpl_irradiance(vec3 x, vec3 n, vec3 p, vec3 omega, vec4 intensity, float d_
 // oracle (visibility.rs's depth_test) can follow it exactly. Behind the map's eye: unlit,
 // as the raster; outside the map: lit, as its clamp-to-border sampler answers.
 float near_sample_visibility(vec3 p, vec3 n) {
-    vec4 clip = frame.light_view_proj * vec4(p + n * frame.shadow.z, 1.0);
+    vec4 clip = frame.light_view_proj * vec4(p + n * frame.direct_normal_offset, 1.0);
     if (clip.w <= 0.0) return 0.0;
     vec3 ndc = clip.xyz / clip.w;
     vec2 uv = ndc.xy * 0.5 + 0.5;
@@ -58,10 +58,10 @@ float near_sample_visibility(vec3 p, vec3 n) {
 }
 
 // The near field of vertex v: (1/N) sum of albedo * E_direct * V_direct over its samples,
-// N the rays traced per vertex (frame.gather.z = 1/N, 0 when the near field is off).
+// N the rays traced per vertex (frame.near_weight = 1/N, 0 when the near field is off).
 // Each sample's own visibility is exact (its ray was traced), so no V_ind applies.
 vec3 near_field(uint v) {
-    if (frame.gather.z == 0.0) return vec3(0.0);
+    if (frame.near_weight == 0.0) return vec3(0.0);
     uvec2 range = near_ranges[v];
     vec3 sum = vec3(0.0);
     for (uint i = range.x; i < range.x + range.y; ++i) {
@@ -70,7 +70,7 @@ vec3 near_field(uint v) {
         vec3 albedo = unpackUnorm4x8(near_samples[i].albedo).rgb;
         sum += albedo * direct_irradiance(p, n) * near_sample_visibility(p, n);
     }
-    return sum * frame.gather.z;
+    return sum * frame.near_weight;
 }
 
 // Writes both outputs. With global visibility V_ind multiplies the whole gather (the
@@ -83,7 +83,7 @@ void store_vertex(uint v, vec2 vis, vec3 sum) {
 // The clustered gather of one vertex: per cluster, one test, then its VPLs.
 vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
     vec3 sum = vec3(0.0);
-    uint count = frame.clusters.x;
+    uint count = frame.cluster_count;
     for (uint c = 0u; c < count; ++c) {
         uvec4 cl = clusters[c];
         float vis = cluster_visibility(c, x, n, global_v);

@@ -10,9 +10,9 @@ layout(local_size_x = 64) in;
 
 void main() {
     uint first = gl_GlobalInvocationID.x * VERTS_PER_THREAD;
-    uint vertex_count = frame.counts.x;
-    uint vpl_count = frame.counts.y;
-    float d_min2 = frame.gather.x;
+    uint vertex_count = frame.vertex_count;
+    uint vpl_count = frame.vpl_count;
+    float d_min2 = frame.d_min2;
     vec3 x[VERTS_PER_THREAD];
     vec3 n[VERTS_PER_THREAD];
     vec3 sum[VERTS_PER_THREAD];
@@ -27,7 +27,7 @@ void main() {
     for (uint k = 0u; k < VERTS_PER_THREAD; ++k) vis[k] = indirect_visibility(x[k], n[k]);
     // Global visibility: one pass over all VPLs. Clustered: per cluster, each vertex's
     // test, then the cluster's VPLs weighted by it.
-    uint groups = clustered() ? frame.clusters.x : 1u;
+    uint groups = clustered() ? frame.cluster_count : 1u;
     for (uint c = 0u; c < groups; ++c) {
         uvec2 range = clustered() ? clusters[c].xy : uvec2(0u, vpl_count);
         vec3 part[VERTS_PER_THREAD];

@@ -14,12 +14,12 @@ shared vec4 tile_intensity[TILE];
 
 void main() {
     uint v = gl_GlobalInvocationID.x;
-    uint vertex_count = frame.counts.x;
-    uint vpl_count = frame.counts.y;
+    uint vertex_count = frame.vertex_count;
+    uint vpl_count = frame.vpl_count;
     bool in_range = v < vertex_count;
     vec3 x = in_range ? world_position(v) : vec3(0.0);
     vec3 n = in_range ? world_normal(v) : vec3(0.0);
-    float d_min2 = frame.gather.x;
+    float d_min2 = frame.d_min2;
     vec2 vis = in_range ? indirect_visibility(x, n) : vec2(1.0, 0.0);
     if (clustered()) {
         // Clusters are ranges of differing lengths: read the VPLs directly, no tiles.

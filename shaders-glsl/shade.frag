@@ -5,10 +5,10 @@
 // per fragment from one atlas (see scene_gpu.rs for why an atlas).
 #include "common.glsl"
 
-layout(set = 0, binding = 6) uniform sampler2DShadow direct_shadow_map;
+layout(set = 0, binding = BINDING_FRAME_DIRECT_SHADOW_MAP) uniform sampler2DShadow direct_shadow_map;
 // Per texture: xy = offset, zw = size of its rectangle in the atlas (uv units).
-layout(std430, set = 0, binding = 14) readonly buffer TextureRects { vec4 texture_rects[]; };
-layout(set = 0, binding = 15) uniform sampler2D atlas;
+layout(std430, set = 0, binding = BINDING_FRAME_TEXTURE_RECTS) readonly buffer TextureRects { vec4 texture_rects[]; };
+layout(set = 0, binding = BINDING_FRAME_ATLAS) uniform sampler2D atlas;
 
 layout(location = 0) in vec3 world_pos;
 layout(location = 1) in vec3 world_nrm;
@@ -25,11 +25,11 @@ layout(location = 0) out vec4 out_color;
 // constant bias alone is either too small at grazing angles or detaches shadows (peter
 // panning) head-on.
 float direct_visibility(vec3 x, vec3 n) {
-    vec4 clip = frame.light_view_proj * vec4(x + n * frame.shadow.z, 1.0);
+    vec4 clip = frame.light_view_proj * vec4(x + n * frame.direct_normal_offset, 1.0);
     if (clip.w <= 0.0) return 0.0;
     vec3 ndc = clip.xyz / clip.w;
     vec2 st = ndc.xy * 0.5 + 0.5;
-    vec2 texel = frame.shadow.xy;
+    vec2 texel = vec2(frame.direct_texel_u, frame.direct_texel_v);
     float lit = 0.0;
     for (int dy = -1; dy <= 1; ++dy) {
         for (int dx = -1; dx <= 1; ++dx) {
@@ -50,7 +50,7 @@ vec3 base_color() {
 
 void main() {
     vec3 n = normalize(world_nrm);
-    vec3 direct = frame.counts.w == 1u ? direct_per_vertex : direct_irradiance(world_pos, n);
+    vec3 direct = frame.direct_per_vertex == 1u ? direct_per_vertex : direct_irradiance(world_pos, n);
     direct *= direct_visibility(world_pos, n);
     vec3 radiance = base_color() / PI * (direct + indirect);
     // Exposure 1, linear radiance; the sRGB attachment encodes it and clamps at 1.

@@ -4,9 +4,9 @@
 // across the triangle (the seed shades indirect light per vertex).
 #include "common.glsl"
 
-layout(std430, set = 0, binding = 4) readonly buffer Irradiance { vec4 irradiance[]; };
+layout(std430, set = 0, binding = BINDING_FRAME_IRRADIANCE) readonly buffer Irradiance { vec4 irradiance[]; };
 // xy = uv, z = texture index (or -1), w = unused.
-layout(std430, set = 0, binding = 13) readonly buffer Texcoords { vec4 texcoords[]; };
+layout(std430, set = 0, binding = BINDING_FRAME_TEXCOORDS) readonly buffer Texcoords { vec4 texcoords[]; };
 
 layout(location = 0) out vec3 world_pos;
 layout(location = 1) out vec3 world_nrm;
@@ -23,9 +23,9 @@ void main() {
     world_pos = p;
     world_nrm = n;
     surface_albedo = albedo[v].rgb;
-    indirect = frame.counts.z == MODE_DIRECT ? vec3(0.0) : irradiance[v].rgb;
-    // The seed's per-vertex direct light (unshadowed), used only with counts.w == 1.
-    direct_per_vertex = frame.counts.w == 1u ? direct_irradiance(p, n) : vec3(0.0);
+    indirect = frame.mode == MODE_DIRECT ? vec3(0.0) : irradiance[v].rgb;
+    // The seed's per-vertex direct light (unshadowed), used only with direct_per_vertex == 1.
+    direct_per_vertex = frame.direct_per_vertex == 1u ? direct_irradiance(p, n) : vec3(0.0);
     uv = texcoords[v].xy;
     texture_index = int(texcoords[v].z);
     gl_Position = frame.view_proj * vec4(p, 1.0);

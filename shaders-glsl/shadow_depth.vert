@@ -4,9 +4,11 @@
 // applied where the map is *read* (a normal offset), so a test can compare the stored
 // values with the CPU's projection exactly, and every reader uses one rule.
 
-layout(std430, set = 0, binding = 0) readonly buffer Positions { vec4 positions[]; };
-layout(std430, set = 0, binding = 1) readonly buffer ObjectOfVertex { uint object_of_vertex[]; };
-layout(std430, set = 0, binding = 2) readonly buffer ObjectTransforms { mat4 object_transforms[]; };
+#include "interface.glsl"
+
+layout(std430, set = 0, binding = BINDING_SHADOW_POSITIONS) readonly buffer Positions { vec4 positions[]; };
+layout(std430, set = 0, binding = BINDING_SHADOW_OBJECT_OF_VERTEX) readonly buffer ObjectOfVertex { uint object_of_vertex[]; };
+layout(std430, set = 0, binding = BINDING_SHADOW_OBJECT_TRANSFORMS) readonly buffer ObjectTransforms { mat4 object_transforms[]; };
 layout(push_constant) uniform Push { mat4 light_view_proj; } push;
 
 void main() {

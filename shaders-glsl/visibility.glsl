@@ -4,16 +4,14 @@
 //    shadows.rs), so a surface does not shadow itself;
 //  - behind the map's eye (w <= 0) or outside the map, a test has no answer: the map
 //    knows nothing there. --outside-map decides: counted as lit (the default,
-//    indirect_size.z = 1), or left out of the mean;
+//    frame.outside_lit = 1), or left out of the mean;
 //  - a test reads the nearest texel, floor(uv * size), unfiltered, and is lit when the
 //    vertex's depth is <= the stored depth.
 
-#define MAX_INDIRECT_MAPS 64
-
 struct IndirectMap { mat4 view_proj; vec4 params; };  // params.x = normal offset (m), yzw = eye
-layout(std430, set = 0, binding = 7) readonly buffer IndirectMaps { IndirectMap indirect_maps[]; };
-layout(set = 0, binding = 8) uniform texture2D indirect_depth[MAX_INDIRECT_MAPS];
-layout(set = 0, binding = 9) uniform sampler nearest_sampler;
+layout(std430, set = 0, binding = BINDING_FRAME_INDIRECT_MAPS) readonly buffer IndirectMaps { IndirectMap indirect_maps[]; };
+layout(set = 0, binding = BINDING_FRAME_INDIRECT_DEPTH) uniform texture2D indirect_depth[MAX_INDIRECT_MAPS];
+layout(set = 0, binding = BINDING_FRAME_NEAREST_SAMPLER) uniform sampler nearest_sampler;
 
 // lavapipe (and other drivers) lack shaderSampledImageArrayDynamicIndexing, so the map
 // array is only ever indexed with constants: a switch over every slot.
@@ -49,11 +47,11 @@ vec4 project_into(uint m, vec3 x, vec3 n) {
 // One depth test of depth z against map m at uv: (lit, answered), each 0 or 1.
 vec2 depth_test(uint m, vec2 uv, float z) {
     if (uv.x < 0.0 || uv.y < 0.0 || uv.x >= 1.0 || uv.y >= 1.0) return vec2(0.0);
-    ivec2 texel = ivec2(floor(uv * frame.indirect_size.xy));
+    ivec2 texel = ivec2(floor(uv * vec2(frame.indirect_width, frame.indirect_height)));
     return vec2(z <= fetch_depth(m, texel) ? 1.0 : 0.0, 1.0);
 }
 
-bool unanswered_is_lit() { return frame.indirect_size.z > 0.5; }
+bool unanswered_is_lit() { return frame.outside_lit == 1u; }
 
 // V_ind from (lit, answered) of `tests` tests: the mean of the answered ones (1 when none
 // answered), or, with unanswered counted as lit, (lit + unanswered) / tests.
@@ -78,7 +76,7 @@ vec2 accurate_test(uint m, vec3 x, vec3 n) {
 // 64-way switch in fetch_depth, which a CPU device executes for all slots.
 #define ACCURATE(M) if (uint(M) < maps) sum += accurate_test(uint(M), x, n);
 vec2 accurate_visibility(vec3 x, vec3 n) {
-    uint maps = frame.shadows.y;
+    uint maps = frame.indirect_map_count;
     vec2 sum = vec2(0.0);
     ACCURATE(0) ACCURATE(1) ACCURATE(2) ACCURATE(3) ACCURATE(4) ACCURATE(5) ACCURATE(6) ACCURATE(7)
     ACCURATE(8) ACCURATE(9) ACCURATE(10) ACCURATE(11) ACCURATE(12) ACCURATE(13) ACCURATE(14) ACCURATE(15)
@@ -125,7 +123,7 @@ vec2 integrated_test(uint i, uint j, uint s, uint steps, vec3 x, vec3 n) {
 // The pairs are written out with constant map numbers for the same reason as above.
 #define PAIR(I, J) for (uint s = 0u; s <= steps + 1u; ++s) sum += integrated_test(uint(I), uint(J), s, steps, x, n);
 vec2 integrated_visibility(vec3 x, vec3 n) {
-    uint steps = frame.shadows.z;
+    uint steps = frame.steps;
     vec2 sum = vec2(0.0);
     PAIR(0, 1) PAIR(0, 2) PAIR(0, 3) PAIR(0, 4) PAIR(1, 2) PAIR(1, 3) PAIR(1, 4) PAIR(2, 3) PAIR(2, 4) PAIR(3, 4)
     return mean_of_answered(sum, float((steps + 2u) * 10u));
@@ -133,8 +131,8 @@ vec2 integrated_visibility(vec3 x, vec3 n) {
 
 // (V_ind, number of tests) for the frame's method.
 vec2 indirect_visibility(vec3 x, vec3 n) {
-    if (frame.shadows.x == VIS_ACCURATE) return accurate_visibility(x, n);
-    if (frame.shadows.x == VIS_INTEGRATED) return integrated_visibility(x, n);
+    if (frame.visibility_method == VIS_ACCURATE) return accurate_visibility(x, n);
+    if (frame.visibility_method == VIS_INTEGRATED) return integrated_visibility(x, n);
     return vec2(1.0, 0.0);
 }
 
@@ -145,20 +143,20 @@ vec2 indirect_visibility(vec3 x, vec3 n) {
 // the VPL buffer and the shader needs no per-VPL array: test once, then sum the range.
 
 // Per cluster: x = first VPL, y = VPL count, z = map (accurate) or pair i, w = j | s << 8.
-layout(std430, set = 0, binding = 16) readonly buffer Clusters { uvec4 clusters[]; };
+layout(std430, set = 0, binding = BINDING_FRAME_CLUSTERS) readonly buffer Clusters { uvec4 clusters[]; };
 
-bool clustered() { return frame.shadows.w == 1u && frame.shadows.x != VIS_NONE; }
+bool clustered() { return frame.clustered == 1u && frame.visibility_method != VIS_NONE; }
 
 // The visibility cluster c's VPLs get at this vertex: its test's answer; without one
 // (outside the map), lit or the vertex's global V_ind, by --outside-map.
 float cluster_visibility(uint c, vec3 x, vec3 n, float global_v) {
     uvec4 cl = clusters[c];
     vec2 answer;
-    if (frame.shadows.x == VIS_ACCURATE) {
+    if (frame.visibility_method == VIS_ACCURATE) {
         answer = accurate_test(cl.z, x, n);
     } else {
         uint i = cl.z, j = cl.w & 255u, s = cl.w >> 8;
-        answer = integrated_test(i, j, s, frame.shadows.z, x, n);
+        answer = integrated_test(i, j, s, frame.steps, x, n);
     }
     return answer.y > 0.0 ? answer.x : (unanswered_is_lit() ? 1.0 : global_v);
 }

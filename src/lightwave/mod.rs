@@ -8,6 +8,7 @@
 //! - [`budget`]: the memory a configuration needs, checked before it is allocated;
 //! - [`shadows`]: shadow-map projections and the depth-only pass;
 //! - [`shading`]: the per-vertex VPL gather and the final raster;
+//! - [`interface`]: the shader interface (bindings, constants, uniforms), defined once;
 //! - [`visibility`]: which VPLs cast indirect shadows, and the CPU reference of V_ind;
 //! - [`ground_truth`]: the exact-visibility reference every approximation is judged by;
 //! - [`scene_gpu`]: the scene's buffers and texture atlas on the GPU;
@@ -17,6 +18,7 @@
 pub mod budget;
 pub mod bvh;
 pub mod ground_truth;
+pub mod interface;
 pub mod near_field;
 pub mod overlay;
 pub mod preflight;

@@ -33,7 +33,7 @@ impl Falloff {
         Falloff { d_min, near_field: true }
     }
     /// The squared distance under which a VPL gives nothing (0: none), as the shaders
-    /// read it (`FrameUniforms.gather.y`).
+    /// read it (`FrameUniforms.near_cut2`).
     pub fn cut2(self) -> f32 {
         if self.near_field {
             self.d_min * self.d_min

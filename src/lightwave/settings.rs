@@ -81,12 +81,23 @@ impl Mode {
             Mode::Reference => "reference",
         }
     }
-    /// The method number the gather shader switches on (`FrameUniforms.shadows.x`).
+    /// The method number the gather shader switches on (`FrameUniforms.visibility_method`).
     pub fn visibility_method(self) -> u32 {
+        use super::interface::{VIS_ACCURATE, VIS_INTEGRATED, VIS_NONE};
         match self {
-            Mode::Direct | Mode::IndirectNoShadows | Mode::Reference => 0,
-            Mode::Accurate => 1,
-            Mode::Integrated => 2,
+            Mode::Direct | Mode::IndirectNoShadows | Mode::Reference => VIS_NONE,
+            Mode::Accurate => VIS_ACCURATE,
+            Mode::Integrated => VIS_INTEGRATED,
+        }
+    }
+    /// What the raster shades (`FrameUniforms.mode`): direct light alone, or with the
+    /// gather's indirect light.
+    pub fn raster_mode(self) -> u32 {
+        use super::interface::{MODE_DIRECT, MODE_INDIRECT};
+        if self.has_indirect() {
+            MODE_INDIRECT
+        } else {
+            MODE_DIRECT
         }
     }
 }
@@ -122,7 +133,7 @@ pub const INTEGRATED_MAPS: u32 = 5;
 /// Pairs of integrated maps: C(5, 2).
 pub const INTEGRATED_PAIRS: u32 = 10;
 /// Upper bound of `--indirect-shadow-maps` and `--steps` (the shader's map array size).
-pub const MAX_INDIRECT_MAPS: u32 = 64;
+pub const MAX_INDIRECT_MAPS: u32 = super::interface::MAX_INDIRECT_MAPS;
 pub const MAX_STEPS: u32 = 64;
 
 /// Shadow-map size as a multiple of the screen (the thesis: 0.5, 1, 2 or 3; default 3).

@@ -1,8 +1,9 @@
 //! Shading: the per-vertex VPL gather (compute) and the final raster.
 //!
-//! Both passes share one descriptor set, the "frame set" declared in
-//! `shaders-glsl/common.glsl`: the frame uniforms, the scene's structure-of-arrays
-//! buffers, the per-vertex irradiance, the VPLs and the direct shadow map.
+//! Both passes share one descriptor set, the "frame set" (its binding numbers in
+//! `interface.rs`, declared in `shaders-glsl/common.glsl` and the shaders): the frame
+//! uniforms, the scene's structure-of-arrays buffers, the per-vertex irradiance, the
+//! VPLs, the shadow maps and the near field.
 use super::scene_gpu::{SceneBuffers, TextureAtlas};
 use super::settings::{GatherSchedule, MAX_INDIRECT_MAPS};
 use crate::gpu::pipeline::Binding;
@@ -38,7 +39,8 @@ impl GatherSchedule {
 pub const COLOR_FORMAT: vk::Format = vk::Format::R8G8B8A8_SRGB;
 pub const DEPTH_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 
-/// `FrameUniforms` of common.glsl, std140 (every member is 16-byte aligned).
+/// `FrameUniforms` of the generated `frame_uniforms.glsl` (std140), member for member as
+/// `interface::FRAME_UNIFORMS` lists them; the test below holds the offsets to std140's.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct FrameUniforms {
@@ -47,13 +49,26 @@ pub struct FrameUniforms {
     pub light_position: [f32; 4],
     pub light_direction: [f32; 4],
     pub light_radiance: [f32; 4],
-    pub cone: [f32; 4],
-    pub shadow: [f32; 4],
-    pub counts: [u32; 4],
-    pub gather: [f32; 4],
-    pub shadows: [u32; 4],
-    pub indirect_size: [f32; 4],
-    pub clusters: [u32; 4],
+    pub falloff_scale: f32,
+    pub falloff_offset: f32,
+    pub direct_texel_u: f32,
+    pub direct_texel_v: f32,
+    pub direct_normal_offset: f32,
+    pub vertex_count: u32,
+    pub vpl_count: u32,
+    pub mode: u32,
+    pub direct_per_vertex: u32,
+    pub d_min2: f32,
+    pub near_cut2: f32,
+    pub near_weight: f32,
+    pub visibility_method: u32,
+    pub indirect_map_count: u32,
+    pub steps: u32,
+    pub clustered: u32,
+    pub indirect_width: f32,
+    pub indirect_height: f32,
+    pub outside_lit: u32,
+    pub cluster_count: u32,
 }
 
 /// The buffers and images a frame set points at. A frame slot owns `uniforms`, `vpls`,
@@ -85,67 +100,74 @@ pub struct FrameInputs<'a> {
 pub fn frame_layout(gpu: &Gpu) -> GpuResult<SetLayout> {
     use vk::ShaderStageFlags as S;
     let (all, vc) = (S::VERTEX | S::FRAGMENT | S::COMPUTE, S::VERTEX | S::COMPUTE);
+    use super::interface::frame as b;
     let bindings = [
-        Binding::uniform(0, all),
-        Binding::storage(1, vc),
-        Binding::storage(2, vc),
-        Binding::storage(3, vc),
-        Binding::storage(4, vc),
-        Binding::storage(5, S::COMPUTE),
-        Binding::sampled(6, S::FRAGMENT, 1),
-        Binding::storage(7, S::COMPUTE),
-        Binding::images(8, S::COMPUTE, MAX_INDIRECT_MAPS),
-        Binding::sampler(9, S::COMPUTE),
-        Binding::storage(10, S::COMPUTE),
-        Binding::storage(11, vc),
-        Binding::storage(12, vc),
-        Binding::storage(13, S::VERTEX),
-        Binding::storage(14, S::FRAGMENT),
-        Binding::sampled(15, S::FRAGMENT, 1),
-        Binding::storage(16, S::COMPUTE),
-        Binding::storage(17, S::COMPUTE),
-        Binding::storage(18, S::COMPUTE),
+        Binding::uniform(b::UNIFORMS, all),
+        Binding::storage(b::POSITIONS, vc),
+        Binding::storage(b::NORMALS, vc),
+        Binding::storage(b::ALBEDO, vc),
+        Binding::storage(b::IRRADIANCE, vc),
+        Binding::storage(b::VPLS, S::COMPUTE),
+        Binding::sampled(b::DIRECT_SHADOW_MAP, S::FRAGMENT, 1),
+        Binding::storage(b::INDIRECT_MAPS, S::COMPUTE),
+        Binding::images(b::INDIRECT_DEPTH, S::COMPUTE, MAX_INDIRECT_MAPS),
+        Binding::sampler(b::NEAREST_SAMPLER, S::COMPUTE),
+        Binding::storage(b::VISIBILITY, S::COMPUTE),
+        Binding::storage(b::OBJECT_OF_VERTEX, vc),
+        Binding::storage(b::OBJECT_TRANSFORMS, vc),
+        Binding::storage(b::TEXCOORDS, S::VERTEX),
+        Binding::storage(b::TEXTURE_RECTS, S::FRAGMENT),
+        Binding::sampled(b::ATLAS, S::FRAGMENT, 1),
+        Binding::storage(b::CLUSTERS, S::COMPUTE),
+        Binding::storage(b::NEAR_RANGES, S::COMPUTE),
+        Binding::storage(b::NEAR_SAMPLES, S::COMPUTE),
         // The direct shadow map again, unfiltered: the near field's visibility.
-        Binding::images(19, S::COMPUTE, 1),
+        Binding::images(b::DIRECT_DEPTH, S::COMPUTE, 1),
     ];
     SetLayout::new(gpu, &bindings, None)
 }
 
 /// One frame slot's descriptor set on [`frame_layout`].
 pub fn frame_set(gpu: &Gpu, layout: &SetLayout, inputs: &FrameInputs) -> GpuResult<DescriptorSet> {
+    use super::interface::frame as b;
     let set = DescriptorSet::new(gpu, layout)?;
     let scene = inputs.scene;
-    set.write_uniform(0, inputs.uniforms);
+    set.write_uniform(b::UNIFORMS, inputs.uniforms);
     let storage = [
-        (1, &scene.positions),
-        (2, &scene.normals),
-        (3, &scene.albedo),
-        (4, inputs.irradiance),
-        (5, inputs.vpls),
-        (7, inputs.indirect_info),
-        (10, inputs.visibility),
-        (11, &scene.object_of_vertex),
-        (12, inputs.transforms),
-        (13, &scene.texcoords),
-        (14, &inputs.atlas.rects),
-        (16, inputs.clusters),
-        (17, inputs.near_ranges),
-        (18, inputs.near_samples),
+        (b::POSITIONS, &scene.positions),
+        (b::NORMALS, &scene.normals),
+        (b::ALBEDO, &scene.albedo),
+        (b::IRRADIANCE, inputs.irradiance),
+        (b::VPLS, inputs.vpls),
+        (b::INDIRECT_MAPS, inputs.indirect_info),
+        (b::VISIBILITY, inputs.visibility),
+        (b::OBJECT_OF_VERTEX, &scene.object_of_vertex),
+        (b::OBJECT_TRANSFORMS, inputs.transforms),
+        (b::TEXCOORDS, &scene.texcoords),
+        (b::TEXTURE_RECTS, &inputs.atlas.rects),
+        (b::CLUSTERS, inputs.clusters),
+        (b::NEAR_RANGES, inputs.near_ranges),
+        (b::NEAR_SAMPLES, inputs.near_samples),
     ];
     for (binding, buffer) in storage {
         set.write_storage(binding, buffer);
     }
     let read_only = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
-    set.write_images(6, &[inputs.direct_shadow_map.view], inputs.shadow_sampler, read_only);
+    set.write_images(
+        b::DIRECT_SHADOW_MAP,
+        &[inputs.direct_shadow_map.view],
+        inputs.shadow_sampler,
+        read_only,
+    );
     // Every slot of the map array needs a valid image; unused slots repeat the direct
     // map, which the shader never reads through them.
     let views: Vec<vk::ImageView> = (0..MAX_INDIRECT_MAPS as usize)
         .map(|i| inputs.indirect_maps.get(i).unwrap_or(inputs.direct_shadow_map).view)
         .collect();
-    set.write_sampled_images(8, &views, read_only);
-    set.write_sampler(9, inputs.nearest_sampler);
-    set.write_sampled_images(19, &[inputs.direct_shadow_map.view], read_only);
-    set.write_images(15, &[inputs.atlas.image.view], inputs.atlas.sampler.handle, read_only);
+    set.write_sampled_images(b::INDIRECT_DEPTH, &views, read_only);
+    set.write_sampler(b::NEAREST_SAMPLER, inputs.nearest_sampler);
+    set.write_sampled_images(b::DIRECT_DEPTH, &[inputs.direct_shadow_map.view], read_only);
+    set.write_images(b::ATLAS, &[inputs.atlas.image.view], inputs.atlas.sampler.handle, read_only);
     Ok(set)
 }
 
@@ -266,5 +288,49 @@ impl ShadePass {
                 new_layout: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
             },
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FrameUniforms;
+    use crate::lightwave::interface::{std140_offsets, FRAME_UNIFORMS};
+    use std::mem::{offset_of, size_of};
+
+    #[test]
+    fn the_uniform_struct_has_the_generated_blocks_std140_layout() {
+        let rust = [
+            ("view_proj", offset_of!(FrameUniforms, view_proj)),
+            ("light_view_proj", offset_of!(FrameUniforms, light_view_proj)),
+            ("light_position", offset_of!(FrameUniforms, light_position)),
+            ("light_direction", offset_of!(FrameUniforms, light_direction)),
+            ("light_radiance", offset_of!(FrameUniforms, light_radiance)),
+            ("falloff_scale", offset_of!(FrameUniforms, falloff_scale)),
+            ("falloff_offset", offset_of!(FrameUniforms, falloff_offset)),
+            ("direct_texel_u", offset_of!(FrameUniforms, direct_texel_u)),
+            ("direct_texel_v", offset_of!(FrameUniforms, direct_texel_v)),
+            ("direct_normal_offset", offset_of!(FrameUniforms, direct_normal_offset)),
+            ("vertex_count", offset_of!(FrameUniforms, vertex_count)),
+            ("vpl_count", offset_of!(FrameUniforms, vpl_count)),
+            ("mode", offset_of!(FrameUniforms, mode)),
+            ("direct_per_vertex", offset_of!(FrameUniforms, direct_per_vertex)),
+            ("d_min2", offset_of!(FrameUniforms, d_min2)),
+            ("near_cut2", offset_of!(FrameUniforms, near_cut2)),
+            ("near_weight", offset_of!(FrameUniforms, near_weight)),
+            ("visibility_method", offset_of!(FrameUniforms, visibility_method)),
+            ("indirect_map_count", offset_of!(FrameUniforms, indirect_map_count)),
+            ("steps", offset_of!(FrameUniforms, steps)),
+            ("clustered", offset_of!(FrameUniforms, clustered)),
+            ("indirect_width", offset_of!(FrameUniforms, indirect_width)),
+            ("indirect_height", offset_of!(FrameUniforms, indirect_height)),
+            ("outside_lit", offset_of!(FrameUniforms, outside_lit)),
+            ("cluster_count", offset_of!(FrameUniforms, cluster_count)),
+        ];
+        let generated: Vec<(&str, usize)> =
+            FRAME_UNIFORMS.iter().map(|f| f.name).zip(std140_offsets()).collect();
+        assert_eq!(rust.to_vec(), generated);
+        // std140 rounds a block up to 16 bytes; the struct has no tail to lose.
+        assert_eq!(size_of::<FrameUniforms>() % 16, 0);
+        assert_eq!(size_of::<FrameUniforms>(), generated.last().unwrap().1 + 4);
     }
 }

@@ -167,7 +167,9 @@ pub struct ShadowPass {
 impl ShadowPass {
     pub fn new(gpu: &Gpu) -> GpuResult<ShadowPass> {
         let vertex = vk::ShaderStageFlags::VERTEX;
-        let bindings = [0, 1, 2].map(|b| gpu::pipeline::Binding::storage(b, vertex));
+        use super::interface::shadow;
+        let bindings = [shadow::POSITIONS, shadow::OBJECT_OF_VERTEX, shadow::OBJECT_TRANSFORMS]
+            .map(|b| gpu::pipeline::Binding::storage(b, vertex));
         let layout = SetLayout::new(gpu, &bindings, Some((vertex, 64)))?;
         // No culling: the room's walls are single-sided, yet they must cast shadows seen
         // from either side.
@@ -190,9 +192,15 @@ impl ShadowPass {
         object_of_vertex: &Buffer,
         transforms: &Buffer,
     ) -> GpuResult<gpu::DescriptorSet> {
+        use super::interface::shadow;
         let set = gpu::DescriptorSet::new(&self.gpu, &self.layout)?;
-        for (binding, buffer) in [positions, object_of_vertex, transforms].into_iter().enumerate() {
-            set.write_storage(binding as u32, buffer);
+        let buffers = [
+            (shadow::POSITIONS, positions),
+            (shadow::OBJECT_OF_VERTEX, object_of_vertex),
+            (shadow::OBJECT_TRANSFORMS, transforms),
+        ];
+        for (binding, buffer) in buffers {
+            set.write_storage(binding, buffer);
         }
         Ok(set)
     }

@@ -1,0 +1,189 @@
+//! The shader interface, defined once: descriptor binding numbers, the constants the
+//! shaders switch on, and the frame uniform block's fields.
+//!
+//! Why one definition: the binding numbers and the block's layout must agree between the
+//! Rust that writes descriptors and uniforms and the GLSL that reads them, and a number
+//! copied by hand into five shader files drifts. `build.rs` includes this file (it
+//! depends on nothing but `core`) and writes `interface.glsl` from it: a `#define` per
+//! binding, a `const` per named value, and the `FrameUniforms` block. The shaders
+//! `#include "interface.glsl"`; the Rust side uses the same constants, and a test checks
+//! that `shading::FrameUniforms` has the std140 offsets of the generated block.
+
+/// Binding numbers of the frame set (set 0 of the gather and of the raster).
+pub mod frame {
+    pub const UNIFORMS: u32 = 0;
+    pub const POSITIONS: u32 = 1;
+    pub const NORMALS: u32 = 2;
+    pub const ALBEDO: u32 = 3;
+    pub const IRRADIANCE: u32 = 4;
+    pub const VPLS: u32 = 5;
+    pub const DIRECT_SHADOW_MAP: u32 = 6;
+    pub const INDIRECT_MAPS: u32 = 7;
+    pub const INDIRECT_DEPTH: u32 = 8;
+    pub const NEAREST_SAMPLER: u32 = 9;
+    pub const VISIBILITY: u32 = 10;
+    pub const OBJECT_OF_VERTEX: u32 = 11;
+    pub const OBJECT_TRANSFORMS: u32 = 12;
+    pub const TEXCOORDS: u32 = 13;
+    pub const TEXTURE_RECTS: u32 = 14;
+    pub const ATLAS: u32 = 15;
+    pub const CLUSTERS: u32 = 16;
+    pub const NEAR_RANGES: u32 = 17;
+    pub const NEAR_SAMPLES: u32 = 18;
+    pub const DIRECT_DEPTH: u32 = 19;
+}
+
+/// Binding numbers of the shadow pass's set (shadow_depth.vert).
+pub mod shadow {
+    pub const POSITIONS: u32 = 0;
+    pub const OBJECT_OF_VERTEX: u32 = 1;
+    pub const OBJECT_TRANSFORMS: u32 = 2;
+}
+
+/// What the raster shades (`FrameUniforms.mode`).
+pub const MODE_DIRECT: u32 = 0;
+pub const MODE_INDIRECT: u32 = 1;
+
+/// How the gather estimates indirect visibility (`FrameUniforms.visibility_method`).
+pub const VIS_NONE: u32 = 0;
+pub const VIS_ACCURATE: u32 = 1;
+pub const VIS_INTEGRATED: u32 = 2;
+
+/// Slots of the indirect shadow-map array (binding `INDIRECT_DEPTH`).
+pub const MAX_INDIRECT_MAPS: u32 = 64;
+
+/// Every binding, by the name the GLSL macro takes (`BINDING_<SET>_<NAME>`).
+pub const BINDINGS: &[(&str, u32)] = &[
+    ("FRAME_UNIFORMS", frame::UNIFORMS),
+    ("FRAME_POSITIONS", frame::POSITIONS),
+    ("FRAME_NORMALS", frame::NORMALS),
+    ("FRAME_ALBEDO", frame::ALBEDO),
+    ("FRAME_IRRADIANCE", frame::IRRADIANCE),
+    ("FRAME_VPLS", frame::VPLS),
+    ("FRAME_DIRECT_SHADOW_MAP", frame::DIRECT_SHADOW_MAP),
+    ("FRAME_INDIRECT_MAPS", frame::INDIRECT_MAPS),
+    ("FRAME_INDIRECT_DEPTH", frame::INDIRECT_DEPTH),
+    ("FRAME_NEAREST_SAMPLER", frame::NEAREST_SAMPLER),
+    ("FRAME_VISIBILITY", frame::VISIBILITY),
+    ("FRAME_OBJECT_OF_VERTEX", frame::OBJECT_OF_VERTEX),
+    ("FRAME_OBJECT_TRANSFORMS", frame::OBJECT_TRANSFORMS),
+    ("FRAME_TEXCOORDS", frame::TEXCOORDS),
+    ("FRAME_TEXTURE_RECTS", frame::TEXTURE_RECTS),
+    ("FRAME_ATLAS", frame::ATLAS),
+    ("FRAME_CLUSTERS", frame::CLUSTERS),
+    ("FRAME_NEAR_RANGES", frame::NEAR_RANGES),
+    ("FRAME_NEAR_SAMPLES", frame::NEAR_SAMPLES),
+    ("FRAME_DIRECT_DEPTH", frame::DIRECT_DEPTH),
+    ("SHADOW_POSITIONS", shadow::POSITIONS),
+    ("SHADOW_OBJECT_OF_VERTEX", shadow::OBJECT_OF_VERTEX),
+    ("SHADOW_OBJECT_TRANSFORMS", shadow::OBJECT_TRANSFORMS),
+];
+
+/// The named `uint` constants, as GLSL `const uint` (and `#define` for the array size,
+/// which sizes a declaration).
+pub const CONSTANTS: &[(&str, u32)] = &[
+    ("MODE_DIRECT", MODE_DIRECT),
+    ("MODE_INDIRECT", MODE_INDIRECT),
+    ("VIS_NONE", VIS_NONE),
+    ("VIS_ACCURATE", VIS_ACCURATE),
+    ("VIS_INTEGRATED", VIS_INTEGRATED),
+];
+
+/// A member of the frame uniform block: its GLSL type, name and what it holds.
+pub struct UniformField {
+    pub glsl_type: &'static str,
+    pub name: &'static str,
+    pub doc: &'static str,
+}
+
+const fn field(glsl_type: &'static str, name: &'static str, doc: &'static str) -> UniformField {
+    UniformField { glsl_type, name, doc }
+}
+
+/// `FrameUniforms`, in order. Scalars come in fours, so every vec4-sized group starts on
+/// a 16-byte boundary and std140 adds no padding the Rust struct would not have.
+pub const FRAME_UNIFORMS: &[UniformField] = &[
+    field("mat4", "view_proj", "camera, Vulkan clip space"),
+    field("mat4", "light_view_proj", "the direct shadow map's projection"),
+    field("vec4", "light_position", "xyz"),
+    field("vec4", "light_direction", "xyz, unit cone axis"),
+    field("vec4", "light_radiance", "rgb = intensity (W/sr) * colour"),
+    field("float", "falloff_scale", "spot falloff: t = cos(theta) * scale + offset"),
+    field("float", "falloff_offset", ""),
+    field("float", "direct_texel_u", "one texel of the direct shadow map (uv)"),
+    field("float", "direct_texel_v", ""),
+    field("float", "direct_normal_offset", "the direct map's normal offset (m)"),
+    field("uint", "vertex_count", ""),
+    field("uint", "vpl_count", ""),
+    field("uint", "mode", "MODE_DIRECT or MODE_INDIRECT"),
+    field("uint", "direct_per_vertex", "1: direct light per vertex (the thesis's), 0: per fragment"),
+    field("float", "d_min2", "the VPLs' clamp distance, squared"),
+    field(
+        "float",
+        "near_cut2",
+        "squared distance under which a VPL gives nothing (the near field's; 0 = none)",
+    ),
+    field("float", "near_weight", "weight of one near sample, 1/rays (0: no near field)"),
+    field("uint", "visibility_method", "VIS_NONE, VIS_ACCURATE or VIS_INTEGRATED"),
+    field("uint", "indirect_map_count", ""),
+    field("uint", "steps", "integrated: S steps between each pair"),
+    field("uint", "clustered", "1: clustered visibility"),
+    field("float", "indirect_width", "indirect shadow-map size in texels"),
+    field("float", "indirect_height", ""),
+    field("uint", "outside_lit", "1: a test outside a map counts as lit"),
+    field("uint", "cluster_count", "visibility clusters"),
+];
+
+/// std140 size and alignment of a block member's type (the types the block uses).
+pub const fn std140_size_align(glsl_type: &str) -> (usize, usize) {
+    match glsl_type.as_bytes() {
+        b"mat4" => (64, 16),
+        b"vec4" | b"uvec4" => (16, 16),
+        b"float" | b"uint" => (4, 4),
+        _ => panic!("a block member type the interface does not use"),
+    }
+}
+
+/// The std140 byte offset of every member of [`FRAME_UNIFORMS`], in order.
+pub fn std140_offsets() -> Vec<usize> {
+    let mut offset = 0usize;
+    FRAME_UNIFORMS
+        .iter()
+        .map(|f| {
+            let (size, align) = std140_size_align(f.glsl_type);
+            offset = offset.div_ceil(align) * align;
+            let at = offset;
+            offset += size;
+            at
+        })
+        .collect()
+}
+
+const GENERATED: &str =
+    "// Generated by build.rs from src/lightwave/interface.rs: edit that file, not this.\n";
+
+/// The text of `interface.glsl`: the bindings and the constants, for every shader.
+pub fn glsl() -> String {
+    let mut out = format!("{GENERATED}#ifndef LIGHTWAVE_INTERFACE\n#define LIGHTWAVE_INTERFACE\n\n");
+    for (name, binding) in BINDINGS {
+        out += &format!("#define BINDING_{name} {binding}\n");
+    }
+    out += &format!("\n#define MAX_INDIRECT_MAPS {MAX_INDIRECT_MAPS}\n");
+    for (name, value) in CONSTANTS {
+        out += &format!("const uint {name} = {value}u;\n");
+    }
+    out + "\n#endif\n"
+}
+
+/// The text of `frame_uniforms.glsl`: the frame set's uniform block, `frame`. Apart from
+/// [`glsl`] because the shadow pass's set puts a storage buffer at binding 0.
+pub fn frame_uniforms_glsl() -> String {
+    let mut out = format!(
+        "{GENERATED}layout(std140, set = 0, binding = BINDING_FRAME_UNIFORMS) uniform FrameUniforms {{\n"
+    );
+    for f in FRAME_UNIFORMS {
+        let doc = if f.doc.is_empty() { String::new() } else { format!(" // {}", f.doc) };
+        out += &format!("    {} {};{doc}\n", f.glsl_type, f.name);
+    }
+    out + "} frame;\n"
+}
