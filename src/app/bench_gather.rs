@@ -17,6 +17,7 @@
 //! ([`compare`]): a fast wrong kernel is not a result, so a mismatch fails the run.
 use super::flags::GpuArgs;
 use super::render::load_scene;
+use super::table::{Align, Cell, Table};
 use super::AppError;
 use crate::gpu::Gpu;
 use crate::lightwave::reference;
@@ -357,33 +358,50 @@ fn print_table(r: &GatherBenchReport) {
         if r.validation { "; validation ON (timings not representative)" } else { "" }
     );
     println!();
-    println!(
-        "| scene | vertices | VPLs | GPU median ms [min, max] | CPU oracle median ms | CPU fast median ms | GPU Gevals/s | CPU fast Gevals/s | GPU / CPU fast | GPU / CPU oracle | worst rel. err |"
-    );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
-    for s in &r.scenes {
-        let ms = |t: &Stats| format!("{:.2} [{:.2}, {:.2}]", t.median_ms, t.min_ms, t.max_ms);
-        println!(
-            "| {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.2}× | {:.2}× | {:.2e}{} |",
-            s.scene,
-            s.vertices,
-            s.vpls,
-            ms(&s.gpu),
-            ms(&s.cpu),
-            ms(&s.cpu_fast),
-            s.gpu_gevals_per_s,
-            s.cpu_fast_gevals_per_s,
-            s.gpu_over_cpu_fast,
-            s.gpu_over_cpu,
-            s.agreement.worst_relative_error,
-            if s.agreement.passes() { "" } else { " FAIL" }
-        );
-    }
+    print!("{}", scene_table(&r.scenes).markdown());
     println!();
     println!(
         "GPU time: the \"gather\" pass's timestamps only. Agreement: |gpu − cpu| ≤ {:e}·|cpu| + {:e}·max per channel.",
         REL_TOLERANCE, FLOOR_FRACTION
     );
+}
+
+/// One row per scene: the three gathers' medians with their spread, the throughputs, the
+/// ratios, and how far the GPU strayed from the oracle.
+fn scene_table(scenes: &[SceneResult]) -> Table {
+    let mut table = Table::new().markdown_column("scene", Align::Left);
+    for header in [
+        "vertices",
+        "VPLs",
+        "GPU median ms [min, max]",
+        "CPU oracle median ms",
+        "CPU fast median ms",
+        "GPU Gevals/s",
+        "CPU fast Gevals/s",
+        "GPU / CPU fast",
+        "GPU / CPU oracle",
+        "worst rel. err",
+    ] {
+        table = table.markdown_column(header, Align::Right);
+    }
+    let ms = |t: &Stats| Cell::text(format!("{:.2} [{:.2}, {:.2}]", t.median_ms, t.min_ms, t.max_ms));
+    for s in scenes {
+        let verdict = if s.agreement.passes() { "" } else { " FAIL" };
+        table.row([
+            Cell::text(&s.scene),
+            Cell::text(s.vertices),
+            Cell::text(s.vpls),
+            ms(&s.gpu),
+            ms(&s.cpu),
+            ms(&s.cpu_fast),
+            Cell::text(format!("{:.3}", s.gpu_gevals_per_s)),
+            Cell::text(format!("{:.3}", s.cpu_fast_gevals_per_s)),
+            Cell::text(format!("{:.2}×", s.gpu_over_cpu_fast)),
+            Cell::text(format!("{:.2}×", s.gpu_over_cpu)),
+            Cell::text(format!("{:.2e}{verdict}", s.agreement.worst_relative_error)),
+        ]);
+    }
+    table
 }
 
 #[cfg(test)]

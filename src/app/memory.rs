@@ -4,6 +4,7 @@
 //! lists the configurations that fit a budget instead (as a Markdown table).
 use super::flags::{FrameArgs, GpuArgs};
 use super::render::{load_scene_args, parse_budget, SceneArgs, ValidationReport};
+use super::table::{Align, Cell, Table};
 use super::AppError;
 use crate::gpu::context::HeapInfo;
 use crate::gpu::{Budget, Gpu, LedgerEntry, LedgerReport, MemoryKind};
@@ -559,32 +560,49 @@ fn print_plan_table(p: &PlanReport) {
         p.scene
     );
     println!();
-    println!("| mode | indirect maps | --sm-ratio | shadow map | maps in all | indirect shadows | memory | flags |");
-    println!("|---|---:|---:|---|---:|---:|---:|---|");
-    for c in &p.configurations {
-        let mode = match c.steps {
-            Some(s) => format!("{} (S = {s})", c.mode.as_str()),
-            None => c.mode.as_str().to_owned(),
-        };
-        println!(
-            "| {mode} | {} | {} | {}×{} | {} | {} | {} | `{}` |",
-            c.indirect_shadow_maps,
-            c.sm_ratio,
-            c.shadow_map_width,
-            c.shadow_map_height,
-            c.shadow_maps,
-            c.indirect_shadows,
-            mib(c.bytes),
-            c.flags
-        );
-    }
-    if p.configurations.is_empty() {
-        println!("| nothing fits | | | | | | | lower --width/--height |");
-    }
+    print!("{}", plan_table(&p.configurations).markdown());
     println!();
     println!(
         "Memory is every device allocation of the configuration, from the driver's VkMemoryRequirements (shadow maps, camera depth, colour target, {} buffer arena blocks), measured on {}. Integrated needs the same memory for any --steps S: S steps give (S + 2)·10 shadows, at more gather time.",
         budget::mib(crate::gpu::memory::ARENA_BLOCK_BYTES),
         p.device
     );
+}
+
+/// The configurations, one row each, with the flags that select them; one row that says
+/// what to do when nothing fits, so that the table is never empty.
+fn plan_table(configurations: &[Candidate]) -> Table {
+    use Align::{Left, Right};
+    let mut table = Table::new()
+        .markdown_column("mode", Left)
+        .markdown_column("indirect maps", Right)
+        .markdown_column("--sm-ratio", Right)
+        .markdown_column("shadow map", Left)
+        .markdown_column("maps in all", Right)
+        .markdown_column("indirect shadows", Right)
+        .markdown_column("memory", Right)
+        .markdown_column("flags", Left);
+    for c in configurations {
+        let mode = match c.steps {
+            Some(s) => format!("{} (S = {s})", c.mode.as_str()),
+            None => c.mode.as_str().to_owned(),
+        };
+        table.row([
+            Cell::text(mode),
+            Cell::text(c.indirect_shadow_maps),
+            Cell::text(c.sm_ratio),
+            Cell::text(format!("{}×{}", c.shadow_map_width, c.shadow_map_height)),
+            Cell::text(c.shadow_maps),
+            Cell::text(c.indirect_shadows),
+            Cell::text(mib(c.bytes)),
+            Cell::text(format!("`{}`", c.flags)),
+        ]);
+    }
+    if configurations.is_empty() {
+        let mut cells = vec![Cell::empty(); table.column_count()];
+        cells[0] = Cell::text("nothing fits");
+        cells[table.column_count() - 1] = Cell::text("lower --width/--height");
+        table.row(cells);
+    }
+    table
 }

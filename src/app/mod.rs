@@ -1,4 +1,6 @@
-//! The command line: `lightwave render …` (more subcommands as the issues land).
+//! The command line: the `lightwave` subcommands ([`Command`]), one module each, and what
+//! they share: the flags ([`flags`]), the error type with its exit code ([`AppError`]),
+//! the tables they write as Markdown and CSV ([`table`]) and the bitmap font ([`font`]).
 //!
 //! Exit codes: 0 success, 2 bad input (flags, sizes, paths; clap's own usage errors are
 //! 2 as well), 1 anything else (no Vulkan device, a driver failure).
@@ -13,6 +15,7 @@ pub mod memory;
 pub mod profile;
 pub mod quality;
 pub mod render;
+pub mod table;
 pub mod view;
 
 use clap::{Parser, Subcommand};

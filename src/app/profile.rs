@@ -20,6 +20,7 @@
 //! FPS = 1000 / the median GPU frame time (the sum of the passes' timestamps). The CPU
 //! frame time is the wall clock of the measured loop over the frames (two in flight).
 use super::render::{load_scene_args, parse_budget, RenderArgs, ValidationReport};
+use super::table::{Cell, Table};
 use super::AppError;
 use crate::gpu::Gpu;
 use crate::lightwave::renderer::{pass, FrameReport, Renderer};
@@ -534,10 +535,13 @@ fn profile_on(
 /// The summary as CSV: `metric,frames,median_ms,p5_ms,p95_ms,mean_ms`; the last row,
 /// the wall-clock CPU frame, has only a mean.
 pub fn summary_csv(s: &Summary) -> String {
-    let mut out = String::from("metric,frames,median_ms,p5_ms,p95_ms,mean_ms\n");
+    let mut table = Table::new();
+    for header in ["metric", "frames", "median_ms", "p5_ms", "p95_ms", "mean_ms"] {
+        table = table.csv_column(header);
+    }
     let mut row = |name: &str, frames: usize, t: &Stats| {
-        out +=
-            &format!("{name},{frames},{:.4},{:.4},{:.4},{:.4}\n", t.median_ms, t.p5_ms, t.p95_ms, t.mean_ms);
+        let figures = [t.median_ms, t.p5_ms, t.p95_ms, t.mean_ms].map(|ms| Cell::fixed(ms, 4, 4));
+        table.row([Cell::text(name), Cell::text(frames)].into_iter().chain(figures));
     };
     for p in &s.passes {
         row(&p.pass, p.frames, &p.stats);
@@ -547,8 +551,11 @@ pub fn summary_csv(s: &Summary) -> String {
     if let Some(wave) = &s.cpu_wave {
         row("cpu_wave", s.frames, wave);
     }
-    out += &format!("cpu_frame_wall,{},,,,{:.4}\n", s.frames, s.cpu_frame_ms);
-    out
+    let no_percentiles = [Cell::empty(), Cell::empty(), Cell::empty()];
+    let (name, frames, mean) =
+        (Cell::text("cpu_frame_wall"), Cell::text(s.frames), Cell::fixed(s.cpu_frame_ms, 4, 4));
+    table.row([name, frames].into_iter().chain(no_percentiles).chain([mean]));
+    table.csv()
 }
 
 fn print_human(r: &ProfileReport) {

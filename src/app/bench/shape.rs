@@ -13,6 +13,7 @@
 use super::seed::{self, SeedTable};
 use super::{estimate_ms as row_estimate_ms, markdown_preamble, plot, Bench, BenchOptions};
 use crate::app::profile::{Motion, Summary};
+use crate::app::table::{Align, Cell, Table, NOTHING};
 use crate::app::AppError;
 use crate::lightwave::renderer::pass;
 use crate::lightwave::settings::{Mode, RenderSettings, Wave};
@@ -334,54 +335,53 @@ pub fn markdown(r: &ShapeResult) -> String {
          R² ≥ {NEAR_LINEAR_R2} for a least-squares line through the GPU frame times.\n\n",
         markdown_preamble(&r.device, &r.options)
     );
-    md += "| figure | here | thesis GTX 465 | target | met |\n|---|---|---|---|---|\n";
-    let ia = &r.integrated_over_accurate;
-    md += &format!(
-        "| integrated 10 steps / accurate 20 maps, GPU frame time | {:.2}× ({:.1} / {:.1} ms) | {:.2}× (55 / 34 FPS) | ≤ {}× | {} |\n",
-        ia.ratio, ia.numerator_ms, ia.denominator_ms, ia.seed.unwrap_or(f64::NAN), ia.target, yes(ia.met)
-    );
-    md += &percent_row("static / dynamic frame (nothing moved: readback only)", &r.static_over_dynamic);
-    md +=
-        &percent_row("camera moves / dynamic frame (lighting reused, raster re-run)", &r.camera_over_dynamic);
-    md += &scaling_row("frame time against VPL count (K = 1..6)", &r.vpls, 1000.0, "VPLs");
-    md += &scaling_row("frame time against vertex count (3 scenes)", &r.vertices, 10_000.0, "vertices");
-    md += "\n### Every measurement\n\n| group | label | scene | vertices | mode | screen | K | VPLs | shadows | motion \
-           | GPU frame ms | gather ms | CPU frame ms | FPS |\n|---|---|---|---:|---|---|---:|---:|---:|---|---:|---:|---:|---:|\n";
-    for x in &r.measurements {
-        md += &format!(
-            "| {} | {} | {} | {} | {} | {}x{} | {} | {} | {} | {:?} | {:.2} | {} | {:.1} | {:.2} |\n",
-            x.group,
-            x.label,
-            x.scene,
-            x.vertices,
-            x.mode.as_str(),
-            x.width,
-            x.height,
-            x.vpls_per_ray,
-            x.vpls,
-            x.shadows,
-            x.motion,
-            x.gpu_frame_ms,
-            x.gather_ms.map_or("–".to_owned(), |g| format!("{g:.2}")),
-            x.cpu_frame_ms,
-            x.fps
-        );
-    }
+    md += &figures(r).markdown();
+    md += "\n### Every measurement\n\n";
+    md += &measurements(r).markdown();
     md
 }
 
-fn percent_row(what: &str, r: &Ratio) -> String {
-    format!(
-        "| {what}, accurate 20 maps | {:.1}% ({:.2} / {:.1} ms) | – | ≤ {:.0}% | {} |\n",
-        100.0 * r.ratio,
-        r.numerator_ms,
-        r.denominator_ms,
-        100.0 * r.target,
-        yes(r.met)
-    )
+/// The CSV: one line per measurement, then one per ratio (in `value`).
+pub fn csv(r: &ShapeResult) -> String {
+    measurements(r).csv()
 }
 
-fn scaling_row(what: &str, s: &Scaling, per: f64, unit: &str) -> String {
+/// The figures against the thesis's and the targets (Markdown only: the CSV has the
+/// ratios as rows of [`measurements`]).
+fn figures(r: &ShapeResult) -> Table {
+    let mut table = Table::new();
+    for header in ["figure", "here", "thesis GTX 465", "target", "met"] {
+        table = table.markdown_column(header, Align::Left);
+    }
+    let ia = &r.integrated_over_accurate;
+    table.row([
+        Cell::text("integrated 10 steps / accurate 20 maps, GPU frame time"),
+        Cell::text(format!("{:.2}× ({:.1} / {:.1} ms)", ia.ratio, ia.numerator_ms, ia.denominator_ms)),
+        Cell::text(format!("{:.2}× (55 / 34 FPS)", ia.seed.unwrap_or(f64::NAN))),
+        Cell::text(format!("≤ {}×", ia.target)),
+        Cell::text(yes(ia.met)),
+    ]);
+    table.row(percent_row("static / dynamic frame (nothing moved: readback only)", &r.static_over_dynamic));
+    table.row(percent_row(
+        "camera moves / dynamic frame (lighting reused, raster re-run)",
+        &r.camera_over_dynamic,
+    ));
+    table.row(scaling_row("frame time against VPL count (K = 1..6)", &r.vpls, 1000.0, "VPLs"));
+    table.row(scaling_row("frame time against vertex count (3 scenes)", &r.vertices, 10_000.0, "vertices"));
+    table
+}
+
+fn percent_row(what: &str, r: &Ratio) -> [Cell; 5] {
+    [
+        Cell::text(format!("{what}, accurate 20 maps")),
+        Cell::text(format!("{:.1}% ({:.2} / {:.1} ms)", 100.0 * r.ratio, r.numerator_ms, r.denominator_ms)),
+        Cell::text(NOTHING),
+        Cell::text(format!("≤ {:.0}%", 100.0 * r.target)),
+        Cell::text(yes(r.met)),
+    ]
+}
+
+fn scaling_row(what: &str, s: &Scaling, per: f64, unit: &str) -> [Cell; 5] {
     let seed = match &s.seed_fit {
         Some(f) => fit_cell(f, per, unit),
         None => {
@@ -396,39 +396,62 @@ fn scaling_row(what: &str, s: &Scaling, per: f64, unit: &str) -> String {
         }
     };
     let gather = s.gather_fit.map_or(String::new(), |g| format!("; gather alone R² {:.3}", g.r2));
-    format!(
-        "| {what} | {}; ×{:.2} time for ×{:.1} {unit}{gather} | {seed} | near-linear | {} |\n",
-        fit_cell(&s.frame_fit, per, unit),
-        s.time_ratio,
-        s.count_ratio,
-        yes(s.near_linear)
-    )
+    [
+        Cell::text(what),
+        Cell::text(format!(
+            "{}; ×{:.2} time for ×{:.1} {unit}{gather}",
+            fit_cell(&s.frame_fit, per, unit),
+            s.time_ratio,
+            s.count_ratio
+        )),
+        Cell::text(seed),
+        Cell::text("near-linear"),
+        Cell::text(yes(s.near_linear)),
+    ]
 }
 
-/// The CSV: one line per measurement, then one per ratio (in `value`).
-pub fn csv(r: &ShapeResult) -> String {
-    let mut csv = String::from(
-        "group,label,scene,vertices,mode,width,height,vpls_per_ray,vpls,shadows,motion,gpu_frame_ms,gather_ms,cpu_frame_ms,fps,value\n",
-    );
+/// Every measurement, one row each; the CSV adds the ratios as rows of their own, their
+/// figure in `value` (the column the measurements leave empty).
+fn measurements(r: &ShapeResult) -> Table {
+    use Align::{Left, Right};
+    let mut table = Table::new()
+        .column("group", "group", Left)
+        .column("label", "label", Left)
+        .column("scene", "scene", Left)
+        .column("vertices", "vertices", Right)
+        .column("mode", "mode", Left)
+        .markdown_column("screen", Left)
+        .csv_column("width")
+        .csv_column("height")
+        .column("K", "vpls_per_ray", Right)
+        .column("VPLs", "vpls", Right)
+        .column("shadows", "shadows", Right)
+        .column("motion", "motion", Left)
+        .column("GPU frame ms", "gpu_frame_ms", Right)
+        .column("gather ms", "gather_ms", Right)
+        .column("CPU frame ms", "cpu_frame_ms", Right)
+        .column("FPS", "fps", Right)
+        .csv_column("value");
     for x in &r.measurements {
-        csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{:?},{:.4},{},{:.4},{:.4},\n",
-            x.group,
-            super::csv_field(&x.label),
-            x.scene,
-            x.vertices,
-            x.mode.as_str(),
-            x.width,
-            x.height,
-            x.vpls_per_ray,
-            x.vpls,
-            x.shadows,
-            x.motion,
-            x.gpu_frame_ms,
-            x.gather_ms.map_or(String::new(), |g| format!("{g:.4}")),
-            x.cpu_frame_ms,
-            x.fps
-        );
+        table.row([
+            Cell::text(&x.group),
+            Cell::text(&x.label),
+            Cell::text(&x.scene),
+            Cell::text(x.vertices),
+            Cell::text(x.mode.as_str()),
+            Cell::text(format!("{}x{}", x.width, x.height)),
+            Cell::text(x.width),
+            Cell::text(x.height),
+            Cell::text(x.vpls_per_ray),
+            Cell::text(x.vpls),
+            Cell::text(x.shadows),
+            Cell::text(format!("{:?}", x.motion)),
+            Cell::fixed(x.gpu_frame_ms, 2, 4),
+            Cell::fixed_or_nothing(x.gather_ms, 2, 4),
+            Cell::fixed(x.cpu_frame_ms, 1, 4),
+            Cell::fixed(x.fps, 2, 4),
+            Cell::empty(),
+        ]);
     }
     let ratios = [
         ("integrated_over_accurate", r.integrated_over_accurate.ratio),
@@ -439,10 +462,13 @@ pub fn csv(r: &ShapeResult) -> String {
         ("vertices_frame_r2", r.vertices.frame_fit.r2),
         ("vertices_frame_ms_per_vertex", r.vertices.frame_fit.slope),
     ];
+    let between = table.column_count() - 3; // all but group, label and value
     for (name, value) in ratios {
-        csv += &format!("ratio,{name},,,,,,,,,,,,,,{value:.6}\n");
+        let (group, label) = (Cell::text("ratio"), Cell::text(name));
+        let empty = std::iter::repeat_n(Cell::empty(), between);
+        table.csv_row([group, label].into_iter().chain(empty).chain([Cell::text(format!("{value:.6}"))]));
     }
-    csv
+    table
 }
 
 /// Frame time against VPLs (`table-shape.png`) and against vertices (`-vertices`), each
