@@ -2,9 +2,16 @@
 //! lights, on raw Vulkan.
 //!
 //! Layers, from the bottom up:
-//! - [`scene`]: plain data (meshes, lights, cameras) and the built-in scenes;
-//! - [`lightwave`]: the technique: the VPL wave, the CPU reference, the passes;
-//! - `gpu`: the only module with `unsafe` Vulkan calls.
+//! - [`gpu`]: the only module with `unsafe` Vulkan calls: the device, the memory ledger,
+//!   buffers, images, pipelines, timestamps;
+//! - [`scene`]: plain data (meshes, lights, cameras, materials), the built-in scenes and
+//!   glTF;
+//! - [`lightwave`]: the technique: the VPL waves, the CPU reference, the passes and the
+//!   renderer; beside it [`truth`], an independent CPU path tracer that judges it;
+//! - [`app`]: the command line and the viewer.
+//!
+//! [`fault`] injects failures for the tests, at any layer. One use points up a layer:
+//! `scene::raycast` casts through the BVH of [`lightwave::bvh`] (as [`truth`] does).
 pub mod app;
 pub mod fault;
 pub mod gpu;

@@ -1,8 +1,12 @@
-//! Shadow maps: depth-only renders of the scene from a light.
+//! Shadow maps: depth-only renders of the scene, one from the primary spot (the direct
+//! map) and one from each VPL chosen for indirect shadows (the indirect maps).
 //!
-//! The direct map looks from the primary spot; the indirect-shadow maps (from VPLs) reuse
-//! the same pass with another projection, which depends on the VPL's lobe. Every map is its own
-//! `D32_SFLOAT` image with a dedicated allocation (DESIGN §3–4).
+//! All of them go through one depth pass ([`ShadowPass`]); what differs is the
+//! projection ([`LightProjection`]): the spot's cone for the direct map, and for an
+//! indirect map a frustum that depends on the VPL's lobe, each along its own VPL
+//! (accurate) or all in one shared frame (integrated, [`MapFrame`]). The indirect maps
+//! and what the shaders read of each live in [`IndirectShadowMaps`]. Every map is its
+//! own `D32_SFLOAT` image with a dedicated allocation (DESIGN §3–4).
 use super::vpl::Lobe;
 use crate::gpu::{
     self, vk, Buffer, Gpu, GpuResult, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, MemoryKind,
