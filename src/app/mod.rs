@@ -1,4 +1,6 @@
-//! The command line: `lightwave render …`, `lightwave score …` and the rest (see `Command`).
+//! The command line: the `lightwave` subcommands ([`Command`]), one module each, and what
+//! they share: the flags ([`flags`]), the error type with its exit code ([`AppError`]),
+//! the tables they write as Markdown and CSV ([`table`]) and the bitmap font ([`font`]).
 //!
 //! Exit codes: 0 success, 2 bad input (flags, sizes, paths; clap's own usage errors are
 //! 2 as well), 1 anything else (no Vulkan device, a driver failure).
@@ -15,6 +17,7 @@ pub mod profile;
 pub mod quality;
 pub mod render;
 pub mod score;
+pub mod table;
 pub mod view;
 
 use clap::{Parser, Subcommand};
