@@ -11,24 +11,25 @@
 //! pool); the GPU-side results (maps, per-vertex buffers, targets) are shared, and the
 //! passes' barriers order the second frame's writes after the first frame's reads (on
 //! one queue, barriers cover everything submitted earlier).
-use super::near_field::{self, NearFieldCache, NearSample};
+use super::near_field::{self, NearFieldCache};
 use super::reference::Falloff;
 use super::scene_gpu::{SceneBuffers, TextureAtlas};
 use super::settings::{Mode, OutsideMap, RenderSettings, Visibility};
-use super::shading::{self, FrameInputs, FrameUniforms, GatherPass, ShadePass, COLOR_FORMAT, DEPTH_FORMAT};
+use super::shading::{self, FrameUniforms, GatherPass, ShadePass};
 use super::shadows::{self, IndirectShadowMaps, LightProjection, ShadowPass, NORMAL_OFFSET_TEXELS};
 use super::visibility::{self, Clusters};
 use super::vpl::{Vpl, WaveParams};
 use super::wave::WaveCache;
 use crate::gpu::image::Sampler;
 use crate::gpu::readback::{read_buffer, read_depth_image};
-use crate::gpu::{
-    self, vk, Buffer, BufferDesc, DescriptorSet, Frame, Gpu, GpuError, GpuResult, Image, ImageDesc,
-    MemoryKind, MemoryLocation, PassTiming, SetLayout, Timestamps,
-};
+use crate::gpu::{self, vk, Gpu, GpuError, GpuResult, Image, PassTiming, SetLayout};
 use crate::scene::{Aabb, Scene, SpotLight};
 use glam::{Mat4, Vec3};
 use std::time::Instant;
+
+mod resources;
+pub(crate) use resources::cluster_capacity;
+use resources::{FrameSlot, SlotContext, Submitted, Targets};
 
 /// Frames the CPU may record ahead of the GPU.
 pub const FRAMES_IN_FLIGHT: usize = 2;
@@ -87,47 +88,6 @@ impl FrameReport {
 struct Pose {
     light: SpotLight,
     transforms: Vec<Mat4>,
-}
-
-struct Submitted {
-    frame: u64,
-    cpu_ms: f64,
-    vpl_cpu_ms: f64,
-    near_field_cpu_ms: f64,
-    recomputed: Recomputed,
-}
-
-/// What one frame in flight owns. `frame` is first so dropping a slot waits for its
-/// fence before anything it used is destroyed.
-struct FrameSlot {
-    frame: Frame,
-    frame_set: DescriptorSet,
-    shadow_set: DescriptorSet,
-    timestamps: Timestamps,
-    uniforms: Buffer,
-    vpls: Buffer,
-    indirect_info: Buffer,
-    transforms: Buffer,
-    clusters: Buffer,
-    /// Per vertex, its range of `near_samples` (see near_field.rs).
-    near_ranges: Buffer,
-    near_samples: Buffer,
-    /// The wave generation `vpls` holds (0: none yet, or clustered order).
-    vpl_generation: u64,
-    /// The near-field generation the near buffers hold (0: none yet).
-    near_generation: u64,
-    submitted: Option<Submitted>,
-}
-
-/// The shared images and per-vertex buffers of a renderer.
-struct Targets {
-    readback: Buffer,
-    color: Image,
-    camera_depth: Image,
-    direct_map: Image,
-    indirect: IndirectShadowMaps,
-    visibility: Buffer,
-    irradiance: Buffer,
 }
 
 /// The resources and passes of LightWave frames. Fields drop top to bottom: the slots
@@ -618,217 +578,5 @@ pub fn shadow_casting_vpls(settings: &RenderSettings, vpls: &[Vpl], light: &Spot
         }
         Mode::Integrated => super::vpl::integrated_shadow_vpls_among(vpls, light, settings.angle),
         Mode::Direct | Mode::IndirectNoShadows | Mode::Reference => Vec::new(),
-    }
-}
-
-fn buffer(
-    gpu: &Gpu,
-    name: &str,
-    kind: MemoryKind,
-    size: u64,
-    usage: vk::BufferUsageFlags,
-    location: MemoryLocation,
-) -> GpuResult<Buffer> {
-    Buffer::new(gpu, &BufferDesc { name, kind, size, usage, location })
-}
-
-impl Targets {
-    fn new(gpu: &Gpu, settings: &RenderSettings, vertex_count: u32) -> GpuResult<Targets> {
-        let per_vertex = vertex_count as u64 * 16;
-        let readable = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
-        let (sm_w, sm_h) = settings.shadow_map_size();
-        let (w, h) = (settings.width, settings.height);
-        let target = |name, format, usage| {
-            Image::new(
-                gpu,
-                &ImageDesc { name, kind: MemoryKind::RenderTarget, width: w, height: h, format, usage },
-            )
-        };
-        let color = target(
-            "colour target",
-            COLOR_FORMAT,
-            vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
-        )?;
-        Ok(Targets {
-            readback: buffer(
-                gpu,
-                "colour readback",
-                MemoryKind::Staging,
-                color.packed_bytes(),
-                vk::BufferUsageFlags::TRANSFER_DST,
-                MemoryLocation::GpuToCpu,
-            )?,
-            camera_depth: target(
-                "camera depth",
-                DEPTH_FORMAT,
-                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
-            )?,
-            color,
-            direct_map: shadows::new_shadow_map(gpu, "direct shadow map", sm_w, sm_h)?,
-            indirect: IndirectShadowMaps::new(gpu, settings.indirect_map_count(), sm_w, sm_h)?,
-            visibility: buffer(
-                gpu,
-                "per-vertex visibility",
-                MemoryKind::PerVertexBuffer,
-                per_vertex,
-                readable,
-                MemoryLocation::GpuOnly,
-            )?,
-            irradiance: buffer(
-                gpu,
-                "per-vertex irradiance",
-                MemoryKind::PerVertexBuffer,
-                per_vertex,
-                readable,
-                MemoryLocation::GpuOnly,
-            )?,
-        })
-    }
-}
-
-/// What a frame slot's descriptor sets point at, besides its own buffers.
-struct SlotContext<'a> {
-    layout: &'a SetLayout,
-    shadow_pass: &'a ShadowPass,
-    buffers: &'a SceneBuffers,
-    atlas: &'a TextureAtlas,
-    targets: &'a Targets,
-    samplers: (vk::Sampler, vk::Sampler),
-    settings: &'a RenderSettings,
-}
-
-/// Clusters the clustered estimator can have: one per map (accurate) or per test
-/// (integrated); at least one, as a storage buffer cannot be empty.
-pub(super) fn cluster_capacity(settings: &RenderSettings) -> u64 {
-    match settings.mode {
-        Mode::Accurate => settings.indirect_shadow_maps.max(1) as u64,
-        Mode::Integrated => settings.num_indirect_shadows() as u64,
-        _ => 1,
-    }
-}
-
-impl FrameSlot {
-    fn new(gpu: &Gpu, c: &SlotContext, vpl_count: usize) -> GpuResult<FrameSlot> {
-        let host = MemoryLocation::CpuToGpu;
-        let ssbo = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let uniforms = buffer(
-            gpu,
-            "frame uniforms",
-            MemoryKind::Uniform,
-            std::mem::size_of::<FrameUniforms>() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            host,
-        )?;
-        let vpls = buffer(
-            gpu,
-            "VPLs",
-            MemoryKind::VplBuffer,
-            (vpl_count * std::mem::size_of::<Vpl>()) as u64,
-            ssbo,
-            host,
-        )?;
-        let indirect_info = buffer(
-            gpu,
-            "indirect shadow-map projections",
-            MemoryKind::Uniform,
-            c.targets.indirect.info_bytes(),
-            ssbo,
-            host,
-        )?;
-        let clusters = buffer(
-            gpu,
-            "visibility clusters",
-            MemoryKind::VplBuffer,
-            cluster_capacity(c.settings) * 16,
-            ssbo,
-            host,
-        )?;
-        let transforms = buffer(
-            gpu,
-            "object transforms",
-            MemoryKind::SceneBuffer,
-            c.buffers.object_count as u64 * 64,
-            ssbo,
-            host,
-        )?;
-        let vertices = c.buffers.vertex_count as usize;
-        let near_ranges = buffer(
-            gpu,
-            "near-field ranges",
-            MemoryKind::PerVertexBuffer,
-            near_field::range_capacity(c.settings, vertices) * 8,
-            ssbo,
-            host,
-        )?;
-        let near_samples = buffer(
-            gpu,
-            "near-field samples",
-            MemoryKind::PerVertexBuffer,
-            near_field::sample_capacity(c.settings, vertices) * std::mem::size_of::<NearSample>() as u64,
-            ssbo,
-            host,
-        )?;
-        let t = c.targets;
-        let inputs = FrameInputs {
-            uniforms: &uniforms,
-            scene: c.buffers,
-            irradiance: &t.irradiance,
-            vpls: &vpls,
-            direct_shadow_map: &t.direct_map,
-            shadow_sampler: c.samplers.0,
-            indirect_info: &indirect_info,
-            indirect_maps: &t.indirect.maps,
-            nearest_sampler: c.samplers.1,
-            visibility: &t.visibility,
-            transforms: &transforms,
-            atlas: c.atlas,
-            clusters: &clusters,
-            near_ranges: &near_ranges,
-            near_samples: &near_samples,
-        };
-        Ok(FrameSlot {
-            frame_set: shading::frame_set(gpu, c.layout, &inputs)?,
-            shadow_set: c.shadow_pass.new_set(
-                &c.buffers.positions,
-                &c.buffers.object_of_vertex,
-                &transforms,
-            )?,
-            frame: Frame::new(gpu)?,
-            timestamps: Timestamps::new(gpu, pass::ALL.len() as u32)?,
-            uniforms,
-            vpls,
-            indirect_info,
-            transforms,
-            clusters,
-            near_ranges,
-            near_samples,
-            vpl_generation: 0,
-            near_generation: 0,
-            submitted: None,
-        })
-    }
-
-    fn vpl_buffer_write(&mut self, vpls: &[Vpl], generation: u64) {
-        self.vpls.write(0, bytemuck::cast_slice(vpls));
-        self.vpl_generation = generation;
-    }
-
-    /// Writes the VPLs in cluster order and the cluster table; returns the cluster count.
-    fn write_clusters(&mut self, vpls: &[Vpl], clusters: &Clusters) -> u32 {
-        let ordered: Vec<Vpl> = clusters.order.iter().map(|&i| vpls[i]).collect();
-        self.vpls.write(0, bytemuck::cast_slice(&ordered));
-        self.vpl_generation = 0; // not the wave's order
-        let table: Vec<[u32; 4]> = clusters
-            .ranges
-            .iter()
-            .map(|&(first, count, test)| {
-                let [z, w] = test.encode();
-                [first, count, z, w]
-            })
-            .collect();
-        if !table.is_empty() {
-            self.clusters.write(0, bytemuck::cast_slice(&table));
-        }
-        table.len() as u32
     }
 }
