@@ -6,10 +6,14 @@
 //!   [`Renderer::invalidate`] first; the frame's other passes (shadow map, raster,
 //!   readback) are not counted. The frame is kept small (160×90,
 //!   shadow map 1×) because its size does not change the per-vertex work.
-//! * CPU, two ways, on the same positions, normals, VPLs and d_min, by the wall clock:
+//! * CPU, three ways, on the same positions, normals, VPLs and d_min, by the wall clock:
 //!   the oracle [`reference::gather_cpu`] (rayon over vertices, f64 sums, written to be
-//!   obviously right), and [`reference::gather_cpu_fast`] (rayon, the shaders' algebra
-//!   and early-out, f32 sums): the fair opponent, and the ratio docs/performance.md reports.
+//!   obviously right), [`reference::gather_cpu_fast`] (rayon, the shaders' algebra and
+//!   early-out, f32 sums, one VPL at a time), and [`gather_simd::gather_cpu_simd`]
+//!   (struct of arrays, 16 VPLs a step in SIMD lanes, AVX-512 or AVX2 chosen at run time,
+//!   all cores): the strongest opponent we could write, and the ratio that counts.
+//!
+//! The frame leaves the surface wave's near field off: this measures the VPL gather.
 //!
 //! Each side gets one warm-up and then `--runs` timed repetitions; the report gives the
 //! median with min and max, and the throughput vertices × VPLs / median. Before a scene's
@@ -20,9 +24,9 @@ use super::render::load_scene;
 use super::table::{Align, Cell, Table};
 use super::AppError;
 use crate::gpu::Gpu;
-use crate::lightwave::reference;
 use crate::lightwave::renderer::{pass, Renderer};
-use crate::lightwave::settings::{Mode, RenderSettings, Wave};
+use crate::lightwave::settings::{Mode, NearField, RenderSettings, Wave};
+use crate::lightwave::{gather_simd, reference};
 use crate::scene::Scene;
 use glam::Vec3;
 use serde::Serialize;
@@ -149,14 +153,19 @@ pub struct SceneResult {
     pub cpu: Stats,
     /// The same algebra as the shader, f32.
     pub cpu_fast: Stats,
+    /// Struct of arrays, SIMD over VPLs, all cores.
+    pub cpu_simd: Stats,
     /// Billions of VPL×vertex evaluations per second at the median.
     pub gpu_gevals_per_s: f64,
     pub cpu_gevals_per_s: f64,
     pub cpu_fast_gevals_per_s: f64,
+    pub cpu_simd_gevals_per_s: f64,
     /// GPU throughput over the oracle's (= CPU median / GPU median).
     pub gpu_over_cpu: f64,
-    /// GPU throughput over the fast CPU gather's: the fair ratio.
+    /// GPU throughput over the fast CPU gather's.
     pub gpu_over_cpu_fast: f64,
+    /// GPU throughput over the SIMD CPU gather's: the fair ratio, whichever way it falls.
+    pub gpu_over_cpu_simd: f64,
     pub agreement: Agreement,
 }
 
@@ -185,6 +194,7 @@ fn bench_settings(args: &GatherBenchArgs) -> RenderSettings {
         wave: args.wave.unwrap_or(Wave::Volume),
         angle: args.angle,
         vpls_per_ray: args.vpls_per_ray,
+        near_field: NearField::Off,
         ..Default::default()
     }
 }
@@ -309,26 +319,36 @@ fn bench_scene(
         cpu_irradiance = reference::gather_cpu(positions, normals, &vpls, falloff);
         cpu_samples.push(start.elapsed().as_secs_f64() * 1e3);
     }
-    let mut fast_irradiance = reference::gather_cpu_fast(positions, normals, &vpls, falloff);
-    let mut fast_samples = Vec::with_capacity(runs as usize);
-    for _ in 0..runs {
-        let start = Instant::now();
-        fast_irradiance = reference::gather_cpu_fast(positions, normals, &vpls, falloff);
-        fast_samples.push(start.elapsed().as_secs_f64() * 1e3);
-    }
-    // The fast CPU side is checked like the GPU: an opponent that is fast and wrong
+    let timed = |gather: &dyn Fn() -> Vec<Vec3>| -> (Vec<Vec3>, Vec<f64>) {
+        let mut irradiance = gather(); // the warm-up
+        let mut samples = Vec::with_capacity(runs as usize);
+        for _ in 0..runs {
+            let start = Instant::now();
+            irradiance = gather();
+            samples.push(start.elapsed().as_secs_f64() * 1e3);
+        }
+        (irradiance, samples)
+    };
+    let (fast_irradiance, fast_samples) =
+        timed(&|| reference::gather_cpu_fast(positions, normals, &vpls, falloff));
+    let (simd_irradiance, simd_samples) =
+        timed(&|| gather_simd::gather_cpu_simd(positions, normals, &vpls, falloff));
+    // The fast CPU sides are checked like the GPU: an opponent that is fast and wrong
     // would make the ratio meaningless.
-    let fast_agreement = compare(&fast_irradiance, &cpu_irradiance);
-    if !fast_agreement.passes() {
-        return Err(AppError::Runtime(format!(
-            "the fast CPU gather disagrees with the oracle (worst relative error {:.2e})",
-            fast_agreement.worst_relative_error
-        )));
+    for (what, irradiance) in [("fast", &fast_irradiance), ("SIMD", &simd_irradiance)] {
+        let agreement = compare(irradiance, &cpu_irradiance);
+        if !agreement.passes() {
+            return Err(AppError::Runtime(format!(
+                "the {what} CPU gather disagrees with the oracle (worst relative error {:.2e})",
+                agreement.worst_relative_error
+            )));
+        }
     }
 
     let (vertices, vpl_count) = (positions.len(), vpls.len());
     let (gpu_stats, cpu_stats, fast_stats) =
         (Stats::of(&gpu_samples), Stats::of(&cpu_samples), Stats::of(&fast_samples));
+    let simd_stats = Stats::of(&simd_samples);
     let gevals = |ms: f64| (vertices * vpl_count) as f64 / (ms * 1e-3) / 1e9;
     Ok(SceneResult {
         scene: name,
@@ -337,11 +357,14 @@ fn bench_scene(
         gpu: gpu_stats,
         cpu: cpu_stats,
         cpu_fast: fast_stats,
+        cpu_simd: simd_stats,
         gpu_gevals_per_s: gevals(gpu_stats.median_ms),
         cpu_gevals_per_s: gevals(cpu_stats.median_ms),
         cpu_fast_gevals_per_s: gevals(fast_stats.median_ms),
+        cpu_simd_gevals_per_s: gevals(simd_stats.median_ms),
         gpu_over_cpu: cpu_stats.median_ms / gpu_stats.median_ms,
         gpu_over_cpu_fast: fast_stats.median_ms / gpu_stats.median_ms,
+        gpu_over_cpu_simd: simd_stats.median_ms / gpu_stats.median_ms,
         agreement: compare(&gpu_irradiance, &cpu_irradiance),
     })
 }
@@ -376,8 +399,11 @@ fn scene_table(scenes: &[SceneResult]) -> Table {
         "GPU median ms [min, max]",
         "CPU oracle median ms",
         "CPU fast median ms",
+        "CPU SIMD median ms",
         "GPU Gevals/s",
         "CPU fast Gevals/s",
+        "CPU SIMD Gevals/s",
+        "GPU / CPU SIMD",
         "GPU / CPU fast",
         "GPU / CPU oracle",
         "worst rel. err",
@@ -394,8 +420,11 @@ fn scene_table(scenes: &[SceneResult]) -> Table {
             ms(&s.gpu),
             ms(&s.cpu),
             ms(&s.cpu_fast),
+            ms(&s.cpu_simd),
             Cell::text(format!("{:.3}", s.gpu_gevals_per_s)),
             Cell::text(format!("{:.3}", s.cpu_fast_gevals_per_s)),
+            Cell::text(format!("{:.3}", s.cpu_simd_gevals_per_s)),
+            Cell::text(format!("{:.2}×", s.gpu_over_cpu_simd)),
             Cell::text(format!("{:.2}×", s.gpu_over_cpu_fast)),
             Cell::text(format!("{:.2}×", s.gpu_over_cpu)),
             Cell::text(format!("{:.2e}{verdict}", s.agreement.worst_relative_error)),

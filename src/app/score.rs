@@ -176,8 +176,8 @@ fn checked_hdr(
     Ok(Loaded::Hdr { width, height, pixels })
 }
 
-/// RMSE over the RGB channels of two 8-bit images, on [0, 1]: exactly `compare`'s
-/// (`quality.rs`, `image_rmse`).
+/// RMSE over the RGB channels of two 8-bit images, on [0, 1]; `compare` scores its modes
+/// with it too.
 pub fn image_rmse(a: &image::RgbaImage, b: &image::RgbaImage) -> f64 {
     let sum: f64 = a
         .pixels()

@@ -4,6 +4,7 @@
 //! - [`near_field`]: the surface wave's light from surfaces nearer than d_min, traced;
 //! - [`wave`]: the current wave, recomputed only when what it depends on moved;
 //! - [`reference`]: the CPU reference of the per-vertex math (the tests' oracle);
+//! - [`gather_simd`]: the same gather as fast as the CPU runs it (the benchmark's opponent);
 //! - [`settings`]: what a frame is asked to do, validated before any Vulkan object;
 //! - [`budget`]: the memory a configuration needs, checked before it is allocated;
 //! - [`shadows`]: shadow-map projections and the depth-only pass;
@@ -17,6 +18,7 @@
 //! - [`bvh`]: the bounding-volume hierarchy the reference's ray casts go through.
 pub mod budget;
 pub mod bvh;
+pub mod gather_simd;
 pub mod ground_truth;
 pub mod interface;
 pub mod near_field;

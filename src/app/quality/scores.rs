@@ -3,6 +3,7 @@
 use super::flip;
 use super::measure::Measured;
 use super::truth::PathTruth;
+use crate::app::score::image_rmse;
 use crate::lightwave::settings::Mode;
 use glam::Vec3;
 use image::RgbaImage;
@@ -30,17 +31,6 @@ pub(super) struct Row {
     /// visibility approximation's share of the error (the same as `vertex_rel_rmse` with
     /// `--truth vpl`).
     pub(super) visibility_rel_rmse: f64,
-}
-
-/// RMSE over the RGB channels of two 8-bit images, on [0, 1].
-fn image_rmse(a: &RgbaImage, b: &RgbaImage) -> f64 {
-    let sum: f64 = a
-        .pixels()
-        .zip(b.pixels())
-        .flat_map(|(p, q)| (0..3).map(move |c| (f64::from(p[c]) - f64::from(q[c])) / 255.0))
-        .map(|d| d * d)
-        .sum();
-    (sum / (3 * a.width() * a.height()).max(1) as f64).sqrt()
 }
 
 /// sqrt(Σ|a − r|² / Σ|r|²) over vertices (rgb vectors): 0 exact, 1 for all-zero `a`.
