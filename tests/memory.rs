@@ -5,6 +5,7 @@ mod common;
 
 use common::lightwave;
 
+use lightwave::gpu::bytes::mib;
 use lightwave::gpu::{Budget, Gpu, GpuOptions, Image, MemoryKind};
 use lightwave::lightwave::budget::{self, Assessment, Estimator};
 use lightwave::lightwave::renderer::Renderer;
@@ -88,7 +89,7 @@ fn one_4k_depth_map_is_exactly_the_drivers_requirement() {
 #[test]
 fn the_seeds_21_and_6_maps_match_the_driver() {
     let _large = large();
-    assert_eq!(budget::mib(SEED_MAP_BYTES), "31.64 MiB");
+    assert_eq!(mib(SEED_MAP_BYTES), "31.64 MiB");
     for (mode, maps, seed) in [(Mode::Accurate, 21u64, "664.45 MiB"), (Mode::Integrated, 6, "189.84 MiB")] {
         let settings = RenderSettings { mode, ..Default::default() };
         common::with_renderer(cornell(), settings, |r| {
@@ -99,7 +100,7 @@ fn the_seeds_21_and_6_maps_match_the_driver() {
             assert_eq!(shadow.len() as u64, maps, "{mode:?}");
             let measured: u64 = shadow.iter().map(|a| a.bytes).sum();
             let analytic = SEED_MAP_BYTES * maps;
-            assert_eq!(budget::mib(analytic), seed);
+            assert_eq!(mib(analytic), seed);
             // Equal, or different by exactly the driver's padding of each map.
             assert_eq!(measured - analytic, maps * (per_map - SEED_MAP_BYTES));
         });

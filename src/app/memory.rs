@@ -6,9 +6,10 @@ use super::flags::{FrameArgs, GpuArgs};
 use super::render::{load_scene_args, parse_budget, SceneArgs, ValidationReport};
 use super::table::{Align, Cell, Table};
 use super::AppError;
+use crate::gpu::bytes::{grouped, mib, MIB};
 use crate::gpu::context::HeapInfo;
 use crate::gpu::{Budget, Gpu, LedgerEntry, LedgerReport, MemoryKind};
-use crate::lightwave::budget::{self, grouped, mib, Assessment, Candidate, Estimator};
+use crate::lightwave::budget::{self, Assessment, Candidate, Estimator};
 use crate::lightwave::renderer::Renderer;
 use crate::lightwave::settings::{Mode, RenderSettings};
 use crate::lightwave::shadows;
@@ -317,7 +318,7 @@ fn seed_rows(gpu: &Gpu, ledger: &LedgerReport, settings: &RenderSettings) -> Res
     let (w, h) = SEED_MAP_SIZE;
     let requirement = crate::gpu::Image::query_requirements(gpu, &shadows::shadow_map_desc("", w, h))?.size;
     let same_size = settings.shadow_map_size() == SEED_MAP_SIZE;
-    let to_mib = |b: u64| (b as f64 / budget::MIB as f64 * 100.0).round() / 100.0;
+    let to_mib = |b: u64| (b as f64 / MIB as f64 * 100.0).round() / 100.0;
     let rows = SEED_FIGURES.iter().map(|&(label, n, seed_mib)| {
         let from_ledger = same_size && (n == 1 || n == settings.shadow_map_count());
         let (driver, source) = if from_ledger {
@@ -564,7 +565,7 @@ fn print_plan_table(p: &PlanReport) {
     println!();
     println!(
         "Memory is every device allocation of the configuration, from the driver's VkMemoryRequirements (shadow maps, camera depth, colour target, {} buffer arena blocks), measured on {}. Integrated needs the same memory for any --steps S: S steps give (S + 2)·10 shadows, at more gather time.",
-        budget::mib(crate::gpu::memory::ARENA_BLOCK_BYTES),
+        mib(crate::gpu::memory::ARENA_BLOCK_BYTES),
         p.device
     );
 }

@@ -17,6 +17,7 @@ pub mod profile;
 pub mod quality;
 pub mod render;
 pub mod score;
+pub mod sizes;
 pub mod table;
 pub mod view;
 

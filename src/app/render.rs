@@ -105,7 +105,7 @@ fn find_scene(args: &SceneArgs) -> Result<LoadedScene, AppError> {
 
 /// Parses `--budget`, if given.
 pub fn parse_budget(budget: &Option<String>) -> Result<Option<u64>, AppError> {
-    budget.as_deref().map(crate::lightwave::budget::parse_size).transpose().map_err(AppError::Input)
+    budget.as_deref().map(super::sizes::parse_size).transpose().map_err(AppError::Input)
 }
 
 /// The JSON report of `render --json` (documented in docs/commands.md).

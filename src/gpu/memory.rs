@@ -10,6 +10,7 @@
 //!
 //! The ledger names every allocation and every sub-allocation, and refuses anything that
 //! would exceed the budget *before* calling the driver.
+use super::bytes::mib;
 use super::GpuError;
 use ash::vk;
 use serde::Serialize;
@@ -408,7 +409,6 @@ impl MemoryManager {
             }
         }
         by_kind.sort_by_key(|&(_, b)| std::cmp::Reverse(b));
-        let mib = |b: u64| format!("{:.2} MiB", b as f64 / (1u64 << 20) as f64);
         let kinds: Vec<String> = by_kind.iter().map(|(k, b)| format!("{k:?} {}", mib(*b))).collect();
         let list = if kinds.is_empty() { String::new() } else { format!(" ({})", kinds.join(", ")) };
         format!("{} in {} allocations{list}", mib(self.total_bytes()), self.entries.len())

@@ -10,6 +10,7 @@
 //! - [`readback`]: one-shot readbacks and uploads outside the frame loop;
 //! - [`swapchain`]: the viewer's surface, swapchain and composition onto its images.
 pub mod buffer;
+pub mod bytes;
 pub mod commands;
 pub mod context;
 pub mod debug;
