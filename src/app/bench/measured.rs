@@ -262,16 +262,16 @@ pub fn table_chart(t: &TableResult, param: Param) -> plot::Chart {
     let scale = t.rows[0].fps / t.rows[0].seed_fps;
     let measured = t.rows.iter().map(|r| (r.x, r.fps)).collect();
     let seed = t.rows.iter().map(|r| (r.x, r.seed_fps * scale)).collect();
-    let quick = if t.options.screen_divisor > 1 { " (QUICK)" } else { "" };
+    let quick = if t.options.screen_divisor > 1 { " (quick)" } else { "" };
     let complexity = param == Param::Row;
     plot::Chart {
-        title: format!("TABLE {}{quick}", t.id),
+        title: format!("Table {}{quick}", t.id),
         x_label: param.axis_label().to_owned(),
-        y_label: if complexity { "FPS (LOG)".into() } else { "FPS".into() },
+        y_label: if complexity { "FPS (log)".into() } else { "FPS".into() },
         series: vec![
             plot::Series::measured_here(measured),
             plot::Series {
-                name: format!("SEED GTX 465 X {scale:.3}"),
+                name: format!("Thesis (GTX 465) × {scale:.3}"),
                 color: plot::SEED,
                 dashed: true,
                 markers: true,

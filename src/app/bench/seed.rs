@@ -46,7 +46,7 @@ impl Param {
         match self {
             Param::Angle => "Angle between VPL rays (°)",
             Param::VplsPerRay => "VPLs per ray",
-            Param::Width => "Screen width (px, seed size)",
+            Param::Width => "Screen width (px, the thesis's size)",
             Param::IndirectMaps => "Indirect shadow maps",
             Param::Steps => "numSteps",
             Param::Row => "Row",
