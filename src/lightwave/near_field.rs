@@ -251,34 +251,33 @@ pub fn near_irradiance_bounds(field: &NearField, light: &SpotLight, direct: &Dep
 #[derive(Default)]
 pub struct NearFieldCache {
     traced_for: Option<Vec<Mat4>>,
-    surfaces: Option<SurfaceScene>,
     field: NearField,
     /// Bumped on every trace, so that each frame slot can tell a stale upload.
     pub generation: u64,
-    /// CPU time of the last trace (ms), the hierarchy's build included.
+    /// CPU time of the last trace (ms); the hierarchy is the surface wave's, built there.
     pub last_cpu_ms: f64,
 }
 
 impl NearFieldCache {
-    /// The near field of `scene` as its objects are now, and whether this call traced it.
-    pub fn get(&mut self, scene: &Scene, radius: f32, capacity: u64) -> (&NearField, bool) {
+    /// The near field of `scene` as its objects are now, traced through `surfaces` (the
+    /// same snapshot), and whether this call traced it.
+    pub fn get(
+        &mut self,
+        scene: &Scene,
+        surfaces: &SurfaceScene,
+        radius: f32,
+        capacity: u64,
+    ) -> (&NearField, bool) {
         let poses: Vec<Mat4> = scene.objects.iter().map(|o| o.transform).collect();
         let stale = self.traced_for.as_ref() != Some(&poses);
         if stale {
             let started = Instant::now();
-            let surfaces = SurfaceScene::new(scene);
-            self.field = trace_to_fit(&surfaces, radius, capacity);
-            self.surfaces = Some(surfaces);
+            self.field = trace_to_fit(surfaces, radius, capacity);
             self.traced_for = Some(poses);
             self.generation += 1;
             self.last_cpu_ms = started.elapsed().as_secs_f64() * 1e3;
         }
         (&self.field, stale)
-    }
-
-    /// The surfaces of the last trace (None before the first).
-    pub fn surfaces(&self) -> Option<&SurfaceScene> {
-        self.surfaces.as_ref()
     }
 
     pub fn field(&self) -> &NearField {

@@ -62,7 +62,8 @@ pub fn preflight(scene: &Scene, settings: &RenderSettings) -> Result<Preflight, 
     };
     let vertices = scene.mesh.vertex_count();
     let capacity = near_field::sample_capacity(&traced, vertices);
-    let near = NearFieldCache::default().get(scene, default_d_min(&bounds), capacity).0.clone();
+    let surfaces = super::surface_wave::SurfaceScene::new(scene);
+    let near = NearFieldCache::default().get(scene, &surfaces, default_d_min(&bounds), capacity).0.clone();
     check_near_field(&near, vertices)?;
     out.near_samples = near.samples.len();
     for (i, wave) in [Wave::Surface, Wave::Volume].into_iter().enumerate() {

@@ -331,7 +331,8 @@ impl Renderer {
         }
         let vertices = self.scene.mesh.vertex_count();
         let capacity = near_field::sample_capacity(&self.settings, vertices);
-        let traced = self.near.get(&self.scene, self.falloff.d_min, capacity).1;
+        let surfaces = self.wave.surfaces(&self.scene);
+        let traced = self.near.get(&self.scene, surfaces, self.falloff.d_min, capacity).1;
         let slot = &mut self.slots[index];
         if slot.near_generation != self.near.generation {
             let field = self.near.field();
@@ -387,7 +388,7 @@ impl Renderer {
             self.wave.vpls(),
             self.falloff,
         );
-        if let Some(surfaces) = self.near.surfaces().filter(|_| self.settings.uses_near_field()) {
+        if let Some(surfaces) = self.wave.built_surfaces().filter(|_| self.settings.uses_near_field()) {
             let near = near_field::near_irradiance_exact(self.near.field(), surfaces, &self.scene.light);
             e.iter_mut().zip(near).for_each(|(e, near)| *e += near);
         }

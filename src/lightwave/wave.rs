@@ -49,19 +49,24 @@ impl WaveCache {
         match wave {
             Wave::Volume => self.get(&scene.light, params),
             Wave::Surface => {
-                let poses: Vec<Mat4> = scene.objects.iter().map(|o| o.transform).collect();
                 let (angle, vpls_per_ray) = (params.angle_deg, params.vpls_per_ray);
-                let key = WaveKey::Surface { light: scene.light, angle, vpls_per_ray, poses: poses.clone() };
+                let key = WaveKey::Surface { light: scene.light, angle, vpls_per_ray, poses: poses(scene) };
                 self.update(key, |surfaces| {
-                    let stale = !matches!(surfaces, Some((built_for, _)) if *built_for == poses);
-                    if stale {
-                        *surfaces = Some((poses, SurfaceScene::new(scene)));
-                    }
-                    let (_, built) = surfaces.as_ref().expect("built just above");
-                    trace_surface_wave(&scene.light, angle, vpls_per_ray, built)
+                    trace_surface_wave(&scene.light, angle, vpls_per_ray, refresh(surfaces, scene))
                 })
             }
         }
+    }
+
+    /// The surfaces of `scene` as its objects are now, built again only when an object
+    /// moved: the surface wave's rays and the near field's share them.
+    pub fn surfaces(&mut self, scene: &Scene) -> &SurfaceScene {
+        refresh(&mut self.surfaces, scene)
+    }
+
+    /// The surfaces last built (None before the first).
+    pub fn built_surfaces(&self) -> Option<&SurfaceScene> {
+        self.surfaces.as_ref().map(|(_, s)| s)
     }
 
     /// Recomputes with `compute` if `key` differs from the last one.
@@ -85,6 +90,19 @@ impl WaveCache {
     pub fn vpls(&self) -> &[Vpl] {
         &self.vpls
     }
+}
+
+fn poses(scene: &Scene) -> Vec<Mat4> {
+    scene.objects.iter().map(|o| o.transform).collect()
+}
+
+/// `surfaces`, rebuilt for `scene` if its objects moved since.
+fn refresh<'a>(surfaces: &'a mut Option<(Vec<Mat4>, SurfaceScene)>, scene: &Scene) -> &'a SurfaceScene {
+    let poses = poses(scene);
+    if !matches!(surfaces, Some((built_for, _)) if *built_for == poses) {
+        *surfaces = Some((poses, SurfaceScene::new(scene)));
+    }
+    &surfaces.as_ref().expect("built just above").1
 }
 
 #[cfg(test)]

@@ -135,13 +135,15 @@ fn samples_hold_their_albedo_as_glsl_unpacks_it() {
 fn the_cache_traces_again_only_when_an_object_moves() {
     let mut scene = crate::scene::builtin("cornell").unwrap();
     let mut cache = NearFieldCache::default();
-    assert!(cache.get(&scene, 0.1, u64::MAX).1);
-    assert!(!cache.get(&scene, 0.1, u64::MAX).1);
+    let surfaces = SurfaceScene::new(&scene);
+    assert!(cache.get(&scene, &surfaces, 0.1, u64::MAX).1);
+    assert!(!cache.get(&scene, &surfaces, 0.1, u64::MAX).1);
     scene.light.position.x += 0.1;
-    assert!(!cache.get(&scene, 0.1, u64::MAX).1, "the light alone moved");
+    assert!(!cache.get(&scene, &surfaces, 0.1, u64::MAX).1, "the light alone moved");
     let before = cache.field().clone();
     scene.objects[5].transform = Mat4::from_translation(Vec3::new(0.2, 0.0, 0.0));
-    assert!(cache.get(&scene, 0.1, u64::MAX).1, "an object moved");
+    let moved = SurfaceScene::new(&scene);
+    assert!(cache.get(&scene, &moved, 0.1, u64::MAX).1, "an object moved");
     assert_ne!(&before, cache.field());
     assert_eq!(cache.generation, 2);
 }
