@@ -42,3 +42,24 @@ vec3 direct_irradiance(vec3 x, vec3 n) {
     vec3 l = d * inversesqrt(dist2);
     return frame.light_radiance.rgb * spot_falloff(l) * max(dot(n, -l), 0.0) / dist2;
 }
+
+// One VPL's irradiance at x with unit normal n (the gather's, and what weighs an
+// integrated in-between test, visibility.glsl).
+// The same value as the CPU reference, arranged for speed: no normalised direction
+// vector (both cosines come from dot products with d and one inverse square root), and
+// VPLs behind the receiver's plane (n.d <= 0: half of them for a typical wall) skip the
+// rest. Neighbouring vertices share a wall, so the branch is coherent across a SIMD
+// group and really skips work. n.d <= 0 also covers |d| = 0, so there is no 0/0.
+// intensity.w is the lobe's code w: e = max(0, a + b cos chi), a = (1 - w)/2, b = (1 + w)/2,
+// so both lobes cost the same two multiply-adds and no branch.
+// With the near field on, VPLs nearer than d_min (dist2 < frame.near_cut2) give nothing:
+// their region is traced instead.
+vec3 vpl_irradiance(vec3 x, vec3 n, vec3 p, vec3 omega, vec4 intensity, float d_min2) {
+    vec3 d = p - x;
+    float nd = dot(n, d);
+    float dist2 = dot(d, d);
+    if (nd <= 0.0 || dist2 < frame.near_cut2) return vec3(0.0);
+    float inv = inversesqrt(dist2);
+    float emission = max(0.0, (0.5 - 0.5 * intensity.w) - (0.5 + 0.5 * intensity.w) * dot(omega, d) * inv);
+    return intensity.rgb * (nd * inv * emission / max(dist2, d_min2));
+}

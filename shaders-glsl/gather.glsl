@@ -23,25 +23,6 @@ layout(std430, set = 0, binding = BINDING_FRAME_NEAR_RANGES) readonly buffer Nea
 layout(std430, set = 0, binding = BINDING_FRAME_NEAR_SAMPLES) readonly buffer NearSamples { NearSample near_samples[]; };
 layout(set = 0, binding = BINDING_FRAME_DIRECT_DEPTH) uniform texture2D direct_depth;
 
-// The same value as the CPU reference, arranged for speed: no normalised direction
-// vector (both cosines come from dot products with d and one inverse square root), and
-// VPLs behind the receiver's plane (n.d <= 0: half of them for a typical wall) skip the
-// rest. Neighbouring vertices share a wall, so the branch is coherent across a SIMD
-// group and really skips work. n.d <= 0 also covers |d| = 0, so there is no 0/0.
-// intensity.w is the lobe's code w: e = max(0, a + b cos chi), a = (1 - w)/2, b = (1 + w)/2,
-// so both lobes cost the same two multiply-adds and no branch.
-// With the near field on, VPLs nearer than d_min (dist2 < frame.near_cut2) give nothing:
-// their region is traced instead.
-vec3 vpl_irradiance(vec3 x, vec3 n, vec3 p, vec3 omega, vec4 intensity, float d_min2) {
-    vec3 d = p - x;
-    float nd = dot(n, d);
-    float dist2 = dot(d, d);
-    if (nd <= 0.0 || dist2 < frame.near_cut2) return vec3(0.0);
-    float inv = inversesqrt(dist2);
-    float emission = max(0.0, (0.5 - 0.5 * intensity.w) - (0.5 + 0.5 * intensity.w) * dot(omega, d) * inv);
-    return intensity.rgb * (nd * inv * emission / max(dist2, d_min2));
-}
-
 // Whether the spot lights a near sample, by one nearest-texel test of the direct shadow
 // map from the sample's normal-offset position, the rule of the indirect maps, so the CPU
 // oracle (visibility.rs's depth_test) can follow it exactly. Behind the map's eye: unlit,

@@ -8,7 +8,8 @@
 //  - a test reads the nearest texel, floor(uv * size), unfiltered, and is lit when the
 //    vertex's depth is <= the stored depth.
 
-struct IndirectMap { mat4 view_proj; vec4 params; };  // params.x = normal offset (m), yzw = eye
+// params.x = normal offset (m), yzw = eye; depth_range.xy = near, far.
+struct IndirectMap { mat4 view_proj; vec4 params; vec4 depth_range; };
 layout(std430, set = 0, binding = BINDING_FRAME_INDIRECT_MAPS) readonly buffer IndirectMaps { IndirectMap indirect_maps[]; };
 layout(set = 0, binding = BINDING_FRAME_INDIRECT_DEPTH) uniform texture2D indirect_depth[MAX_INDIRECT_MAPS];
 layout(set = 0, binding = BINDING_FRAME_NEAREST_SAMPLER) uniform sampler nearest_sampler;
@@ -89,44 +90,148 @@ vec2 accurate_visibility(vec3 x, vec3 n) {
     return mean_of_answered(sum, float(maps));
 }
 
-// Step s of pair (i, j): the vertex seen from the in-between eye e_t = mix(e_i, e_j, t),
-// t = s / (S + 1), tested in map i for the first half of the segment and map j for the
-// second; the midpoint (odd S) goes to i when i + j is even, so each map gets two.
-// The in-between eye sees the offset vertex x_o along d = x_o - e_t. Map m holds the
-// nearest depth along the ray from its own eye parallel to d (the five maps share one
-// frame, so this is the thesis's in-between coordinate), and the depth compared there
-// is the receiver's tangent plane's along that ray: e_m + d * n.(x_o - e_m) / n.d. A lit
-// plane then meets its own depth at every step and never shadows itself. The derivation
-// is written out with the CPU reference, integrated_step_test in visibility.rs.
-vec2 step_test_in(uint m, uint i, uint j, float t, vec3 x, vec3 n) {
-    vec3 x_o = x + n * indirect_maps[m].params.x;
-    vec3 e_m = indirect_maps[m].params.yzw;
-    vec3 d = x_o - mix(indirect_maps[i].params.yzw, indirect_maps[j].params.yzw, t);
-    float facing = dot(n, d);
-    if (facing * facing <= 1e-12 * dot(d, d)) return vec2(0.0);
-    float along = dot(n, x_o - e_m) / facing;
-    if (along <= 0.0) return vec2(0.0);
-    vec4 p = project_point(m, e_m + d * along);
-    return p.w > 0.0 ? depth_test(m, p.xy, p.z) : vec2(0.0);
+// --- Integrated (the CPU reference: src/lightwave/visibility/integrated.rs) -----------
+// For each pair (i, j) of the five maps, S + 2 steps from eyes between the pair's VPLs.
+// The eyes are VPLs the wave itself would have made on rays between the two (the
+// surface wave's where such a ray lands), uploaded pair-major as step_eyes. Each step
+// asks whether its eye's ray to the vertex meets the occluder the pair's maps see, and
+// weighs what that eye's light is worth to the vertex.
+
+// A VPL, as in the VPL buffer (gather.glsl's Vpl).
+struct StepEye { vec4 position; vec4 normal; vec4 intensity; };
+layout(std430, set = 0, binding = BINDING_FRAME_STEP_EYES) readonly buffer StepEyes { StepEye step_eyes[]; };
+
+// The distance along map m's axis that a stored depth stands for.
+float linear_depth(uint m, float z) {
+    vec2 r = indirect_maps[m].depth_range.xy;
+    return r.x * r.y / (r.y - z * (r.y - r.x));
 }
 
-// The map is chosen by calling step_test_in with i or j itself, so that with the pair's
-// constant map numbers every fetch names its texture directly (see ACCURATE above).
+// The plain test of the offset receiver x_o in map m: (lit, answered, the depth along the
+// map's axis of the surface it stores there: the blocker, when shadowed).
+vec3 plain_test(uint m, vec3 x_o) {
+    vec4 p = project_point(m, x_o);
+    if (p.w == 0.0 || p.x < 0.0 || p.y < 0.0 || p.x >= 1.0 || p.y >= 1.0) return vec3(0.0);
+    ivec2 texel = ivec2(floor(p.xy * vec2(frame.indirect_width, frame.indirect_height)));
+    float stored = fetch_depth(m, texel);
+    return vec3(p.z <= stored ? 1.0 : 0.0, 1.0, linear_depth(m, stored));
+}
+
+// Where the in-between ray e_t -> x_o reaches the blocker's depth plus one normal offset
+// in map b's view (clip w is the view depth): xyz, and w = 0 where it never does.
+vec4 probe(uint b, float blocker_depth, vec3 e_t, vec3 x_o) {
+    float w_t = (indirect_maps[b].view_proj * vec4(e_t, 1.0)).w;
+    float w_x = (indirect_maps[b].view_proj * vec4(x_o, 1.0)).w;
+    float span = w_x - w_t;
+    if (abs(span) <= 1e-6 * abs(w_x)) return vec4(0.0);
+    float f = (blocker_depth + indirect_maps[b].params.x - w_t) / span;
+    if (f < 0.0) return vec4(0.0);
+    return vec4(mix(e_t, x_o, min(f, 1.0)), 1.0);
+}
+
+// Whether point q lies behind what map m sees (answered and shadowed).
+bool hidden_in(uint m, vec3 q) {
+    vec4 p = project_point(m, q);
+    if (p.w == 0.0) return false;
+    vec2 t = depth_test(m, p.xy, p.z);
+    return t.y > 0.0 && t.x == 0.0;
+}
+
+// An in-between step of pair (i, j) from eye e_t, given the plain tests in the map the
+// step reads (m, pm) and in the other (o, po). No answer in pm: none. Lit in both: lit.
+// Else probe e_t's ray just behind the blocker (pm's, else po's): shadowed when that
+// point is hidden in both maps, as a point inside an occluder is.
+vec2 in_between_test(uint i, uint j, uint m, uint o, vec3 e_t, vec3 x_o, vec3 pm, vec3 po) {
+    if (pm.y == 0.0) return vec2(0.0);
+    vec4 q;
+    if (pm.x == 0.0) {
+        q = probe(m, pm.z, e_t, x_o);
+    } else if (po.y > 0.0 && po.x == 0.0) {
+        q = probe(o, po.z, e_t, x_o);
+    } else {
+        return vec2(1.0, 1.0);
+    }
+    if (q.w == 0.0) return vec2(1.0, 1.0);
+    return vec2(hidden_in(i, q.xyz) && hidden_in(j, q.xyz) ? 0.0 : 1.0, 1.0);
+}
+
+// Whether step s reads map i (else j): the first half of the segment does; the midpoint
+// (odd S) goes to i when i + j is even, so each map gets two.
+bool reads_first_map(uint i, uint j, uint s, uint steps) {
+    return 2u * s < steps + 1u || (2u * s == steps + 1u && (i + j) % 2u == 0u);
+}
+
+// The pair's offset receiver: the larger of the two maps' offsets (the same in one frame).
+vec3 pair_receiver(uint i, uint j, vec3 x, vec3 n) {
+    return x + n * max(indirect_maps[i].params.x, indirect_maps[j].params.x);
+}
+
+// Step s of pair (i, j) from eye e_t, given both plain tests: the ends are plain tests.
+vec2 step_answer(uint i, uint j, uint s, uint steps, vec3 e_t, vec3 x_o, vec3 plain_i, vec3 plain_j) {
+    if (s == 0u) return plain_i.xy;
+    if (s == steps + 1u) return plain_j.xy;
+    return reads_first_map(i, j, s, steps) ? in_between_test(i, j, i, j, e_t, x_o, plain_i, plain_j)
+                                           : in_between_test(i, j, j, i, e_t, x_o, plain_j, plain_i);
+}
+
+// The index of pair (i, j), i < j, among the pairs of `count` maps, in enumeration order.
+uint pair_index(uint i, uint j, uint count) {
+    return i * (count - 1u) - i * (i - 1u) / 2u + (j - i - 1u);
+}
+
+// What a step weighs: the luminance of the irradiance its eye's VPL sends the vertex,
+// through the gather's falloff. V_ind multiplies the whole gather, so it should be the
+// irradiance-weighted visibility (see Integrated::weight in the CPU reference).
+float eye_weight(StepEye eye, vec3 x, vec3 n) {
+    vec3 e = vpl_irradiance(x, n, eye.position.xyz, eye.normal.xyz, eye.intensity, frame.d_min2);
+    return dot(e, vec3(0.2126, 0.7152, 0.0722));
+}
+
+// One step alone (the clustered estimator's test for a cluster).
 vec2 integrated_test(uint i, uint j, uint s, uint steps, vec3 x, vec3 n) {
-    float t = float(s) / float(steps + 1u);
-    bool first = 2u * s < steps + 1u || (2u * s == steps + 1u && (i + j) % 2u == 0u);
-    return first ? step_test_in(i, i, j, t, x, n) : step_test_in(j, i, j, t, x, n);
+    vec3 x_o = pair_receiver(i, j, x, n);
+    vec3 e_t = step_eyes[pair_index(i, j, frame.indirect_map_count) * (steps + 2u) + s].position.xyz;
+    return step_answer(i, j, s, steps, e_t, x_o, plain_test(i, x_o), plain_test(j, x_o));
 }
 
-// Integrated: for each of the 10 pairs (i, j), S + 2 tests from eyes spaced evenly along
-// the segment between the two VPLs: the thesis's way to get more shadows than maps.
-// The pairs are written out with constant map numbers for the same reason as above.
-#define PAIR(I, J) for (uint s = 0u; s <= steps + 1u; ++s) sum += integrated_test(uint(I), uint(J), s, steps, x, n);
+// A pair's weighted sums (w * lit, w * answered, w) over its S + 2 steps; its two plain
+// tests are shared by all of them.
+vec3 pair_sums(uint i, uint j, uint steps, vec3 x, vec3 n) {
+    vec3 x_o = pair_receiver(i, j, x, n);
+    vec3 plain_i = plain_test(i, x_o);
+    vec3 plain_j = plain_test(j, x_o);
+    uint first_eye = pair_index(i, j, frame.indirect_map_count) * (steps + 2u);
+    vec3 sums = vec3(0.0);
+    for (uint s = 0u; s <= steps + 1u; ++s) {
+        StepEye eye = step_eyes[first_eye + s];
+        vec2 test = step_answer(i, j, s, steps, eye.position.xyz, x_o, plain_i, plain_j);
+        sums += eye_weight(eye, x, n) * vec3(test, 1.0);
+    }
+    return sums;
+}
+
+// V_ind from weighted sums (w * lit, w * answered, w): the mean of the answered weight (1
+// when none answered), or, with unanswered counted as lit, of all of it.
+vec2 weighted_mean(vec3 sums, float tests) {
+    float v;
+    if (unanswered_is_lit()) {
+        v = sums.z > 0.0 ? (sums.x + sums.z - sums.y) / sums.z : 1.0;
+    } else {
+        v = sums.y > 0.0 ? sums.x / sums.y : 1.0;
+    }
+    return vec2(v, tests);
+}
+
+// Integrated: the weighted mean over every step of every pair of the maps aimed. The
+// pairs are written out with constant map numbers for the same reason as ACCURATE above.
+#define PAIR(I, J) if (uint(J) < maps) { sums += pair_sums(uint(I), uint(J), steps, x, n); pairs += 1u; }
 vec2 integrated_visibility(vec3 x, vec3 n) {
     uint steps = frame.steps;
-    vec2 sum = vec2(0.0);
+    uint maps = frame.indirect_map_count;
+    vec3 sums = vec3(0.0);
+    uint pairs = 0u;
     PAIR(0, 1) PAIR(0, 2) PAIR(0, 3) PAIR(0, 4) PAIR(1, 2) PAIR(1, 3) PAIR(1, 4) PAIR(2, 3) PAIR(2, 4) PAIR(3, 4)
-    return mean_of_answered(sum, float((steps + 2u) * 10u));
+    return weighted_mean(sums, float((steps + 2u) * pairs));
 }
 
 // (V_ind, number of tests) for the frame's method.

@@ -9,7 +9,7 @@ use glam::Vec3;
 use lightwave::lightwave::renderer::Renderer;
 use lightwave::lightwave::settings::{Mode, OutsideMap, RenderSettings, Wave};
 use lightwave::lightwave::visibility::{
-    accurate_visibility, integrated_visibility, DepthMap, VisibilityBounds,
+    accurate_visibility, DepthMap, Integrated, ShadowTests, VisibilityBounds,
 };
 use lightwave::scene::{builtin, raycast};
 
@@ -41,6 +41,7 @@ fn depth_maps<'a>(r: &Renderer, depths: &'a [Vec<f32>]) -> Vec<DepthMap<'a>> {
         .map(|(i, d)| DepthMap {
             view_proj: ind.projections[i].view_proj(),
             eye: ind.projections[i].eye(),
+            depth_range: (ind.projections[i].near, ind.projections[i].far),
             normal_offset: ind.normal_offset(i),
             width: ind.maps[i].width,
             height: ind.maps[i].height,
@@ -62,7 +63,7 @@ fn gpu_and_cpu(r: &mut Renderer) -> (Vec<(f32, u32)>, Vec<VisibilityBounds>) {
         .zip(&normals)
         .map(|(&x, &n)| match r.settings.mode {
             Mode::Accurate => accurate_visibility(&maps, x, n, rule),
-            _ => integrated_visibility(&maps, steps, x, n, rule),
+            _ => Integrated { maps: &maps, eyes: r.step_eyes(), steps }.visibility((x, n), r.falloff, rule),
         })
         .collect();
     (gpu, cpu)
@@ -82,9 +83,10 @@ fn check_wave_against_reference(wave: Wave, mode: Mode, maps: u32, steps: u32, e
         assert_eq!(*tests, expected_tests, "vertex {v}: number of depth tests");
         assert_eq!(c.tests, expected_tests);
         // Exact, except for tests within f32 rounding of a texel edge or of the stored
-        // depth, where either answer is right: the CPU gives the range they allow.
+        // depth, where either answer is right: the CPU gives the range they allow. The
+        // integrated mean is weighted, and the GPU sums its weights in f32.
         assert!(
-            c.contains(*g),
+            c.contains_within(*g, 1e-4),
             "{wave:?} {mode:?} maps {maps} steps {steps}: vertex {v} GPU {g}, CPU [{}, {}]",
             c.min,
             c.max
@@ -272,21 +274,27 @@ fn the_compare_grid_is_darker_under_the_boxes_with_indirect_shadows() {
     assert_eq!(modes, ["direct", "indirect-no-shadows", "accurate", "integrated"]);
     let grid = image::open(&out).unwrap().to_rgb8();
     assert_eq!(grid.width(), 320);
-    // Each panel is 160×90 under a label band; compare the same pixel region (the floor
-    // in the tall box's direct shadow, lit only indirectly) across the panels.
+    // Each panel is 160×90 under a label band; compare the same pixel regions across the
+    // panels: the floor and the back wall where the tall box hides them from the spot,
+    // lit only indirectly.
     let band = (grid.height() - 180) / 2;
-    let region_mean = |panel: u32| {
+    let region_mean = |panel: u32, (xs, ys): (std::ops::Range<u32>, std::ops::Range<u32>)| {
         let (ox, oy) = ((panel % 2) * 160, (panel / 2) * (90 + band) + band);
-        let mut sum = 0.0;
-        for y in 72..84 {
-            for x in 50..66 {
-                sum += grid.get_pixel(ox + x, oy + y)[1] as f64;
-            }
-        }
-        sum / (12.0 * 16.0)
+        let pixels = (xs.len() * ys.len()) as f64;
+        let sum: f64 = ys
+            .flat_map(|y| xs.clone().map(move |x| (x, y)))
+            .map(|(x, y)| grid.get_pixel(ox + x, oy + y)[1] as f64)
+            .sum();
+        sum / pixels
     };
-    let (no_shadows, accurate, integrated) = (region_mean(1), region_mean(2), region_mean(3));
-    assert!(accurate < no_shadows && integrated < no_shadows, "{no_shadows} {accurate} {integrated}");
+    let (floor, wall) = ((50..66, 72..84), (54..62, 18..34));
+    assert_eq!(region_mean(0, wall.clone()), 0.0, "the wall region is in the spot's shadow");
+    let [no_shadows, accurate, integrated] = [1, 2, 3].map(|p| region_mean(p, wall.clone()));
+    assert!(accurate < no_shadows && integrated < no_shadows, "wall: {no_shadows} {accurate} {integrated}");
+    // On the floor only accurate can darken: the surface wave's five integrated VPLs lie in
+    // the floor's own plane and send it no light, so their tests weigh nothing there.
+    let [no_shadows, accurate] = [1, 2].map(|p| region_mean(p, floor.clone()));
+    assert!(accurate < no_shadows, "floor: {no_shadows} {accurate}");
     let _ = std::fs::remove_file(out);
 }
 
@@ -302,6 +310,10 @@ fn clustered_matches_reference(wave: Wave, mode: Mode, maps: u32, steps: u32) {
         let depths = r.read_indirect_shadow_maps().unwrap();
         let maps = depth_maps(r, &depths);
         let clusters = r.clusters().expect("clustered visibility groups the VPLs").clone();
+        let tests = match mode {
+            Mode::Accurate => ShadowTests::Accurate(&maps),
+            _ => ShadowTests::Integrated(Integrated { maps: &maps, eyes: r.step_eyes(), steps }),
+        };
         let (p, n) = (r.scene.world_positions(), r.scene.world_normals());
         // The near field (surface wave) adds to every vertex whatever V_ind says.
         let near = common::near_field_bounds(r);
@@ -311,8 +323,7 @@ fn clustered_matches_reference(wave: Wave, mode: Mode, maps: u32, steps: u32) {
             .zip(near)
             .map(|((&x, &n), (near_lo, near_hi))| {
                 let (lo, hi) = lightwave::lightwave::visibility::clustered_irradiance(
-                    &maps,
-                    steps,
+                    &tests,
                     &clusters,
                     r.vpls(),
                     (x, n),

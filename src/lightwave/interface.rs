@@ -31,6 +31,7 @@ pub mod frame {
     pub const NEAR_RANGES: u32 = 17;
     pub const NEAR_SAMPLES: u32 = 18;
     pub const DIRECT_DEPTH: u32 = 19;
+    pub const STEP_EYES: u32 = 20;
 }
 
 /// Binding numbers of the shadow pass's set (shadow_depth.vert).
@@ -74,6 +75,7 @@ pub const BINDINGS: &[(&str, u32)] = &[
     ("FRAME_NEAR_RANGES", frame::NEAR_RANGES),
     ("FRAME_NEAR_SAMPLES", frame::NEAR_SAMPLES),
     ("FRAME_DIRECT_DEPTH", frame::DIRECT_DEPTH),
+    ("FRAME_STEP_EYES", frame::STEP_EYES),
     ("SHADOW_POSITIONS", shadow::POSITIONS),
     ("SHADOW_OBJECT_OF_VERTEX", shadow::OBJECT_OF_VERTEX),
     ("SHADOW_OBJECT_TRANSFORMS", shadow::OBJECT_TRANSFORMS),

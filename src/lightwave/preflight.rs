@@ -10,7 +10,7 @@
 
 use super::near_field::{self, NearField, NearFieldCache};
 use super::reference::default_d_min;
-use super::renderer::shadow_casting_vpls;
+use super::renderer::{in_between_eyes, shadow_casting_vpls};
 use super::settings::{Mode, RenderSettings, Wave};
 use super::shadows::{map_projections, LightProjection, MapFrame};
 use super::visibility::Clusters;
@@ -88,7 +88,11 @@ pub fn preflight(scene: &Scene, settings: &RenderSettings) -> Result<Preflight, 
             }
             let clusters = match mode {
                 Mode::Accurate => Clusters::accurate(vpls, &chosen),
-                _ => Clusters::integrated(vpls, &chosen, s.steps),
+                _ => {
+                    let eyes = in_between_eyes(&s, vpls, &chosen, &scene.light, Some(&surfaces));
+                    check_vpls(&eyes, wave)?;
+                    Clusters::integrated(vpls, &eyes, chosen.len() as u32, s.steps)
+                }
             };
             check_clusters(&clusters, vpls.len(), mode)?;
         }

@@ -28,7 +28,7 @@ use glam::{Mat4, Vec3};
 use std::time::Instant;
 
 mod resources;
-pub(crate) use resources::cluster_capacity;
+pub(crate) use resources::{cluster_capacity, step_eye_capacity};
 use resources::{FrameSlot, SlotContext, Submitted, Targets};
 
 /// Frames the CPU may record ahead of the GPU.
@@ -111,6 +111,9 @@ pub struct Renderer {
     shaded_with: Option<FrameUniforms>,
     clusters: Option<Clusters>,
     cluster_count: u32,
+    /// The integrated method's in-between VPLs of the last recomputed frame (see
+    /// [`in_between_eyes`]); empty in the other modes.
+    in_between: Vec<Vpl>,
     next_slot: usize,
     frames_submitted: u64,
     gpu: Gpu,
@@ -179,6 +182,7 @@ impl Renderer {
             shaded_with: None,
             clusters: None,
             cluster_count: 0,
+            in_between: Vec::new(),
             next_slot: 0,
             frames_submitted: 0,
             gpu: gpu.clone(),
@@ -295,7 +299,13 @@ impl Renderer {
         let mut near_field_traced = false;
         if moved {
             near_field_traced = self.update_near_field(index);
-            let chosen = shadow_casting_vpls(&self.settings, self.wave.vpls(), &self.scene.light);
+            let (vpls, light) = (self.wave.vpls(), &self.scene.light);
+            let chosen = shadow_casting_vpls(&self.settings, vpls, light);
+            self.in_between =
+                in_between_eyes(&self.settings, vpls, &chosen, light, self.wave.built_surfaces());
+            if !self.in_between.is_empty() {
+                self.slots[index].step_eyes.write(0, bytemuck::cast_slice(&self.in_between));
+            }
             self.write_vpls(index, &chosen);
             let frame = shadows::MapFrame::for_mode(self.settings.mode);
             let infos = self.targets.indirect.aim(self.wave.vpls(), &chosen, &self.world_bounds(), frame);
@@ -351,9 +361,12 @@ impl Renderer {
         let clustered = self.settings.visibility == Visibility::Clustered;
         let clusters = match self.settings.mode {
             Mode::Accurate if clustered => Some(Clusters::accurate(self.wave.vpls(), chosen)),
-            Mode::Integrated if clustered => {
-                Some(Clusters::integrated(self.wave.vpls(), chosen, self.settings.steps))
-            }
+            Mode::Integrated if clustered => Some(Clusters::integrated(
+                self.wave.vpls(),
+                &self.in_between,
+                chosen.len() as u32,
+                self.settings.steps,
+            )),
             _ => None,
         };
         let (vpls, generation) = (self.wave.vpls(), self.wave.generation);
@@ -368,6 +381,12 @@ impl Renderer {
             }
         };
         self.clusters = clusters;
+    }
+
+    /// The integrated method's in-between VPLs of the last recomputed frame, pair-major,
+    /// S + 2 a pair (empty in the other modes).
+    pub fn step_eyes(&self) -> &[Vpl] {
+        &self.in_between
     }
 
     /// The clustered estimator's grouping of the last recomputed frame, if it is on.
@@ -509,6 +528,7 @@ impl Renderer {
         visibility::DepthMap {
             view_proj: projection.view_proj(),
             eye: self.scene.light.position,
+            depth_range: (projection.near, projection.far),
             normal_offset: NORMAL_OFFSET_TEXELS * projection.texel_footprint(height),
             width,
             height,
@@ -570,7 +590,6 @@ impl Renderer {
     }
 }
 
-/// The VPLs that get indirect shadow maps in this mode.
 /// The VPLs whose shadow maps the mode renders (indices into the wave).
 pub fn shadow_casting_vpls(settings: &RenderSettings, vpls: &[Vpl], light: &SpotLight) -> Vec<usize> {
     match settings.mode {
@@ -580,4 +599,26 @@ pub fn shadow_casting_vpls(settings: &RenderSettings, vpls: &[Vpl], light: &Spot
         Mode::Integrated => super::vpl::integrated_shadow_vpls_among(vpls, light, settings.angle),
         Mode::Direct | Mode::IndirectNoShadows | Mode::Reference => Vec::new(),
     }
+}
+
+/// The integrated method's in-between VPLs for its `chosen` maps (`vpl::in_between_vpls`),
+/// pair-major, S + 2 a pair: the volume wave's on the shell between the pair's radii,
+/// facing out along the ray; the surface wave's where the in-between ray from the light
+/// lands on `surfaces`. Empty in the other modes.
+pub fn in_between_eyes(
+    settings: &RenderSettings,
+    vpls: &[Vpl],
+    chosen: &[usize],
+    light: &SpotLight,
+    surfaces: Option<&super::surface_wave::SurfaceScene>,
+) -> Vec<Vpl> {
+    if settings.mode != Mode::Integrated {
+        return Vec::new();
+    }
+    let origin = light.position;
+    let land = |dir: glam::Vec3, radius: f32| match (settings.wave, surfaces) {
+        (super::settings::Wave::Surface, Some(surfaces)) => surfaces.landing(origin, dir),
+        _ => Some((origin + dir * radius, dir)),
+    };
+    super::vpl::in_between_vpls(vpls, chosen, settings.steps, origin, land)
 }

@@ -94,6 +94,8 @@ pub struct FrameInputs<'a> {
     /// The near field: per vertex its range of samples, and the samples.
     pub near_ranges: &'a Buffer,
     pub near_samples: &'a Buffer,
+    /// The integrated method's in-between VPLs, pair-major (see vpl::in_between_vpls).
+    pub step_eyes: &'a Buffer,
 }
 
 /// The layout of the frame set (common.glsl's bindings), shared by both passes.
@@ -123,6 +125,7 @@ pub fn frame_layout(gpu: &Gpu) -> GpuResult<SetLayout> {
         Binding::storage(b::NEAR_SAMPLES, S::COMPUTE),
         // The direct shadow map again, unfiltered: the near field's visibility.
         Binding::images(b::DIRECT_DEPTH, S::COMPUTE, 1),
+        Binding::storage(b::STEP_EYES, S::COMPUTE),
     ];
     SetLayout::new(gpu, &bindings, None)
 }
@@ -148,6 +151,7 @@ pub fn frame_set(gpu: &Gpu, layout: &SetLayout, inputs: &FrameInputs) -> GpuResu
         (b::CLUSTERS, inputs.clusters),
         (b::NEAR_RANGES, inputs.near_ranges),
         (b::NEAR_SAMPLES, inputs.near_samples),
+        (b::STEP_EYES, inputs.step_eyes),
     ];
     for (binding, buffer) in storage {
         set.write_storage(binding, buffer);

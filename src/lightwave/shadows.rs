@@ -20,6 +20,12 @@ pub const SHADOW_FORMAT: vk::Format = vk::Format::D32_SFLOAT;
 pub const VPL_FOV_Y: f32 = 120.0 * std::f32::consts::PI / 180.0;
 /// Vertical field of view of a surface VPL's shadow map (see [`LightProjection::surface_vpl`]).
 pub const SURFACE_VPL_FOV_Y: f32 = 140.0 * std::f32::consts::PI / 180.0;
+/// Vertical field of view of the integrated method's shared frame for the volume wave.
+/// Its five VPLs float near the light and light every direction, so their shared maps
+/// look down as wide as a perspective map usefully can: receivers outside count as lit,
+/// and at 120° the walls' middles, where the boxes' shadows fall, were outside (the
+/// visibility error at S = 0 fell from 0.34 to 0.30 going to 150°, `compare --wave volume`).
+pub const SHARED_VOLUME_FOV_Y: f32 = 150.0 * std::f32::consts::PI / 180.0;
 /// Normal offset in texel footprints at the far plane: enough to clear acne everywhere
 /// in the frustum, small enough not to lift shadows off their casters.
 pub const NORMAL_OFFSET_TEXELS: f32 = 1.5;
@@ -283,13 +289,14 @@ impl MapFrame {
 
 /// The one frame of the integrated maps: along the mean of their VPLs' normals (for the
 /// volume wave, the light's axis, by the symmetry of the five rays; for the surface wave,
-/// the way the surface they landed on faces), as wide as the widest of their lobes'
-/// frusta. Where the normals cancel out, straight along the first VPL's.
+/// the way the surface they landed on faces), [`SURFACE_VPL_FOV_Y`] wide for surface
+/// VPLs and [`SHARED_VOLUME_FOV_Y`] for the volume wave's. Where the normals cancel out,
+/// straight along the first VPL's.
 fn shared_axis_and_fov(vpls: &[&super::vpl::Vpl]) -> (Vec3, f32) {
     let sum: Vec3 = vpls.iter().map(|v| v.direction()).sum();
     let axis = sum.try_normalize().unwrap_or(vpls[0].direction());
     let lambertian = vpls.iter().any(|v| v.lobe() == Lobe::Lambertian);
-    (axis, if lambertian { SURFACE_VPL_FOV_Y } else { VPL_FOV_Y })
+    (axis, if lambertian { SURFACE_VPL_FOV_Y } else { SHARED_VOLUME_FOV_Y })
 }
 
 /// Where each indirect map looks from: one frame per VPL (accurate), or one frame shared
@@ -319,12 +326,15 @@ pub fn map_projections(
     }
 }
 
-/// `IndirectMap` of visibility.glsl: a map's view-projection, its normal offset and eye.
+/// `IndirectMap` of visibility.glsl: a map's view-projection, its normal offset and eye,
+/// and its depth range (near, far, 0, 0: what the integrated method's in-between tests
+/// turn a stored depth back into a distance with).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct IndirectMapInfo {
     pub view_proj: [f32; 16],
     pub params: [f32; 4],
+    pub depth_range: [f32; 4],
 }
 
 /// The indirect shadow maps: one `D32_SFLOAT` image per chosen VPL, and where each
@@ -367,9 +377,11 @@ impl IndirectShadowMaps {
         (0..self.projections.len())
             .map(|i| {
                 let eye = self.projections[i].eye();
+                let p = &self.projections[i];
                 IndirectMapInfo {
-                    view_proj: self.projections[i].view_proj().to_cols_array(),
+                    view_proj: p.view_proj().to_cols_array(),
                     params: [self.normal_offset(i), eye.x, eye.y, eye.z],
+                    depth_range: [p.near, p.far, 0.0, 0.0],
                 }
             })
             .collect()

@@ -96,6 +96,13 @@ impl SurfaceScene {
     }
 }
 
+impl SurfaceScene {
+    /// Where a ray from `origin` along `dir` first lands, and the normal there, facing it.
+    pub fn landing(&self, origin: Vec3, dir: Vec3) -> Option<(Vec3, Vec3)> {
+        self.land(origin, dir, f32::INFINITY).map(|l| (l.point, l.normal))
+    }
+}
+
 /// The i-th point of the R2 sequence (Roberts 2018), shifted per bounce: well spread in
 /// [0, 1)² for any run of consecutive i.
 pub(super) fn r2_point(i: usize, bounce: u32) -> Vec2 {

@@ -5,6 +5,11 @@
 //! follows the rules of `shaders-glsl/visibility.glsl` to the letter, so the GPU's
 //! per-vertex V_ind can be checked against it exactly, up to the tests that sit within
 //! f32 rounding of a texel edge or of the stored depth ([`Test::Ambiguous`]).
+mod integrated;
+
+pub use integrated::{reads_first_map, Integrated};
+
+use super::reference::{vpl_irradiance, Falloff};
 use super::settings::OutsideMap;
 use super::vpl::Vpl;
 use glam::{Mat4, Vec2, Vec3, Vec4Swizzles};
@@ -54,15 +59,34 @@ pub fn accurate_shadow_vpls(vpls: &[Vpl], n: u32, seed: u64) -> Vec<usize> {
     chosen
 }
 
-/// One shadow map as the CPU sees it: its projection, its eye (the VPL it looks from),
-/// normal offset and depths (row-major from the top-left texel).
+/// One shadow map as the CPU sees it: its projection, its eye, its depth range (near,
+/// far: the distances along its axis that depth 0 and 1 stand for), normal offset and
+/// depths (row-major from the top-left texel).
 pub struct DepthMap<'a> {
     pub view_proj: Mat4,
     pub eye: Vec3,
+    pub depth_range: (f32, f32),
     pub normal_offset: f32,
     pub width: u32,
     pub height: u32,
     pub depths: &'a [f32],
+}
+
+impl DepthMap<'_> {
+    /// The distance along the map's axis that a stored depth stands for (the inverse of
+    /// z = far·(d − near) / (d·(far − near)), the [0, 1] perspective projection's).
+    pub fn linear_depth(&self, z: f32) -> f32 {
+        let (near, far) = self.depth_range;
+        near * far / (far - z * (far - near))
+    }
+
+    /// The depth stored in the texel the nearest-texel rule reads at `uv` (None outside).
+    pub fn stored_depth(&self, uv: Vec2) -> Option<f32> {
+        let texel = uv * Vec2::new(self.width as f32, self.height as f32);
+        let inside =
+            texel.x >= 0.0 && texel.y >= 0.0 && texel.x < self.width as f32 && texel.y < self.height as f32;
+        inside.then(|| self.depths[(texel.y as u32 * self.width + texel.x as u32) as usize])
+    }
 }
 
 /// The outcome of one depth test.
@@ -97,67 +121,13 @@ pub fn project(map: &DepthMap, x: Vec3, n: Vec3) -> Option<(Vec2, f32)> {
 }
 
 /// A point's projection into a map: (uv, depth), or `None` behind the map's eye.
-fn project_point(map: &DepthMap, p: Vec3) -> Option<(Vec2, f32)> {
+pub fn project_point(map: &DepthMap, p: Vec3) -> Option<(Vec2, f32)> {
     let clip = map.view_proj * p.extend(1.0);
     if clip.w <= 0.0 {
         return None;
     }
     let ndc = clip.xyz() / clip.w;
     Some((Vec2::new(ndc.x, ndc.y) * 0.5 + 0.5, ndc.z))
-}
-
-/// Whether step `s` of pair (`i`, `j`) reads map i (else map j): the first half of the
-/// segment does, the second does not, and the midpoint (t = ½, when S is odd) goes to
-/// i for pairs with an even i + j and to j otherwise. Over the 10 pairs of 5 maps that
-/// gives every map exactly two midpoints, where "always i" gave map 0 four and map 4 none.
-pub fn reads_first_map(i: u32, j: u32, s: u32, steps: u32) -> bool {
-    let (twice_s, segments) = (2 * s, steps + 1);
-    twice_s < segments || (twice_s == segments && (i + j).is_multiple_of(2))
-}
-
-/// Step `s` of pair (`i`, `j`): the vertex seen from the in-between eye
-/// e_t = mix(e_i, e_j, t), t = s / (S + 1), tested in the map that step reads.
-///
-/// The derivation, for map m (i or j) with eye e_m and x_o = x + n·offset, the offset
-/// receiver:
-/// - the in-between eye sees x_o along d = x_o − e_t. Map m holds, for each of its
-///   texels, the depth of the nearest surface along the ray from e_m through it; the ray
-///   from e_m parallel to d is e_m + s·d, and its texel is where x_o − (e_t − e_m) lands.
-///   The five maps share one frame (shadows.rs), so for eyes at equal depth this is the
-///   thesis's mix(uv_i, uv_j, t);
-/// - the depth compared there must be the receiver's along that same ray, not x_o's own
-///   depth in map m (z_m), which belongs to another ray: take the receiver's tangent
-///   plane through x_o, normal n, and the point where the ray meets it,
-///   s* = n·(x_o − e_m) / n·d. That is a receiver-plane depth: a lit plane meets its own
-///   stored depth at every step, so a shifted lookup never shadows the plane it lies in;
-/// - at t = 0 (or 1) the ray is the one through x_o and s* = 1: the plain test.
-///
-/// A ray that runs along the plane (n·d ≈ 0) or meets it behind e_m has no answer.
-pub fn integrated_step_test(
-    maps: &[DepthMap],
-    (i, j, s, steps): (u32, u32, u32, u32),
-    x: Vec3,
-    n: Vec3,
-) -> Test {
-    let t = s as f32 / (steps + 1) as f32;
-    let m = &maps[if reads_first_map(i, j, s, steps) { i } else { j } as usize];
-    let (e_i, e_j) = (maps[i as usize].eye, maps[j as usize].eye);
-    let x_o = x + n * m.normal_offset;
-    // GLSL's mix(a, b, t) = a·(1 − t) + b·t, computed the same way.
-    let e_t = e_i * (1.0 - t) + e_j * t;
-    let d = x_o - e_t;
-    let facing = n.dot(d);
-    if facing * facing <= 1e-12 * d.length_squared() {
-        return Test::Unanswered;
-    }
-    let along = n.dot(x_o - m.eye) / facing;
-    if along <= 0.0 {
-        return Test::Unanswered;
-    }
-    match project_point(m, m.eye + d * along) {
-        Some((uv, z)) => depth_test(m, uv, z),
-        None => Test::Unanswered,
-    }
 }
 
 /// The nearest-texel depth test of `z` at `uv` (outside the map: no answer).
@@ -171,10 +141,9 @@ pub fn depth_test(map: &DepthMap, uv: Vec2, z: f32) -> Test {
     if lo.floor() != hi.floor() || outside(lo) != outside(hi) {
         return Test::Ambiguous;
     }
-    if outside(texel) {
+    let Some(stored) = map.stored_depth(uv) else {
         return Test::Unanswered;
-    }
-    let stored = map.depths[(texel.y as u32 * map.width + texel.x as u32) as usize];
+    };
     if (z - stored).abs() <= DEPTH_MARGIN {
         Test::Ambiguous
     } else if z <= stored {
@@ -196,18 +165,25 @@ impl VisibilityBounds {
     /// V_ind = lit / answered (1 with no answer). An ambiguous test may be lit, shadowed
     /// or unanswered, so V_ind lies between its extremes over those choices.
     fn from_tests(tests: impl IntoIterator<Item = Test>) -> Self {
-        let (mut lit, mut answered, mut ambiguous, mut count) = (0u32, 0u32, 0u32, 0u32);
-        for t in tests {
+        Self::from_weighted_tests(tests.into_iter().map(|t| (t, 1.0)))
+    }
+
+    /// The weighted mean Σ w·lit / Σ w·answered (1 with no weight answered), and its
+    /// extremes over the ambiguous tests: each one shadowed only lowers the mean and lit
+    /// only raises it, so every ambiguous test shadowed, lit, or left out bounds it.
+    fn from_weighted_tests(tests: impl IntoIterator<Item = (Test, f32)>) -> Self {
+        let (mut lit, mut answered, mut ambiguous, mut count) = (0f64, 0f64, 0f64, 0u32);
+        for (t, w) in tests {
             count += 1;
+            let w = f64::from(w);
             match t {
-                Test::Lit => (lit, answered) = (lit + 1, answered + 1),
-                Test::Shadowed => answered += 1,
-                Test::Ambiguous => ambiguous += 1,
+                Test::Lit => (lit, answered) = (lit + w, answered + w),
+                Test::Shadowed => answered += w,
+                Test::Ambiguous => ambiguous += w,
                 Test::Unanswered => {}
             }
         }
-        let mean = |lit: u32, answered: u32| if answered == 0 { 1.0 } else { lit as f32 / answered as f32 };
-        // The extremes: every ambiguous test shadowed, lit, or left out.
+        let mean = |lit: f64, answered: f64| if answered <= 0.0 { 1.0 } else { (lit / answered) as f32 };
         let candidates = [
             mean(lit, answered + ambiguous),
             mean(lit + ambiguous, answered + ambiguous),
@@ -217,8 +193,13 @@ impl VisibilityBounds {
         VisibilityBounds { min, max, tests: count }
     }
 
+    /// Whether `v` lies within the bounds, up to `slack` (the f32 rounding of the GPU's sums).
+    pub fn contains_within(&self, v: f32, slack: f32) -> bool {
+        v >= self.min - slack && v <= self.max + slack
+    }
+
     pub fn contains(&self, v: f32) -> bool {
-        v >= self.min - 1e-6 && v <= self.max + 1e-6
+        self.contains_within(v, 1e-6)
     }
 }
 
@@ -231,23 +212,6 @@ pub fn accurate_visibility(maps: &[DepthMap], x: Vec3, n: Vec3, rule: OutsideMap
         };
         test.under(rule)
     }))
-}
-
-/// Integrated: for each pair (i, j) of the 5 maps, S + 2 tests from eyes spaced evenly
-/// along the segment between the two VPLs ([`integrated_step_test`]).
-pub fn integrated_visibility(
-    maps: &[DepthMap],
-    steps: u32,
-    x: Vec3,
-    n: Vec3,
-    rule: OutsideMap,
-) -> VisibilityBounds {
-    let count = maps.len() as u32;
-    let tests = (0..count)
-        .flat_map(|i| (i + 1..count).map(move |j| (i, j)))
-        .flat_map(|(i, j)| (0..=steps + 1).map(move |s| (i, j, s)))
-        .map(|(i, j, s)| integrated_step_test(maps, (i, j, s, steps), x, n).under(rule));
-    VisibilityBounds::from_tests(tests)
 }
 
 #[cfg(test)]
@@ -283,11 +247,12 @@ mod tests {
         assert!((share - 0.5).abs() < 0.04, "VPL 0 first in {share} of draws");
     }
 
-    /// A 4×4 map looking down -Z from z = 1 with an orthographic-like identity projection.
+    /// A 4×4 map with the identity projection (depth = z).
     fn flat_map(depths: &[f32]) -> DepthMap<'_> {
         DepthMap {
             view_proj: Mat4::IDENTITY,
             eye: Vec3::new(0.0, 0.0, -1.0),
+            depth_range: (0.5, 2.0),
             normal_offset: 0.0,
             width: 4,
             height: 4,
@@ -304,47 +269,6 @@ mod tests {
         assert_eq!(depth_test(&map, Vec2::new(1.3, 0.3), 0.9), Test::Unanswered);
         assert_eq!(depth_test(&map, Vec2::new(0.5, 0.3), 0.6), Test::Ambiguous, "on a texel edge");
         assert_eq!(depth_test(&map, Vec2::new(0.3, 0.3), 0.5), Test::Ambiguous, "on the stored depth");
-    }
-
-    #[test]
-    fn integrated_counts_s_plus_2_tests_per_pair() {
-        let depths = [1.0f32; 16];
-        let maps: Vec<DepthMap> = (0..5).map(|_| flat_map(&depths)).collect();
-        for s in [0, 2, 10] {
-            let v = integrated_visibility(&maps, s, Vec3::new(0.1, 0.2, 0.3), Vec3::Z, OutsideMap::LeftOut);
-            assert_eq!(v.tests, (s + 2) * 10);
-            assert_eq!((v.min, v.max), (1.0, 1.0));
-        }
-    }
-
-    #[test]
-    fn the_midpoint_of_odd_steps_goes_to_each_map_equally() {
-        for steps in [1, 3, 9] {
-            let mut reads = [0u32; 5];
-            for i in 0..5 {
-                for j in i + 1..5 {
-                    for s in 0..=steps + 1 {
-                        reads[if reads_first_map(i, j, s, steps) { i } else { j } as usize] += 1;
-                    }
-                }
-            }
-            // Each map is in 4 pairs, and reads (S + 2)/2 tests of each: the same for all.
-            assert!(reads.iter().all(|&r| r == reads[0]), "S = {steps}: {reads:?}");
-        }
-        assert!(reads_first_map(0, 1, 0, 2) && !reads_first_map(0, 1, 3, 2), "ends: i first, j last");
-    }
-
-    #[test]
-    fn integrated_uses_map_i_for_the_first_half_and_map_j_for_the_second() {
-        // Map 0 shadows everything, the others nothing: pairs (0, j) are half shadowed with
-        // an even number of tests, the other 6 pairs fully lit.
-        let dark = [0.0f32; 16];
-        let open = [1.0f32; 16];
-        let maps: Vec<DepthMap> = (0..5).map(|i| flat_map(if i == 0 { &dark } else { &open })).collect();
-        let v = integrated_visibility(&maps, 2, Vec3::new(0.1, 0.2, 0.3), Vec3::Z, OutsideMap::LeftOut);
-        // 4 tests per pair: pairs (0, j) have 2 shadowed each, 4 × 2 = 8 of 40.
-        assert_eq!(v.min, 32.0 / 40.0);
-        assert_eq!(v.max, v.min);
     }
 }
 
@@ -423,19 +347,12 @@ impl Clusters {
         Self::nearest(vpls, &reps)
     }
 
-    /// Integrated: each VPL takes the test of its nearest interpolated position, the point
-    /// a fraction t = s / (S + 1) of the way from map i's VPL to map j's.
-    pub fn integrated(vpls: &[Vpl], mapped: &[usize], steps: u32) -> Clusters {
-        let mut reps = Vec::new();
-        for i in 0..mapped.len() {
-            for j in i + 1..mapped.len() {
-                let (a, b) = (vpls[mapped[i]].position(), vpls[mapped[j]].position());
-                for s in 0..=steps + 1 {
-                    let t = s as f32 / (steps + 1) as f32;
-                    reps.push((a.lerp(b, t), ClusterTest::Step { i: i as u32, j: j as u32, s }));
-                }
-            }
-        }
+    /// Integrated: each VPL takes the test of its nearest in-between eye: `eyes` are the
+    /// in-between VPLs pair-major (`vpl::in_between_vpls` of `map_count` maps), S + 2 a pair.
+    pub fn integrated(vpls: &[Vpl], eyes: &[Vpl], map_count: u32, steps: u32) -> Clusters {
+        let steps_of = |(i, j)| (0..=steps + 1).map(move |s| ClusterTest::Step { i, j, s });
+        let tests = (0..map_count).flat_map(|i| (i + 1..map_count).map(move |j| (i, j))).flat_map(steps_of);
+        let reps: Vec<_> = eyes.iter().map(|e| e.position()).zip(tests).collect();
         Self::nearest(vpls, &reps)
     }
 }
@@ -451,44 +368,57 @@ fn cluster_answer(test: Test, global: &VisibilityBounds) -> (f32, f32) {
     }
 }
 
+/// The tests a frame's indirect maps answer: one per map (accurate), or the integrated
+/// method's steps between them.
+pub enum ShadowTests<'a> {
+    Accurate(&'a [DepthMap<'a>]),
+    Integrated(Integrated<'a>),
+}
+
+impl ShadowTests<'_> {
+    /// The vertex's global V_ind by the frame's estimator.
+    pub fn visibility(&self, (x, n): (Vec3, Vec3), falloff: Falloff, rule: OutsideMap) -> VisibilityBounds {
+        match self {
+            ShadowTests::Accurate(maps) => accurate_visibility(maps, x, n, rule),
+            ShadowTests::Integrated(integrated) => integrated.visibility((x, n), falloff, rule),
+        }
+    }
+
+    /// The single test a cluster stands for, by the rules of the global estimators.
+    fn one_test(&self, test: ClusterTest, x: Vec3, n: Vec3) -> Test {
+        match (self, test) {
+            (ShadowTests::Accurate(maps), ClusterTest::Map(m)) => match project(&maps[m as usize], x, n) {
+                Some((uv, z)) => depth_test(&maps[m as usize], uv, z),
+                None => Test::Unanswered,
+            },
+            (ShadowTests::Integrated(integrated), ClusterTest::Step { i, j, s }) => {
+                integrated.step_test((i, j, s), x, n)
+            }
+            _ => panic!("a cluster's test from the other estimator"),
+        }
+    }
+}
+
 /// The CPU reference of the clustered estimator at one vertex: the bounds (per channel)
 /// of Σ_clusters answer_c · Σ_{VPLs of c} contribution, over the ambiguous tests.
 pub fn clustered_irradiance(
-    maps: &[DepthMap],
-    steps: u32,
+    tests: &ShadowTests,
     clusters: &Clusters,
     vpls: &[Vpl],
-    (x, n): (glam::Vec3, glam::Vec3),
-    falloff: super::reference::Falloff,
+    (x, n): (Vec3, Vec3),
+    falloff: Falloff,
     rule: OutsideMap,
-) -> (glam::Vec3, glam::Vec3) {
-    let integrated = clusters.ranges.iter().any(|r| matches!(r.2, ClusterTest::Step { .. }));
-    let global = if integrated {
-        integrated_visibility(maps, steps, x, n, rule)
-    } else {
-        accurate_visibility(maps, x, n, rule)
-    };
-    let (mut lo, mut hi) = (glam::Vec3::ZERO, glam::Vec3::ZERO);
+) -> (Vec3, Vec3) {
+    let global = tests.visibility((x, n), falloff, rule);
+    let (mut lo, mut hi) = (Vec3::ZERO, Vec3::ZERO);
     for &(first, count, test) in &clusters.ranges {
         let members = &clusters.order[first as usize..(first + count) as usize];
-        let part: glam::Vec3 =
-            members.iter().map(|&v| super::reference::vpl_irradiance(&vpls[v], x, n, falloff)).sum();
-        let (a, b) = cluster_answer(one_test(maps, steps, test, x, n).under(rule), &global);
+        let part: Vec3 = members.iter().map(|&v| vpl_irradiance(&vpls[v], x, n, falloff)).sum();
+        let (a, b) = cluster_answer(tests.one_test(test, x, n).under(rule), &global);
         lo += part * a;
         hi += part * b;
     }
     (lo, hi)
-}
-
-/// The single test a cluster stands for, by the rules of the global estimators.
-fn one_test(maps: &[DepthMap], steps: u32, test: ClusterTest, x: glam::Vec3, n: glam::Vec3) -> Test {
-    match test {
-        ClusterTest::Map(m) => match project(&maps[m as usize], x, n) {
-            Some((uv, z)) => depth_test(&maps[m as usize], uv, z),
-            None => Test::Unanswered,
-        },
-        ClusterTest::Step { i, j, s } => integrated_step_test(maps, (i, j, s, steps), x, n),
-    }
 }
 
 #[cfg(test)]
@@ -517,7 +447,9 @@ mod cluster_tests {
         let at = |x: f32, y: f32| Vpl::new(Vec3::new(x, y, 0.0), Vec3::Y, Vec3::ONE, 1, 0);
         let mut vpls: Vec<Vpl> = (0..5).map(|i| at(i as f32, 0.0)).collect();
         vpls.push(at(0.5, 0.01)); // halfway between maps 0 and 1
-        let c = Clusters::integrated(&vpls, &[0, 1, 2, 3, 4], 0);
+        let eyes: Vec<Vpl> =
+            (0..5).flat_map(|i| (i + 1..5).flat_map(move |j| [i, j])).map(|v| vpls[v]).collect();
+        let c = Clusters::integrated(&vpls, &eyes, 5, 0);
         let of_5 =
             c.ranges.iter().find(|r| c.order[r.0 as usize..(r.0 + r.1) as usize].contains(&5)).unwrap().2;
         // With S = 0 the tests sit at t = 0 and t = 1: 0.5 is equally near both ends of

@@ -23,7 +23,9 @@ mod rays;
 mod tests;
 mod volume;
 
-pub use integrated::{integrated_shadow_vpls, integrated_shadow_vpls_among, INTEGRATED_SHELL};
+pub use integrated::{
+    in_between_vpls, integrated_shadow_vpls, integrated_shadow_vpls_among, INTEGRATED_SHELL,
+};
 pub use params::{validate_angle, WaveError, WaveParams, VALID_ANGLES};
 pub use rays::{ray_frame, ray_index, rays, rays_per_shell, vpl_count, vpl_index, Ray};
 pub use volume::{generate_wave, light_power, ray_power, shell_radius, shell_weight};

@@ -95,6 +95,8 @@ pub(super) fn renderer_steps(gpu: &Gpu, scene: &Scene, settings: &RenderSettings
             K::PerVertexBuffer,
             near_field::sample_capacity(settings, vertices) * sample,
         ));
+        let eyes = renderer::step_eye_capacity(settings) * size_of::<Vpl>() as u64;
+        steps.push(b("in-between VPLs", K::VplBuffer, eyes));
     }
     steps
 }

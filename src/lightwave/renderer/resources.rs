@@ -38,6 +38,8 @@ pub(super) struct FrameSlot {
     /// Per vertex, its range of `near_samples` (see near_field.rs).
     pub(super) near_ranges: Buffer,
     pub(super) near_samples: Buffer,
+    /// The integrated method's in-between VPLs.
+    pub(super) step_eyes: Buffer,
     /// The wave generation `vpls` holds (0: none yet, or clustered order).
     pub(super) vpl_generation: u64,
     /// The near-field generation the near buffers hold (0: none yet).
@@ -132,6 +134,15 @@ pub(super) struct SlotContext<'a> {
     pub(super) settings: &'a RenderSettings,
 }
 
+/// In-between VPLs the integrated method steps through: S + 2 for each of its 10 pairs;
+/// one in the other modes, as a storage buffer cannot be empty.
+pub(crate) fn step_eye_capacity(settings: &RenderSettings) -> u64 {
+    match settings.mode {
+        Mode::Integrated => settings.num_indirect_shadows() as u64,
+        _ => 1,
+    }
+}
+
 /// Clusters the clustered estimator can have: one per map (accurate) or per test
 /// (integrated); at least one, as a storage buffer cannot be empty.
 pub(crate) fn cluster_capacity(settings: &RenderSettings) -> u64 {
@@ -203,6 +214,14 @@ impl FrameSlot {
             ssbo,
             host,
         )?;
+        let step_eyes = buffer(
+            gpu,
+            "in-between VPLs",
+            MemoryKind::VplBuffer,
+            step_eye_capacity(c.settings) * std::mem::size_of::<Vpl>() as u64,
+            ssbo,
+            host,
+        )?;
         let t = c.targets;
         let inputs = FrameInputs {
             uniforms: &uniforms,
@@ -220,6 +239,7 @@ impl FrameSlot {
             clusters: &clusters,
             near_ranges: &near_ranges,
             near_samples: &near_samples,
+            step_eyes: &step_eyes,
         };
         Ok(FrameSlot {
             frame_set: shading::frame_set(gpu, c.layout, &inputs)?,
@@ -237,6 +257,7 @@ impl FrameSlot {
             clusters,
             near_ranges,
             near_samples,
+            step_eyes,
             vpl_generation: 0,
             near_generation: 0,
             submitted: None,

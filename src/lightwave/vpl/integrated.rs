@@ -5,6 +5,7 @@ use super::params::{assert_valid, assert_valid_angle, WaveParams};
 use super::rays::{ray_index, rays, vpl_index};
 use super::{Lobe, Vpl};
 use crate::scene::SpotLight;
+use glam::Vec3;
 
 /// The ring nearest θ = 45° (1-based); ties go to the lower ring, because
 /// `min_by_key` keeps the first of equal keys.
@@ -82,4 +83,66 @@ fn integrated_ring(vpls: &[Vpl], on_shell: &[usize], angle_deg: u32) -> u32 {
                 .all(|phi| faces_like_the_pole(ray_index(angle_deg, ring, phi / angle_deg)))
         })
         .unwrap_or(nearest_45)
+}
+
+/// The integrated method's in-between VPLs, pair-major: for each pair (i, j) of the
+/// `mapped` VPLs (i < j), the S + 2 VPLs at t = s / (S + 1), s = 0..=S + 1. The ends are
+/// the pair's own VPLs; the ones between are the VPLs the wave itself would have made
+/// on a ray between the two, so a step stands for light that is really there:
+/// - the ray's direction from the light steps along the great circle from one VPL's to
+///   the other's (`slerp`), not along the chord between them, which runs nearer the
+///   light than any VPL of the wave and, for the surface wave, through whatever stands
+///   between two landings (a box between two floor VPLs);
+/// - `land` says where that ray puts its VPL: the volume wave's on the shell between the
+///   two radii, facing out along the ray; the surface wave's where the ray lands,
+///   facing out of that surface (none if it leaves the scene: that step then carries
+///   no light);
+/// - the intensity is the ends' mixed by t: what a step weighs is only relative.
+pub fn in_between_vpls(
+    vpls: &[Vpl],
+    mapped: &[usize],
+    steps: u32,
+    light_position: Vec3,
+    land: impl Fn(Vec3, f32) -> Option<(Vec3, Vec3)>,
+) -> Vec<Vpl> {
+    let mut out = Vec::new();
+    for i in 0..mapped.len() {
+        for j in i + 1..mapped.len() {
+            let (a, b) = (&vpls[mapped[i]], &vpls[mapped[j]]);
+            out.push(*a);
+            for s in 1..=steps {
+                let t = s as f32 / (steps + 1) as f32;
+                out.push(in_between(a, b, t, light_position, &land));
+            }
+            out.push(*b);
+        }
+    }
+    out
+}
+
+/// The VPL a fraction `t` of the way from `a` to `b`, as [`in_between_vpls`] places it.
+fn in_between(
+    a: &Vpl,
+    b: &Vpl,
+    t: f32,
+    light_position: Vec3,
+    land: &impl Fn(Vec3, f32) -> Option<(Vec3, Vec3)>,
+) -> Vpl {
+    let (to_a, to_b) = (a.position() - light_position, b.position() - light_position);
+    let direction = slerp(to_a.normalize_or_zero(), to_b.normalize_or_zero(), t);
+    let radius = to_a.length() * (1.0 - t) + to_b.length() * t;
+    let intensity = a.radiant_intensity() * (1.0 - t) + b.radiant_intensity() * t;
+    match land(direction, radius) {
+        Some((position, normal)) => Vpl::with_lobe(position, normal, intensity, a.shell(), a.ray(), a.lobe()),
+        None => Vpl::with_lobe(light_position, direction, Vec3::ZERO, a.shell(), a.ray(), a.lobe()),
+    }
+}
+
+/// Spherical interpolation between unit vectors (linear where they nearly coincide).
+fn slerp(a: Vec3, b: Vec3, t: f32) -> Vec3 {
+    let angle = a.dot(b).clamp(-1.0, 1.0).acos();
+    if angle < 1e-4 {
+        return a.lerp(b, t).normalize_or(a);
+    }
+    ((a * ((1.0 - t) * angle).sin() + b * (t * angle).sin()) / angle.sin()).normalize_or(a)
 }
