@@ -408,3 +408,41 @@ fn a_lit_floor_with_no_occluder_is_lit_at_every_step() {
         assert_eq!(shadowed, 0, "S = {steps}: {shadowed} floor vertices shadow themselves");
     }
 }
+
+/// Per-vertex relative RMSE of `settings`' indirect irradiance against the same wave's
+/// exact-visibility reference (every VPL ray-cast): the visibility estimate's own error.
+fn visibility_error(settings: &RenderSettings, reference: &[Vec3]) -> f64 {
+    let scene = builtin("cornell").unwrap();
+    let irradiance = with_renderer(scene, settings.clone(), |r| {
+        r.render().unwrap();
+        r.read_irradiance().unwrap()
+    });
+    let err: f64 = irradiance.iter().zip(reference).map(|(a, b)| f64::from((*a - *b).length_squared())).sum();
+    let norm: f64 = reference.iter().map(|b| f64::from(b.length_squared())).sum();
+    (err / norm).sqrt()
+}
+
+#[test]
+fn integrated_improves_with_steps_and_beats_accurate_with_ten_maps() {
+    // The surface wave (the default) at small sizes, as `compare` measures it at large
+    // ones (docs/quality.md): against exact visibility, more steps must help, and 120
+    // shadows from 5 maps must do at least as well as 10 maps of their own.
+    let base = RenderSettings { width: 320, height: 180, sm_ratio: 2.0, ..Default::default() };
+    let scene = builtin("cornell").unwrap();
+    let reference = with_renderer(scene, RenderSettings { mode: Mode::Reference, ..base.clone() }, |r| {
+        r.render().unwrap();
+        r.read_irradiance().unwrap()
+    });
+    let integrated = [0, 2, 6, 10].map(|steps| {
+        visibility_error(&RenderSettings { mode: Mode::Integrated, steps, ..base.clone() }, &reference)
+    });
+    let accurate = visibility_error(
+        &RenderSettings { mode: Mode::Accurate, indirect_shadow_maps: 10, ..base.clone() },
+        &reference,
+    );
+    println!("integrated S = 0, 2, 6, 10: {integrated:?}; accurate N = 10: {accurate}");
+    let [s0, s2, s6, s10] = integrated;
+    assert!(s2 < s0 && s6 < s0, "steps help: {integrated:?}");
+    assert!(s10 <= 0.85 * s0, "S = 10 at least 15% below S = 0: {integrated:?}");
+    assert!(s10 <= accurate, "S = 10 {s10} against accurate N = 10 {accurate}");
+}
