@@ -75,6 +75,11 @@ impl SurfaceScene {
         &self.mesh
     }
 
+    /// Where a ray from `origin` along `dir` first lands, and the normal there, facing it.
+    pub fn landing(&self, origin: Vec3, dir: Vec3) -> Option<(Vec3, Vec3)> {
+        self.land(origin, dir, f32::INFINITY).map(|l| (l.point, l.normal))
+    }
+
     /// The nearest surface along `origin + t·dir`, 0 < t < `t_max`.
     pub(super) fn land(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<Landing> {
         let hit = self.bvh.closest_hit(origin, dir, 0.0, t_max)?;
@@ -93,13 +98,6 @@ impl SurfaceScene {
         }
         let albedo = self.materials.albedo(&self.mesh, t, bary);
         Some(Landing { point: point + geometric * self.offset, normal, albedo })
-    }
-}
-
-impl SurfaceScene {
-    /// Where a ray from `origin` along `dir` first lands, and the normal there, facing it.
-    pub fn landing(&self, origin: Vec3, dir: Vec3) -> Option<(Vec3, Vec3)> {
-        self.land(origin, dir, f32::INFINITY).map(|l| (l.point, l.normal))
     }
 }
 

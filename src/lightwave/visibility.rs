@@ -247,8 +247,8 @@ mod tests {
         assert!((share - 0.5).abs() < 0.04, "VPL 0 first in {share} of draws");
     }
 
-    /// A 4×4 map with the identity projection (depth = z).
-    fn flat_map(depths: &[f32]) -> DepthMap<'_> {
+    /// A 4×4 map with the identity projection (depth = z), eye far down -Z.
+    pub(super) fn flat_map(depths: &[f32]) -> DepthMap<'_> {
         DepthMap {
             view_proj: Mat4::IDENTITY,
             eye: Vec3::new(0.0, 0.0, -1.0),

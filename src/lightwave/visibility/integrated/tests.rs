@@ -1,23 +1,11 @@
+use super::super::tests::flat_map;
 use super::*;
 use crate::lightwave::shadows::LightProjection;
 use crate::lightwave::vpl::in_between_vpls;
 use crate::scene::Aabb;
-use glam::{Mat4, Vec2, Vec4Swizzles};
+use glam::{Vec2, Vec4Swizzles};
 
 const FALLOFF: Falloff = Falloff { d_min: 0.1, near_field: false };
-
-/// A flat 4×4 map with the identity projection (depth = z), eye far down -Z.
-fn flat_map(depths: &[f32]) -> DepthMap<'_> {
-    DepthMap {
-        view_proj: Mat4::IDENTITY,
-        eye: Vec3::new(0.0, 0.0, -1.0),
-        depth_range: (0.5, 2.0),
-        normal_offset: 0.0,
-        width: 4,
-        height: 4,
-        depths,
-    }
-}
 
 /// The in-between VPLs of five maps when every eye is the same VPL: all steps weigh alike.
 fn same_eyes(steps: u32, eye: Vpl) -> Vec<Vpl> {
