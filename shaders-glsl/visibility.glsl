@@ -1,4 +1,4 @@
-// Indirect visibility V_ind per vertex (DESIGN §3), from the indirect shadow maps.
+// Indirect visibility V_ind per vertex, from the indirect shadow maps.
 // The CPU reference (src/lightwave/visibility.rs) follows exactly these rules:
 //  - a vertex is projected from x + n * normal_offset (the map's own offset, see
 //    shadows.rs), so a surface does not shadow itself;

@@ -1,5 +1,5 @@
 //! The exact-visibility reference: the same VPLs and the same per-vertex gather as the
-//! GPU (DESIGN §2, [`super::reference::vpl_irradiance`]), but each VPL's visibility to
+//! GPU ([`super::reference::vpl_irradiance`]), but each VPL's visibility to
 //! each vertex decided by a shadow ray cast on the CPU through a [`Bvh`], in parallel
 //! over vertices. It is the ground truth that every visibility approximation (accurate,
 //! integrated, clustered) is judged by in `lightwave compare`.

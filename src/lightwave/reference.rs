@@ -1,4 +1,4 @@
-//! The CPU reference of the per-vertex lighting math (DESIGN §1–2).
+//! The CPU reference of the per-vertex lighting math (docs/rendering.md).
 //!
 //! This is the oracle the GPU gather shader is tested against, and the rayon baseline
 //! the benchmark compares it with, so it favours being obviously right: one function
@@ -51,7 +51,7 @@ impl Falloff {
     }
 }
 
-/// Irradiance (rgb, W/m²) at point `x` with unit normal `n` from one VPL (DESIGN §2):
+/// Irradiance (rgb, W/m²) at point `x` with unit normal `n` from one VPL:
 ///
 /// ```text
 /// I_v · max(0, n·d̂) · e(χ) / max(|d|², d_min²),   d = p_v − x,  cos χ = ω_v·(−d̂)
@@ -125,7 +125,7 @@ pub fn gather_cpu_fast(positions: &[Vec3], normals: &[Vec3], vpls: &[Vpl], fallo
         .collect()
 }
 
-/// Unshadowed direct irradiance from the spot (KHR_lights_punctual, DESIGN §1):
+/// Unshadowed direct irradiance from the spot (KHR_lights_punctual):
 /// I·color·S(l̂)·max(0, n·(−l̂)) / |x − p_L|², l̂ = unit(x − p_L). A point at the light
 /// itself gets 0, as in [`vpl_irradiance`].
 pub fn direct_irradiance(light: &SpotLight, x: Vec3, n: Vec3) -> Vec3 {

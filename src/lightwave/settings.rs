@@ -128,7 +128,7 @@ pub enum GatherSchedule {
     Blocked,
 }
 
-/// Shadow maps the integrated method always uses (DESIGN §3).
+/// Shadow maps the integrated method always uses (the thesis's five).
 pub const INTEGRATED_MAPS: u32 = 5;
 /// Pairs of integrated maps: C(5, 2).
 pub const INTEGRATED_PAIRS: u32 = 10;

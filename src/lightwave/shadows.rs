@@ -6,7 +6,7 @@
 //! indirect map a frustum that depends on the VPL's lobe, each along its own VPL
 //! (accurate) or all in one shared frame (integrated, [`MapFrame`]). The indirect maps
 //! and what the shaders read of each live in [`IndirectShadowMaps`]. Every map is its
-//! own `D32_SFLOAT` image with a dedicated allocation (DESIGN §3–4).
+//! own `D32_SFLOAT` image with a dedicated allocation, so the ledger names each one.
 use super::vpl::Lobe;
 use crate::gpu::{
     self, vk, Buffer, Gpu, GpuResult, GraphicsPipeline, GraphicsPipelineDesc, Image, ImageDesc, MemoryKind,

@@ -1,4 +1,4 @@
-//! Indirect visibility V_ind (DESIGN §3; seed: "Accurate Shadows", "Integrated Shadows").
+//! Indirect visibility V_ind (the thesis's "Accurate Shadows" and "Integrated Shadows").
 //!
 //! Which VPLs cast indirect shadows, and the CPU reference of both estimators. The
 //! reference reads the *same* shadow-map contents the GPU rendered (read back) and

@@ -1,4 +1,4 @@
-//! The wave of virtual point lights (DESIGN §2; seed: "Implementation Specifics — VPL
+//! The wave of virtual point lights (the thesis's "Implementation Specifics — VPL
 //! Organization").
 //!
 //! Rays leave the primary spot light over the hemisphere around its axis: the pole ray,

@@ -51,7 +51,7 @@ impl Aabb {
             Vec3::new(b.x, b.y, b.z),
         ]
     }
-    /// Distance from `p` to the farthest corner: the default VPL reach (DESIGN §2).
+    /// Distance from `p` to the farthest corner: the default VPL reach (docs/rendering.md).
     pub fn farthest_corner_distance(&self, p: Vec3) -> f32 {
         self.corners().iter().map(|c| c.distance(p)).fold(0.0, f32::max)
     }
@@ -103,7 +103,7 @@ impl Mesh {
 }
 
 /// The primary light: a spot, with glTF KHR_lights_punctual semantics. `intensity` is
-/// radiant intensity in W/sr on the axis (no luminous-efficacy factor, DESIGN §1).
+/// radiant intensity in W/sr on the axis (no luminous-efficacy factor).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SpotLight {
     pub position: Vec3,

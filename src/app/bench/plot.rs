@@ -267,7 +267,7 @@ mod tests {
                     points: vec![(1.0, 3.0), (2.0, 30.0)],
                 },
                 Series {
-                    name: "Seed".into(),
+                    name: "Thesis".into(),
                     color: SEED,
                     dashed: true,
                     markers: true,

@@ -503,7 +503,7 @@ fn scaling_chart(title: &str, x_label: &str, s: &Scaling) -> plot::Chart {
                 points: fit,
             },
             plot::Series {
-                name: format!("Seed, GTX 465 × {scale:.2}"),
+                name: format!("Thesis, GTX 465 × {scale:.2}"),
                 color: plot::SEED,
                 dashed: true,
                 markers: true,

@@ -1,4 +1,4 @@
-//! The integrated method's five shadow VPLs (DESIGN §3): on one shell, the pole and four
+//! The integrated method's five shadow VPLs: on one shell, the pole and four
 //! rays of one ring; picked by index in the volume wave, or among the VPLs a surface wave
 //! actually made.
 use super::params::{assert_valid, assert_valid_angle, WaveParams};
@@ -15,14 +15,14 @@ fn ring_nearest_45(angle_deg: u32) -> u32 {
 
 /// The shell the integrated method's VPLs sit on: the innermost, k = 1.
 ///
-/// *Interpretation*, changed from DESIGN §3's "middle shell": the reach R is the distance
+/// *Interpretation*, changed from the "middle shell" we first read into the thesis: the reach R is the distance
 /// to the scene's farthest corner, so from the middle shell outwards most VPLs lie
 /// outside a closed room, where their maps see only the walls' backs and the room goes
 /// uniformly dark. The innermost shell carries the most power (w_1 = 1, w_k = e^{-λ(k-1)})
 /// and sits where the light actually is, so its shadows are the ones that matter.
 pub const INTEGRATED_SHELL: u32 = 1;
 
-/// The 5 VPLs of the "integrated" indirect shadows (DESIGN §3, *interpretation*): on
+/// The 5 VPLs of the "integrated" indirect shadows (*interpretation*): on
 /// [`INTEGRATED_SHELL`], the pole ray, then the four rays on the ring nearest 45° at
 /// azimuths 0°, 90°, 180°, 270°. Indices into [`generate_wave`](super::generate_wave)'s
 /// order. Because a divides 90, those four azimuths are always exact ray azimuths.

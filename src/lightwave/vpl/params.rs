@@ -5,7 +5,7 @@ use super::MAX_VPLS_PER_RAY;
 /// Every angle step that divides 90°, in the order the error message lists them.
 pub const VALID_ANGLES: [u32; 12] = [1, 2, 3, 5, 6, 9, 10, 15, 18, 30, 45, 90];
 
-/// Parameters of the wave (DESIGN §2).
+/// Parameters of the wave (docs/rendering.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WaveParams {
     /// a: the angle step in degrees; must divide 90 and be >= 1.
