@@ -3,7 +3,7 @@
 //! - [`surface_wave`]: the wave traced into the scene, its VPLs on the surfaces;
 //! - [`near_field`]: the surface wave's light from surfaces nearer than d_min, traced;
 //! - [`wave`]: the current wave, recomputed only when what it depends on moved;
-//! - [`reference`]: the CPU reference of the per-vertex math (the tests' oracle);
+//! - [`reference`](mod@reference): the CPU reference of the per-vertex math (the tests' oracle);
 //! - [`gather_simd`]: the same gather as fast as the CPU runs it (the benchmark's opponent);
 //! - [`settings`]: what a frame is asked to do, validated before any Vulkan object;
 //! - [`budget`]: the memory a configuration needs, checked before it is allocated;

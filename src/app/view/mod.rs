@@ -1,9 +1,9 @@
 //! `lightwave view`: the native interactive viewer (winit window, ash-window surface).
 //!
-//! - [`viewer`]: the frame loop and the GPU objects (swapchain, frames in flight);
-//! - [`present`]: the per-frame blit, overlay and presentation commands;
-//! - [`app`]: the winit event loop's handler;
-//! - [`input`], [`controls`]: what keys, the mouse and script commands do;
+//! - `viewer`: the frame loop and the GPU objects (swapchain, frames in flight);
+//! - `present`: the per-frame blit, overlay and presentation commands;
+//! - `app`: the winit event loop's handler;
+//! - `input`, [`controls`]: what keys, the mouse and script commands do;
 //! - [`panel`], [`ui`]: the overlay's content and its immediate-mode widgets;
 //! - `measures`: the figures the stats panel shows;
 //! - [`script`]: `--script` files of timed inputs.
