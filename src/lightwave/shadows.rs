@@ -89,10 +89,9 @@ impl LightProjection {
 
     /// The integrated method's frusta: one per eye, all with one orientation (along
     /// `axis`) and one set of intrinsics (`fov_y`, and near and far fitted to `bounds`
-    /// from the farthest eye). Stepping between two such maps is then stepping between
-    /// views from eyes on the segment between theirs, as the thesis means it: an
-    /// in-between eye sees a point in the direction a map's own eye sees its texel
-    /// (see visibility.rs, `integrated_step_test`).
+    /// from the farthest eye). Every map then measures depth along the same axis, so a
+    /// blocker one map sees can be looked for along an in-between eye's ray and tested
+    /// in both maps of a pair (see visibility/integrated.rs, `Integrated::step_test`).
     pub fn shared_frame(
         eyes: &[Vec3],
         axis: Vec3,
@@ -137,8 +136,7 @@ impl LightProjection {
 
     /// Distance from the light along its axis (view-space depth) for a stored depth value.
     pub fn linear_depth(&self, depth: f32) -> f32 {
-        // Inverse of z_ndc = far (d - near) / (d (far - near)) for a right-handed [0,1] projection.
-        self.near * self.far / (self.far - depth * (self.far - self.near))
+        linear_depth((self.near, self.far), depth)
     }
 
     /// World size of one texel at the far plane, for a map `height` texels tall: the
@@ -146,6 +144,13 @@ impl LightProjection {
     pub fn texel_footprint(&self, height: u32) -> f32 {
         2.0 * self.far * (self.fov_y * 0.5).tan() / height as f32
     }
+}
+
+/// The view-space depth (distance along the axis) that a stored depth stands for in a
+/// projection with depth range (`near`, `far`): the inverse of
+/// z_ndc = far (d - near) / (d (far - near)), the right-handed [0, 1] projection's.
+pub fn linear_depth((near, far): (f32, f32), depth: f32) -> f32 {
+    near * far / (far - depth * (far - near))
 }
 
 /// A `D32_SFLOAT` shadow map (dedicated allocation; sampled, and copyable for readback).
@@ -376,8 +381,8 @@ impl IndirectShadowMaps {
         self.projections = map_projections(vpls, &self.vpl_indices, bounds, frame, aspect);
         (0..self.projections.len())
             .map(|i| {
-                let eye = self.projections[i].eye();
                 let p = &self.projections[i];
+                let eye = p.eye();
                 IndirectMapInfo {
                     view_proj: p.view_proj().to_cols_array(),
                     params: [self.normal_offset(i), eye.x, eye.y, eye.z],

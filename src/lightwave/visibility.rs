@@ -73,11 +73,9 @@ pub struct DepthMap<'a> {
 }
 
 impl DepthMap<'_> {
-    /// The distance along the map's axis that a stored depth stands for (the inverse of
-    /// z = far·(d − near) / (d·(far − near)), the [0, 1] perspective projection's).
+    /// The distance along the map's axis that a stored depth stands for.
     pub fn linear_depth(&self, z: f32) -> f32 {
-        let (near, far) = self.depth_range;
-        near * far / (far - z * (far - near))
+        super::shadows::linear_depth(self.depth_range, z)
     }
 
     /// The depth stored in the texel the nearest-texel rule reads at `uv` (None outside).
@@ -121,13 +119,24 @@ pub fn project(map: &DepthMap, x: Vec3, n: Vec3) -> Option<(Vec2, f32)> {
 }
 
 /// A point's projection into a map: (uv, depth), or `None` behind the map's eye.
-pub fn project_point(map: &DepthMap, p: Vec3) -> Option<(Vec2, f32)> {
+fn project_point(map: &DepthMap, p: Vec3) -> Option<(Vec2, f32)> {
     let clip = map.view_proj * p.extend(1.0);
     if clip.w <= 0.0 {
         return None;
     }
     let ndc = clip.xyz() / clip.w;
     Some((Vec2::new(ndc.x, ndc.y) * 0.5 + 0.5, ndc.z))
+}
+
+/// The depth test of point `p` itself in `map` (behind the map's eye or outside it: no
+/// answer). A vertex is tested from its normal-offset position: `point_test(map, x + n·offset)`.
+pub fn point_test(map: &DepthMap, p: Vec3) -> Test {
+    project_point(map, p).map_or(Test::Unanswered, |(uv, z)| depth_test(map, uv, z))
+}
+
+/// The depth test of vertex `x` with normal `n` in `map`, from its normal-offset position.
+pub fn vertex_test(map: &DepthMap, x: Vec3, n: Vec3) -> Test {
+    point_test(map, x + n * map.normal_offset)
 }
 
 /// The nearest-texel depth test of `z` at `uv` (outside the map: no answer).
@@ -205,13 +214,7 @@ impl VisibilityBounds {
 
 /// Accurate: one test per map, V_ind their mean.
 pub fn accurate_visibility(maps: &[DepthMap], x: Vec3, n: Vec3, rule: OutsideMap) -> VisibilityBounds {
-    VisibilityBounds::from_tests(maps.iter().map(|m| {
-        let test = match project(m, x, n) {
-            Some((uv, z)) => depth_test(m, uv, z),
-            None => Test::Unanswered,
-        };
-        test.under(rule)
-    }))
+    VisibilityBounds::from_tests(maps.iter().map(|m| vertex_test(m, x, n).under(rule)))
 }
 
 #[cfg(test)]
@@ -387,10 +390,7 @@ impl ShadowTests<'_> {
     /// The single test a cluster stands for, by the rules of the global estimators.
     fn one_test(&self, test: ClusterTest, x: Vec3, n: Vec3) -> Test {
         match (self, test) {
-            (ShadowTests::Accurate(maps), ClusterTest::Map(m)) => match project(&maps[m as usize], x, n) {
-                Some((uv, z)) => depth_test(&maps[m as usize], uv, z),
-                None => Test::Unanswered,
-            },
+            (ShadowTests::Accurate(maps), ClusterTest::Map(m)) => vertex_test(&maps[m as usize], x, n),
             (ShadowTests::Integrated(integrated), ClusterTest::Step { i, j, s }) => {
                 integrated.step_test((i, j, s), x, n)
             }

@@ -11,7 +11,7 @@
 //! - **what a test asks**: whether the in-between eye's ray to the vertex meets the
 //!   occluder that the pair's maps see in front of it ([`Integrated::step_test`]);
 //! - **what a test weighs**: the light its eye sends the vertex ([`Integrated::weight`]).
-use super::{depth_test, project_point, DepthMap, Test, VisibilityBounds};
+use super::{depth_test, point_test, project_point, DepthMap, Test, VisibilityBounds};
 use crate::lightwave::reference::{vpl_irradiance, Falloff};
 use crate::lightwave::settings::OutsideMap;
 use crate::lightwave::vpl::Vpl;
@@ -133,12 +133,9 @@ impl Integrated<'_> {
     /// Whether `q` is hidden in both maps of the pair, every way their ambiguous tests
     /// could be read. A map that cannot see `q` (outside it) does not hide it.
     fn hidden_verdicts(&self, q: Vec3, (i, j): (u32, u32)) -> Vec<Test> {
-        let hidden = |map: &DepthMap| {
-            let test = project_point(map, q).map_or(Test::Unanswered, |(uv, z)| depth_test(map, uv, z));
-            match test {
-                Test::Ambiguous => vec![true, false],
-                t => vec![t == Test::Shadowed],
-            }
+        let hidden = |map: &DepthMap| match point_test(map, q) {
+            Test::Ambiguous => vec![true, false],
+            t => vec![t == Test::Shadowed],
         };
         let (in_i, in_j) = (hidden(&self.maps[i as usize]), hidden(&self.maps[j as usize]));
         in_i.iter()
