@@ -115,7 +115,7 @@ impl LightProjection {
     /// A frustum from `eye` along `axis` with its depth range fitted to `bounds`.
     pub fn looking(eye: Vec3, axis: Vec3, bounds: &Aabb, fov_y: f32, aspect: f32) -> LightProjection {
         let up = if axis.normalize().y.abs() > 0.99 { Vec3::Z } else { Vec3::Y };
-        let view = Mat4::look_at_rh(eye, eye + axis, up);
+        let view = glam::camera::rh::view::look_to_mat4(eye, axis.normalize(), up);
         let farthest = bounds.corners().iter().map(|c| -(view * c.extend(1.0)).z).fold(0.0, f32::max);
         let far = (farthest * 1.01).max(1e-3);
         let near = far / 500.0;

@@ -148,7 +148,7 @@ pub struct Camera {
 
 impl Camera {
     pub fn view(&self) -> Mat4 {
-        Mat4::look_at_rh(self.position, self.target, self.up)
+        glam::camera::rh::view::look_at_mat4(self.position, self.target, self.up.normalize())
     }
     /// Vulkan clip space: depth in [0, 1] and +Y down, so the image is not upside down.
     pub fn projection(&self, aspect: f32) -> Mat4 {
@@ -161,9 +161,7 @@ impl Camera {
 
 /// A right-handed perspective projection into Vulkan's clip space (y down, z in [0, 1]).
 pub fn vulkan_perspective(fov_y: f32, aspect: f32, near: f32, far: f32) -> Mat4 {
-    let mut p = Mat4::perspective_rh(fov_y, aspect, near, far);
-    p.y_axis.y = -p.y_axis.y;
-    p
+    glam::camera::rh::proj::vulkan::perspective(fov_y, aspect, near, far)
 }
 
 /// A named object: a contiguous range of triangles and of the vertices they use.
