@@ -152,6 +152,43 @@ fn the_viewers_screenshot_is_the_render_of_the_same_view_with_the_overlay_on_top
     assert!(inside > 5.0, "the overlay is visible (mean difference {inside} under it)");
 }
 
+/// Pixels of `image` within 2 of `color` in every channel.
+fn pixels_of(image: &image::RgbImage, color: [u8; 3]) -> usize {
+    image.pixels().filter(|p| p.0.iter().zip(color).all(|(a, b)| a.abs_diff(b) <= 2)).count()
+}
+
+#[test]
+fn three_hundred_frames_with_the_egui_overlay_are_clean_and_its_memory_is_in_the_ledger() {
+    // The light moves for the first 60 frames, so the renderer re-gathers and the
+    // frame-time graph has columns to show.
+    let moves: String = (0..60).map(|i| format!("at {i} light-move 0.002 0 0\n")).collect();
+    let (path, shot) = (script("graph.txt", &moves), temp("graph.png"));
+    let size = ["--width", "480", "--height", "270", "--sm-ratio", "1"];
+    let run = view(
+        &[&size[..], &["--frames", "300", "--validate", "--script", &s(&path), "--screenshot", &s(&shot)]]
+            .concat(),
+    );
+    run.assert_clean();
+    assert!(run.line("view:").starts_with("view: 300 frames"), "{}", run.stdout);
+    // The painter's texture and buffers are the ledger's: the atlas is one 1024² RGBA8
+    // image (at least its 4 MiB), and each frame in flight has its own mesh buffers.
+    let memory = run.line("overlay memory (ledger):");
+    let atlas: u64 = memory
+        .split("overlay font atlas ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next()?.parse().ok())
+        .unwrap_or(0);
+    assert!(atlas >= 1024 * 1024 * 4, "{memory}");
+    for (name, at_least) in [("overlay vertices", 2), ("overlay indices", 2), ("overlay atlas staging", 1)] {
+        assert!(memory.matches(&format!("{name} ")).count() >= at_least, "{name}: {memory}");
+    }
+    // The graph: the gather's colour (egui draws it opaque, so the bytes survive the
+    // sRGB round trip) covers far more than its 9×9 swatch in the pass list.
+    let image = load(&shot);
+    let gather = pixels_of(&image, [90, 160, 240]);
+    assert!(gather > 6 * 81, "{gather} pixels of the gather's colour");
+}
+
 #[test]
 fn a_scripted_run_through_all_four_modes_with_resizes_has_no_validation_errors() {
     let names = ["direct", "no-shadows", "accurate", "integrated", "resized"];

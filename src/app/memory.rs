@@ -483,6 +483,7 @@ fn kind_label(kind: MemoryKind) -> &'static str {
         MemoryKind::RenderTarget => "render targets",
         MemoryKind::Uniform => "uniforms",
         MemoryKind::Staging => "readback/staging",
+        MemoryKind::Overlay => "viewer overlay",
         MemoryKind::Arena => "arena blocks",
     }
 }

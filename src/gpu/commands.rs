@@ -1,5 +1,6 @@
 //! Command buffers: the per-frame one (with its fence), one-shot submits, barriers and
 //! readback copies.
+use super::image::texel_bytes;
 use super::{Buffer, Gpu, GpuError, GpuResult, Image, FENCE_TIMEOUT_S};
 use ash::vk;
 use std::cell::Cell;
@@ -334,6 +335,31 @@ pub fn draw_indexed(gpu: &Gpu, cmd: vk::CommandBuffer, indices: &Buffer, index_c
     gpu.0.settle.after_draw(gpu.device(), cmd);
 }
 
+/// Draws `index_count` indices of a u32 index buffer from `first_index` on, each
+/// offset by `vertex_offset` (which `gl_VertexIndex` includes): one of several meshes
+/// packed into the same buffers.
+pub fn draw_indexed_range(
+    gpu: &Gpu,
+    cmd: vk::CommandBuffer,
+    indices: &Buffer,
+    (first_index, index_count): (u32, u32),
+    vertex_offset: i32,
+) {
+    // SAFETY: recording state inside a rendering scope with a pipeline bound; the range
+    // lies in the index buffer (the caller packed it).
+    unsafe {
+        gpu.device().cmd_bind_index_buffer(cmd, indices.handle, 0, vk::IndexType::UINT32);
+        gpu.device().cmd_draw_indexed(cmd, index_count, 1, first_index, vertex_offset, 0);
+    }
+    gpu.0.settle.after_draw(gpu.device(), cmd);
+}
+
+/// Sets the scissor (dynamic state) for the draws that follow.
+pub fn set_scissor(gpu: &Gpu, cmd: vk::CommandBuffer, rect: vk::Rect2D) {
+    // SAFETY: recording state; the pipelines take the scissor as dynamic state.
+    unsafe { gpu.device().cmd_set_scissor(cmd, 0, &[rect]) };
+}
+
 pub fn dispatch(gpu: &Gpu, cmd: vk::CommandBuffer, groups_x: u32) {
     // SAFETY: recording state with a compute pipeline bound.
     unsafe { gpu.device().cmd_dispatch(cmd, groups_x, 1, 1) };
@@ -359,6 +385,22 @@ pub fn upload_texture(
     old_layout: vk::ImageLayout,
     last_reader: vk::PipelineStageFlags2,
 ) {
+    let whole = vk::Rect2D { offset: vk::Offset2D::default(), extent: image.extent() };
+    upload_texture_region(gpu, cmd, staging, image, whole, old_layout, last_reader);
+}
+
+/// [`upload_texture`] of one rectangle: `staging` holds `region`'s texels tightly packed,
+/// and the rest of the image keeps its contents (so `old_layout` must be the one they
+/// are in, unless `region` is the whole image).
+pub fn upload_texture_region(
+    gpu: &Gpu,
+    cmd: vk::CommandBuffer,
+    staging: &Buffer,
+    image: &Image,
+    region: vk::Rect2D,
+    old_layout: vk::ImageLayout,
+    last_reader: vk::PipelineStageFlags2,
+) {
     let to_transfer = ImageBarrier {
         src_stage: last_reader,
         src_access: vk::AccessFlags2::NONE,
@@ -368,7 +410,7 @@ pub fn upload_texture(
         new_layout: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
     };
     image_barrier(gpu, cmd, image, to_transfer);
-    copy_buffer_to_image(gpu, cmd, staging, image);
+    copy_buffer_to_image_region(gpu, cmd, staging, image, region);
     let to_shader = ImageBarrier {
         src_stage: vk::PipelineStageFlags2::ALL_TRANSFER,
         src_access: vk::AccessFlags2::TRANSFER_WRITE,
@@ -382,17 +424,36 @@ pub fn upload_texture(
 
 /// Records a copy of a tightly packed buffer into a whole image in TRANSFER_DST_OPTIMAL.
 pub fn copy_buffer_to_image(gpu: &Gpu, cmd: vk::CommandBuffer, buffer: &Buffer, image: &Image) {
-    let region = vk::BufferImageCopy::default()
+    let whole = vk::Rect2D { offset: vk::Offset2D::default(), extent: image.extent() };
+    copy_buffer_to_image_region(gpu, cmd, buffer, image, whole);
+}
+
+/// Records a copy of a tightly packed buffer into `region` of an image in
+/// TRANSFER_DST_OPTIMAL.
+fn copy_buffer_to_image_region(
+    gpu: &Gpu,
+    cmd: vk::CommandBuffer,
+    buffer: &Buffer,
+    image: &Image,
+    region: vk::Rect2D,
+) {
+    assert!(
+        buffer.size >= region.extent.width as u64 * region.extent.height as u64 * texel_bytes(image.format),
+        "the staging buffer holds the region"
+    );
+    let copy = vk::BufferImageCopy::default()
         .image_subresource(vk::ImageSubresourceLayers::default().aspect_mask(image.aspect).layer_count(1))
-        .image_extent(vk::Extent3D { width: image.width, height: image.height, depth: 1 });
-    // SAFETY: the caller transitioned the image and sized the buffer (`packed_bytes`).
+        .image_offset(vk::Offset3D { x: region.offset.x, y: region.offset.y, z: 0 })
+        .image_extent(vk::Extent3D { width: region.extent.width, height: region.extent.height, depth: 1 });
+    // SAFETY: the caller transitioned the image; the assertion checked the buffer's size,
+    // and Vulkan's validation checks the region against the image.
     unsafe {
         gpu.device().cmd_copy_buffer_to_image(
             cmd,
             buffer.handle,
             image.handle,
             vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-            &[region],
+            &[copy],
         )
     };
 }

@@ -31,6 +31,8 @@ pub enum MemoryKind {
     RenderTarget,
     Uniform,
     Staging,
+    /// The viewer's overlay: its font atlas and its mesh and upload buffers.
+    Overlay,
     /// A shared block of small buffers (each sub-allocation keeps its own kind).
     Arena,
 }

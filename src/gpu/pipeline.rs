@@ -290,7 +290,7 @@ pub struct GraphicsPipelineDesc<'a> {
     /// `UNDEFINED` for passes without depth (screen-space overlays).
     pub depth_format: vk::Format,
     pub cull: vk::CullModeFlags,
-    /// Straight-alpha blending into the colour attachment (its alpha is kept).
+    /// Premultiplied-alpha blending into the colour attachment (its alpha is kept).
     pub blend: bool,
 }
 
@@ -368,7 +368,8 @@ impl GraphicsPipeline {
     }
 }
 
-/// Writes RGBA as is, or blends colour = src·α + dst·(1 − α) keeping dst's alpha.
+/// Writes RGBA as is, or blends premultiplied colour, colour = src + dst·(1 − α),
+/// keeping dst's alpha (the overlay's meshes come premultiplied, as egui makes them).
 fn color_attachment(blend: bool) -> vk::PipelineColorBlendAttachmentState {
     let plain =
         vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA);
@@ -377,7 +378,7 @@ fn color_attachment(blend: bool) -> vk::PipelineColorBlendAttachmentState {
     }
     plain
         .blend_enable(true)
-        .src_color_blend_factor(vk::BlendFactor::SRC_ALPHA)
+        .src_color_blend_factor(vk::BlendFactor::ONE)
         .dst_color_blend_factor(vk::BlendFactor::ONE_MINUS_SRC_ALPHA)
         .color_blend_op(vk::BlendOp::ADD)
         .src_alpha_blend_factor(vk::BlendFactor::ZERO)

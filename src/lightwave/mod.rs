@@ -14,7 +14,6 @@
 //! - [`ground_truth`]: the exact-visibility reference every approximation is judged by;
 //! - [`scene_gpu`]: the scene's buffers and texture atlas on the GPU;
 //! - [`renderer`]: one frame, the passes in order;
-//! - [`overlay`]: the viewer's stats and controls panel, drawn on top of a frame;
 //! - [`bvh`]: the bounding-volume hierarchy the reference's ray casts go through.
 pub mod budget;
 pub mod bvh;
@@ -22,7 +21,6 @@ pub mod gather_simd;
 pub mod ground_truth;
 pub mod interface;
 pub mod near_field;
-pub mod overlay;
 pub mod preflight;
 pub mod reference;
 pub mod renderer;

@@ -1,5 +1,5 @@
 //! The modes `compare` renders, and their names: in file names ([`slug`]), in the table,
-//! on the grid's panels (in the bitmap font's upper case) and in the plot.
+//! on the grid's panels and in the plot.
 use super::plot::Family;
 use crate::lightwave::settings::{Mode, RenderSettings, Visibility, Wave};
 
@@ -67,21 +67,24 @@ pub(super) fn visibility_name(s: &RenderSettings) -> &'static str {
     }
 }
 
-/// A panel's label, in the bitmap font's upper case.
+/// A panel's label: the wave, then the mode and its parameters.
 pub(super) fn label(s: &RenderSettings) -> String {
-    let wave = s.wave.as_str().to_uppercase();
+    let wave = match s.wave {
+        Wave::Surface => "Surface",
+        Wave::Volume => "Volume",
+    };
     format!("{wave}: {}", mode_label(s))
 }
 
 fn mode_label(s: &RenderSettings) -> String {
     let shadows = s.num_indirect_shadows();
-    let prefix = if clustered(s) { "CLUSTERED " } else { "" };
+    let prefix = if clustered(s) { "clustered " } else { "" };
     match s.mode {
-        Mode::Direct => "DIRECT ONLY".into(),
-        Mode::IndirectNoShadows => "INDIRECT, NO SHADOWS".into(),
-        Mode::Accurate => format!("{prefix}ACCURATE N={} ({shadows} SHADOWS)", s.indirect_shadow_maps),
-        Mode::Integrated => format!("{prefix}INTEGRATED S={} ({shadows} SHADOWS)", s.steps),
-        Mode::Reference => "REFERENCE: RAY-CAST VISIBILITY".into(),
+        Mode::Direct => "direct only".into(),
+        Mode::IndirectNoShadows => "indirect, no shadows".into(),
+        Mode::Accurate => format!("{prefix}accurate N={} ({shadows} shadows)", s.indirect_shadow_maps),
+        Mode::Integrated => format!("{prefix}integrated S={} ({shadows} shadows)", s.steps),
+        Mode::Reference => "reference: ray-cast visibility".into(),
     }
 }
 

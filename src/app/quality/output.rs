@@ -6,7 +6,7 @@ use super::modes::{family, label, mode_name, slug, tag, visibility_name};
 use super::plot::{self, Point};
 use super::scores::Row;
 use super::Truth;
-use crate::app::font;
+use crate::app::plot_text;
 use crate::app::table::{Align, Cell, Table};
 use crate::app::AppError;
 use crate::lightwave::settings::Mode;
@@ -81,13 +81,14 @@ fn csv_table(results: &[(Measured, Row)]) -> String {
 fn labelled_grid(panels: &[(String, RgbaImage)], columns: usize) -> RgbaImage {
     let (w, h) = panels[0].1.dimensions();
     let scale = (w / 320).max(1);
-    let band = 13 * scale;
+    let band = 15 * scale;
     let columns = columns.min(panels.len()).max(1) as u32;
     let rows = panels.len().div_ceil(columns as usize) as u32;
-    let mut grid = RgbaImage::from_pixel(columns * w, rows * (h + band), Rgba([24, 24, 24, 255]));
+    let mut grid = RgbaImage::from_pixel(columns * w, rows * (h + band), plot_text::GRID_BACKGROUND);
     for (i, (text, img)) in panels.iter().enumerate() {
         let (x, y) = ((i as u32 % columns) * w, (i as u32 / columns) * (h + band));
-        font::draw_text(&mut grid, x + 3 * scale, y + 3 * scale, text, scale, Rgba([255, 255, 255, 255]));
+        let label = plot_text::label_band(w, band, text, 11.0 * scale as f64);
+        image::imageops::replace(&mut grid, &label, x as i64, y as i64);
         image::imageops::replace(&mut grid, img, x as i64, (y + band) as i64);
     }
     grid

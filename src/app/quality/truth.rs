@@ -67,7 +67,7 @@ impl PathTruth {
 
     /// The grid's label for the truth's panel.
     pub fn label(&self) -> String {
-        format!("TRUTH: PATH TRACED, {} BOUNCE(S), {} SPP", self.bounces, self.spp)
+        format!("Truth: path traced, {} bounce(s), {} spp", self.bounces, self.spp)
     }
 
     /// Writes `truth.png` (sRGB) and `truth.pfm` (linear radiance); returns their paths.

@@ -64,6 +64,7 @@ impl App {
     }
 
     fn on_window_event(viewer: &mut Viewer, event: WindowEvent) -> Result<(), AppError> {
+        viewer.on_overlay_event(&event);
         match event {
             WindowEvent::CloseRequested | WindowEvent::Destroyed => viewer.quit = true,
             WindowEvent::Resized(_) | WindowEvent::ScaleFactorChanged { .. } => {

@@ -92,7 +92,6 @@ impl Viewer {
             KeyCode::Backspace => self.selected = None,
             _ => {}
         }
-        self.ui.dirty = true;
         Ok(())
     }
 
@@ -100,7 +99,6 @@ impl Viewer {
         let panel = &mut self.ui.panel;
         panel.show_stats ^= stats;
         panel.show_help ^= help;
-        self.ui.dirty = true;
     }
 
     /// `--screenshot` if given (F12 then overwrites it), else a new numbered file.
@@ -125,11 +123,6 @@ impl Viewer {
 
     pub fn on_cursor(&mut self, x: f64, y: f64) {
         let previous = self.input.cursor.replace((x, y));
-        let at = (x as i32, y as i32);
-        self.ui.input.mouse = Some(at);
-        if self.ui.panel.wants_mouse(at) || self.input.drag == Some(Drag::Panel) {
-            self.ui.dirty = true;
-        }
         let (Some((px, py)), Some(drag)) = (previous, self.input.drag) else { return };
         self.drag(drag, (x - px) as f32, (y - py) as f32);
     }
@@ -157,25 +150,16 @@ impl Viewer {
     }
 
     pub fn on_button(&mut self, button: MouseButton, pressed: bool) {
-        let at = self.input.cursor.map(|(x, y)| (x as i32, y as i32));
-        let on_panel = at.is_some_and(|a| self.ui.panel.wants_mouse(a));
+        // egui has the same event (through `on_overlay_event`) and works its widgets.
+        let on_panel = self.input.cursor.is_some_and(|at| self.panel_wants_mouse(at));
         match (button, pressed) {
-            (MouseButton::Left, true) if on_panel => {
-                self.ui.input.pressed = true;
-                self.ui.input.down = true;
-                self.input.drag = Some(Drag::Panel);
-            }
+            (MouseButton::Left, true) if on_panel => self.input.drag = Some(Drag::Panel),
             (MouseButton::Left, true) => self.input.drag = self.left_drag(),
             (MouseButton::Right, true) if !on_panel => self.input.drag = Some(Drag::Look),
-            (MouseButton::Left, false) => {
-                self.ui.input.released = true;
-                self.ui.input.down = false;
-                self.input.drag = None;
-            }
+            (MouseButton::Left, false) => self.input.drag = None,
             (MouseButton::Right, false) if self.input.drag == Some(Drag::Look) => self.input.drag = None,
             _ => {}
         }
-        self.ui.dirty = true;
     }
 
     /// What a left press outside the panels starts: with Shift the light moves, with
@@ -205,8 +189,7 @@ impl Viewer {
 
     /// One scroll notch up flies faster (outside the panels).
     pub fn on_scroll(&mut self, notches: f32) {
-        let over_panel =
-            self.input.cursor.is_some_and(|(x, y)| self.ui.panel.wants_mouse((x as i32, y as i32)));
+        let over_panel = self.input.cursor.is_some_and(|at| self.panel_wants_mouse(at));
         if !over_panel {
             self.fly.scroll(notches);
         }
@@ -295,7 +278,6 @@ impl Viewer {
                 self.gpu.fail_allocation(Some(k));
             }
         }
-        self.ui.dirty = true;
         Ok(())
     }
 }

@@ -1,5 +1,6 @@
 //! The figures behind the stats panel: frames per second and CPU milliseconds over the
-//! last second, and the GPU time of each pass from the renderer's timestamp queries.
+//! last second, the GPU time of each pass from the renderer's timestamp queries, and
+//! those times for the last few hundred frames (the frame-time graph).
 use crate::gpu::{vk, PassTiming};
 use crate::lightwave::renderer::{pass, FrameReport};
 use std::collections::VecDeque;
@@ -15,7 +16,13 @@ pub struct Measures {
     pub passes: Vec<(PassTiming, bool)>,
     /// The renderer's own CPU time for its last finished frame.
     pub renderer_cpu_ms: f64,
+    /// Each of the last [`HISTORY_FRAMES`] measured frames: the GPU ms of every pass in
+    /// `pass::ALL`'s order (0 for a pass the frame did not run), oldest first.
+    pub history: VecDeque<[f32; pass::ALL.len()]>,
 }
+
+/// How many frames the frame-time graph shows.
+pub const HISTORY_FRAMES: usize = 300;
 
 impl Measures {
     pub fn record(&mut self, report: &FrameReport) {
@@ -31,6 +38,16 @@ impl Measures {
         }
         let order = |name: &str| pass::ALL.iter().position(|&p| p == name).unwrap_or(pass::ALL.len());
         self.passes.sort_by_key(|(t, _)| order(&t.pass));
+        let mut frame = [0.0; pass::ALL.len()];
+        for p in &report.passes {
+            if let Some(i) = pass::ALL.iter().position(|&name| name == p.pass) {
+                frame[i] = p.ms as f32;
+            }
+        }
+        if self.history.len() == HISTORY_FRAMES {
+            self.history.pop_front();
+        }
+        self.history.push_back(frame);
     }
 
     pub fn presented(&mut self, cpu_ms: f64) {
@@ -57,9 +74,9 @@ impl Measures {
 pub fn present_mode_name(mode: vk::PresentModeKHR) -> String {
     match mode {
         vk::PresentModeKHR::FIFO => "FIFO".into(),
-        vk::PresentModeKHR::MAILBOX => "MAILBOX".into(),
-        vk::PresentModeKHR::IMMEDIATE => "IMMEDIATE".into(),
-        vk::PresentModeKHR::FIFO_RELAXED => "FIFO RELAXED".into(),
+        vk::PresentModeKHR::MAILBOX => "mailbox".into(),
+        vk::PresentModeKHR::IMMEDIATE => "immediate".into(),
+        vk::PresentModeKHR::FIFO_RELAXED => "FIFO relaxed".into(),
         other => format!("{other:?}"),
     }
 }
@@ -93,6 +110,20 @@ mod tests {
         let fresh: Vec<bool> = m.passes.iter().map(|p| p.1).collect();
         assert_eq!(fresh, [false, false, true]);
         assert_eq!((m.passes[2].0.ms, m.renderer_cpu_ms), (3.0, 0.5));
+        // The graph's history has one entry per frame, each pass in its place.
+        assert_eq!(m.history.len(), 2);
+        assert_eq!(m.history[0], [1.0, 0.0, 9.0, 2.0, 0.0]);
+        assert_eq!(m.history[1], [0.0, 0.0, 0.0, 3.0, 0.0]);
+    }
+
+    #[test]
+    fn the_history_keeps_the_last_frames_only() {
+        let mut m = Measures::default();
+        for i in 0..HISTORY_FRAMES + 7 {
+            m.record(&report(&[(pass::GATHER, i as f64)]));
+        }
+        assert_eq!(m.history.len(), HISTORY_FRAMES);
+        assert_eq!((m.history[0][2], m.history[HISTORY_FRAMES - 1][2]), (7.0, (HISTORY_FRAMES + 6) as f32));
     }
 
     #[test]

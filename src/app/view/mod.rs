@@ -4,7 +4,8 @@
 //! - `present`: the per-frame blit, overlay and presentation commands;
 //! - `app`: the winit event loop's handler;
 //! - `input`, [`controls`]: what keys, the mouse and script commands do;
-//! - [`panel`], [`ui`]: the overlay's content and its immediate-mode widgets;
+//! - [`panel`], `graph`: the overlay's content, laid out by egui, and its frame-time graph;
+//! - [`painter`]: egui's meshes and font atlas on the GPU, through the memory ledger;
 //! - `measures`: the figures the stats panel shows;
 //! - [`script`]: `--script` files of timed inputs.
 //!
@@ -12,12 +13,13 @@
 //! checked before any window or Vulkan object exists.
 mod app;
 pub mod controls;
+mod graph;
 mod input;
 mod measures;
+pub mod painter;
 pub mod panel;
 mod present;
 pub mod script;
-pub mod ui;
 mod viewer;
 
 use super::flags::{FrameArgs, GpuArgs};
@@ -144,6 +146,11 @@ fn report(o: &viewer::Outcome, validate: bool) {
     println!("view: {} frames in {:.2} s ({fps:.1} fps) on {}", o.frames, o.seconds, o.device);
     for shot in &o.shots {
         println!("screenshot: {shot}");
+    }
+    if !o.overlay_memory.is_empty() {
+        let parts: Vec<String> =
+            o.overlay_memory.iter().map(|(name, bytes)| format!("{name} {bytes} B")).collect();
+        println!("overlay memory (ledger): {}", parts.join(", "));
     }
     println!("teardown: {} allocation(s) alive before the device was destroyed", o.leaked_allocations);
     if validate {

@@ -1,13 +1,12 @@
 //! The viewer's command buffer for one frame: the renderer's picture blit onto the
-//! swapchain image, the overlay blended over it, an optional copy out (screenshot), and
+//! swapchain image, the overlay drawn over it, an optional copy out (screenshot), and
 //! the transition to presentation. Each barrier names exactly the stages and accesses on
 //! both sides; the image's state is tracked through the sequence, so whichever steps run
 //! the next barrier starts from the right place.
-use super::ui::Rect;
+use super::painter::OverlayPainter;
 use crate::app::AppError;
 use crate::gpu::swapchain::{composite, Swapchain};
 use crate::gpu::{commands, vk, Buffer, BufferDesc, Gpu, Image, ImageBarrier, MemoryKind, MemoryLocation};
-use crate::lightwave::overlay::OverlayPass;
 use std::path::PathBuf;
 
 /// The swapchain image a frame draws.
@@ -58,7 +57,7 @@ pub fn record(
     cmd: vk::CommandBuffer,
     frame: &Image,
     target: &Target,
-    overlay: Option<(&mut OverlayPass, usize)>,
+    overlay: Option<(&mut OverlayPainter, usize)>,
     shot: Option<&Shot>,
 ) {
     // The renderer's final pass wrote the colour target, and its copy into the readback
@@ -88,7 +87,7 @@ pub fn record(
         overlay.record_upload(cmd, slot);
         let access = vk::AccessFlags2::COLOR_ATTACHMENT_READ | vk::AccessFlags2::COLOR_ATTACHMENT_WRITE;
         state.to(gpu, cmd, image, (vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL, ATTACHMENT, access));
-        overlay.record_draw(cmd, target.view, target.extent);
+        overlay.record_draw(cmd, slot, target.view, target.extent);
     }
     if let Some(shot) = shot {
         state.to(
@@ -133,9 +132,9 @@ impl Shot {
     }
 
     /// Writes the PNG (after the frame's fence), swizzling BGRA swapchains to RGB; says
-    /// what it wrote, with the rectangle the overlay's panels cover (outside it the
-    /// picture is the renderer's, untouched).
-    pub fn save(self, format: vk::Format, overlay: Option<Rect>) -> Result<String, AppError> {
+    /// what it wrote, with the rectangle `[x0, y0, x1, y1]` the overlay may have drawn
+    /// on (outside it the picture is the renderer's, untouched).
+    pub fn save(self, format: vk::Format, overlay: Option<[u32; 4]>) -> Result<String, AppError> {
         let mut bytes = self.buffer.read_bytes();
         if matches!(format, vk::Format::B8G8R8A8_SRGB | vk::Format::B8G8R8A8_UNORM) {
             bytes.chunks_exact_mut(4).for_each(|p| p.swap(0, 2));
@@ -146,10 +145,7 @@ impl Shot {
         rgb.save_with_format(&self.path, image::ImageFormat::Png)
             .map_err(|e| AppError::Runtime(format!("writing {}: {e}", self.path.display())))?;
         let overlay = match overlay {
-            Some(r) => {
-                let (ow, oh) = ((r.w as u32).min(w - r.x as u32), (r.h as u32).min(h - r.y as u32));
-                format!("overlay {ow}x{oh} at {},{}", r.x, r.y)
-            }
+            Some([x0, y0, x1, y1]) => format!("overlay {}x{} at {x0},{y0}", x1 - x0, y1 - y0),
             None => "no overlay".into(),
         };
         Ok(format!("{} ({w}x{h}, {overlay})", self.path.display()))

@@ -3,32 +3,32 @@
 //! Per frame: wait for the frame slot's fence (its command buffer and "image available"
 //! semaphore are then free), acquire a swapchain image, let the renderer submit its
 //! frame (its own command buffer and fence), then submit the viewer's command buffer:
-//! blit the renderer's colour target onto the image, blend the overlay, present. One
+//! blit the renderer's colour target onto the image, draw the overlay, present. One
 //! queue, so the blit follows the renderer's frame in submission order; the barriers
 //! make its writes visible. Everything a frame in flight may use is destroyed only
 //! after the device is idle (resize, settings change, exit).
 use super::controls::FlyCamera;
 use super::measures::{present_mode_name, Measures};
-use super::panel::{Panel, Params, Stats};
+use super::painter::{self, FontAtlas, OverlayPainter, ATLAS_SIDE};
+use super::panel::{self, Panel, Params, Stats};
 use super::present::{self, Shot, Target};
 use super::script::Script;
-use super::ui::UiInput;
 use super::ViewConfig;
 use crate::app::AppError;
 use crate::gpu::swapchain::{self, Acquired, Semaphore, Surface, Swapchain};
-use crate::gpu::{vk, Frame, Gpu, GpuOptions};
-use crate::lightwave::overlay::OverlayPass;
+use crate::gpu::{vk, Frame, Gpu, GpuError, GpuOptions};
 use crate::lightwave::renderer::{Renderer, FRAMES_IN_FLIGHT};
 use crate::lightwave::settings::RenderSettings;
 use crate::scene::Scene;
-use image::RgbaImage;
+use egui::epaint::ClippedPrimitive;
 use raw_window_handle::HasDisplayHandle;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use winit::window::Window;
 
-/// How often the stats are redrawn when nothing else changes the panel.
+/// How often the panel's figures are refreshed (the panels themselves, the graph and
+/// the widgets, are laid out every frame).
 const STATS_PERIOD: Duration = Duration::from_millis(250);
 /// How long the window's size must stay put before the renderer follows it.
 const RESIZE_SETTLE: Duration = Duration::from_millis(200);
@@ -40,18 +40,40 @@ struct PresentSlot {
     image_available: Semaphore,
 }
 
-/// The overlay's CPU side: the panels, their canvas, and what was last uploaded.
+/// The overlay's CPU side: egui, its input from the window, the panels, the CPU copy
+/// of the font atlas, and the last pass's meshes.
 pub(super) struct OverlayState {
     pub panel: Panel,
-    pub input: UiInput,
-    /// Redraw at the next frame (input arrived); else every `STATS_PERIOD`.
-    pub dirty: bool,
-    canvas: RgbaImage,
-    last_drawn: Option<Instant>,
-    /// What the texture holds; a redraw that gives the same pixels uploads nothing.
-    uploaded: Vec<u8>,
-    /// New pixels waiting for the next frame slot.
-    staged: bool,
+    ctx: egui::Context,
+    /// The window's pointer, size and scale factor as egui-winit turns them into input.
+    winit: egui_winit::State,
+    atlas: FontAtlas,
+    primitives: Vec<ClippedPrimitive>,
+    /// Pixels per egui point: the window's scale factor.
+    pub pixels_per_point: f32,
+    stats: Stats,
+    stats_taken: Option<Instant>,
+}
+
+impl OverlayState {
+    fn new(window: &Window, panel: Panel) -> OverlayState {
+        let ctx = egui::Context::default();
+        panel::style(&ctx);
+        let scale = window.scale_factor() as f32;
+        let viewport = egui::ViewportId::ROOT;
+        let winit =
+            egui_winit::State::new(ctx.clone(), viewport, window, Some(scale), None, Some(ATLAS_SIDE));
+        OverlayState {
+            panel,
+            ctx,
+            winit,
+            atlas: FontAtlas::default(),
+            primitives: Vec::new(),
+            pixels_per_point: scale,
+            stats: Stats::default(),
+            stats_taken: None,
+        }
+    }
 }
 
 /// Mouse and keyboard state between events.
@@ -67,7 +89,7 @@ pub(super) struct InputState {
 /// (`Viewer::shutdown`), which waits for the device before anything is destroyed.
 pub struct Viewer {
     slots: Vec<PresentSlot>,
-    pub(super) overlay: Option<OverlayPass>,
+    pub(super) overlay: Option<OverlayPainter>,
     renderer: Option<Renderer>,
     pub(super) swapchain: Option<Swapchain>,
     surface: Surface,
@@ -104,6 +126,9 @@ pub struct Outcome {
     /// Allocations the ledger still held once everything but the device was gone.
     pub leaked_allocations: usize,
     pub shots: Vec<String>,
+    /// What the overlay held in the ledger at the end: each allocation or
+    /// sub-allocation's name and bytes.
+    pub overlay_memory: Vec<(String, u64)>,
     pub device: String,
     /// Counted after the device and instance were destroyed, so leaks count too.
     pub validation_errors: u32,
@@ -129,6 +154,7 @@ impl Viewer {
             .collect::<Result<Vec<_>, AppError>>()?;
         let scene = &config.scene;
         let fly = FlyCamera::from_camera(&scene.camera, scene.bounds().diagonal());
+        let ui = OverlayState::new(&window, Panel::new(config.overlay, config.overlay && config.show_help));
         let mut viewer = Viewer {
             slots,
             overlay: None,
@@ -138,15 +164,7 @@ impl Viewer {
             gpu,
             window,
             settings: config.settings.clone(),
-            ui: OverlayState {
-                panel: Panel::new(config.overlay, config.overlay && config.show_help),
-                input: UiInput::default(),
-                dirty: true,
-                canvas: RgbaImage::new(1, 1),
-                last_drawn: None,
-                uploaded: Vec::new(),
-                staged: false,
-            },
+            ui,
             config,
             script,
             fly,
@@ -248,7 +266,6 @@ impl Viewer {
                 }
             }
         }
-        self.ui.dirty = true;
         Ok(())
     }
 
@@ -282,7 +299,7 @@ impl Viewer {
     /// has no memory left for, is left out (the picture matters more than the panels).
     fn restore_overlay(&mut self) -> Result<(), AppError> {
         let Some(chain) = &self.swapchain else { return Ok(()) };
-        match self.rebuild_overlay(chain.extent, chain.format) {
+        match self.rebuild_overlay(chain.format) {
             Err(AppError::Input(why)) => {
                 log::warn!("no overlay: {why}");
                 self.overlay = None;
@@ -305,24 +322,12 @@ impl Viewer {
         self.immediate_resize || self.last_resize.is_none_or(|t| t.elapsed() >= RESIZE_SETTLE)
     }
 
-    fn rebuild_overlay(&mut self, extent: vk::Extent2D, format: vk::Format) -> Result<(), AppError> {
+    fn rebuild_overlay(&mut self, format: vk::Format) -> Result<(), AppError> {
         if !self.config.overlay {
             return Ok(());
         }
-        let scale = if extent.width >= 1800 && extent.height >= 1000 { 2 } else { 1 };
-        let (w, h) = Panel::canvas_size(scale);
-        let (w, h) = (w.min(extent.width), h.min(extent.height));
         self.overlay = None;
-        self.overlay =
-            Some(OverlayPass::new(&self.gpu, format, w, h, FRAMES_IN_FLIGHT).map_err(|e| match e {
-                // The picture matters more than the panels: a full device leaves them out.
-                e @ crate::gpu::GpuError::OutOfMemory { .. } => AppError::Input(e.to_string()),
-                e => AppError::from(e),
-            })?);
-        self.ui.panel.scale = scale;
-        self.ui.canvas = RgbaImage::new(w, h);
-        self.ui.uploaded.clear();
-        self.ui.dirty = true;
+        self.overlay = Some(OverlayPainter::new(&self.gpu, format, FRAMES_IN_FLIGHT).map_err(overlay_error)?);
         Ok(())
     }
 
@@ -364,32 +369,49 @@ impl Viewer {
         Ok(())
     }
 
-    /// Redraws the panels when input arrived or the stats are due, and applies what the
-    /// widgets changed.
+    /// Lays the panels out (one egui pass) with the input since the last frame, and
+    /// applies what the widgets changed. The figures are refreshed every `STATS_PERIOD`.
     fn update_panel(&mut self) -> Result<(), AppError> {
-        if self.overlay.is_none() {
+        let input = self.ui.winit.take_egui_input(&self.window);
+        if self.overlay.is_none() || !self.ui.panel.visible() {
+            self.ui.primitives.clear(); // the input since the last pass is dropped with it
             return Ok(());
         }
-        let due = self.ui.last_drawn.is_none_or(|t| t.elapsed() >= STATS_PERIOD);
-        if !self.ui.dirty && !due {
-            return Ok(());
+        if self.ui.stats_taken.is_none_or(|t| t.elapsed() >= STATS_PERIOD) {
+            self.ui.stats = self.stats();
+            self.ui.stats_taken = Some(Instant::now());
         }
-        self.ui.dirty = false;
-        self.ui.last_drawn = Some(Instant::now());
-        let stats = self.stats();
         let applied = Params::of(&self.settings);
-        let input = self.ui.input;
-        let apply = self.ui.panel.draw(&mut self.ui.canvas, input, &stats, applied);
-        self.ui.input.pressed = false;
-        self.ui.input.released = false;
-        if self.ui.canvas.as_raw() != &self.ui.uploaded {
-            self.ui.uploaded.clone_from(self.ui.canvas.as_raw());
-            self.ui.staged = true;
-        }
+        let OverlayState { panel, ctx, stats, .. } = &mut self.ui;
+        let history = &self.measures.history;
+        let mut apply = None;
+        let output = ctx.run(input, |ctx| apply = apply.or(panel.show(ctx, stats, history, applied)));
+        self.ui.atlas.apply(&output.textures_delta);
+        self.ui.winit.handle_platform_output(&self.window, output.platform_output);
+        self.ui.pixels_per_point = output.pixels_per_point;
+        self.ui.primitives = self.ui.ctx.tessellate(output.shapes, output.pixels_per_point);
         match apply {
             Some(params) => self.apply_params(params),
             None => Ok(()),
         }
+    }
+
+    /// Hands a window event to egui (all but the keyboard's: the viewer's keys are its
+    /// own, and the panels have no text fields).
+    pub(super) fn on_overlay_event(&mut self, event: &winit::event::WindowEvent) {
+        if !matches!(
+            event,
+            winit::event::WindowEvent::KeyboardInput { .. } | winit::event::WindowEvent::Ime(_)
+        ) {
+            let _ = self.ui.winit.on_window_event(&self.window, event);
+        }
+    }
+
+    /// Whether the mouse at `at` (window pixels) is the panels'.
+    pub(super) fn panel_wants_mouse(&self, (x, y): (f64, f64)) -> bool {
+        let ppp = self.ui.pixels_per_point as f64;
+        let shown = self.overlay.is_some() && self.ui.panel.visible();
+        shown && self.ui.panel.wants_mouse(egui::pos2((x / ppp) as f32, (y / ppp) as f32))
     }
 
     fn stats(&mut self) -> Stats {
@@ -437,7 +459,7 @@ impl Viewer {
             Some(path) => Some(Shot::new(&self.gpu, self.swapchain.as_ref().expect("checked"), path)?),
             None => None,
         };
-        let overlay_drawn = self.stage_overlay(slot);
+        let overlay_drawn = self.stage_overlay(slot)?;
         self.compose(slot, index, overlay_drawn, shot.as_ref())?;
         let presenting = Instant::now();
         let chain = self.swapchain.as_ref().expect("checked by tick");
@@ -445,7 +467,10 @@ impl Viewer {
         waited += presenting.elapsed();
         if let Some(shot) = shot {
             self.slots[slot].frame.wait()?;
-            let bounds = self.ui.panel.drawn_bounds().filter(|_| overlay_drawn);
+            let extent = chain.extent;
+            let bounds = overlay_drawn
+                .then(|| painter::drawn_bounds(&self.ui.primitives, self.ui.pixels_per_point, extent))
+                .flatten();
             self.shots.push(shot.save(chain.format, bounds)?);
         }
         self.next_slot = (slot + 1) % self.slots.len();
@@ -483,18 +508,26 @@ impl Viewer {
         Ok(())
     }
 
-    /// Hands new panel pixels to the overlay for `slot` (its fence was just waited);
-    /// whether the overlay is drawn this frame.
-    fn stage_overlay(&mut self, slot: usize) -> bool {
-        let Some(overlay) = self.overlay.as_mut() else { return false };
-        if !self.ui.panel.visible() {
-            return false; // nothing to draw; the pixels wait until the panels show again
+    /// Hands the panels' meshes (and any atlas change) to the overlay for `slot` (its
+    /// fence was just waited); whether the overlay is drawn this frame. A device too
+    /// full for the overlay's buffers loses the overlay, not the picture.
+    fn stage_overlay(&mut self, slot: usize) -> Result<bool, AppError> {
+        let Some(overlay) = self.overlay.as_mut() else { return Ok(false) };
+        if !self.ui.panel.visible() || self.ui.primitives.is_empty() {
+            return Ok(false);
         }
-        if self.ui.staged {
-            self.ui.staged = false;
-            overlay.stage(slot, self.ui.canvas.as_raw());
+        let extent = self.swapchain.as_ref().expect("checked by tick").extent;
+        let ui = &mut self.ui;
+        match overlay.stage(slot, &ui.primitives, ui.pixels_per_point, extent, &mut ui.atlas) {
+            Ok(()) => Ok(true),
+            Err(e @ GpuError::OutOfMemory { .. }) => {
+                log::warn!("no overlay: {e}");
+                self.gpu.wait_idle()?; // the other frame in flight may still draw it
+                self.overlay = None;
+                Ok(false)
+            }
+            Err(e) => Err(e.into()),
         }
-        true
     }
 
     /// Waits for the device, destroys everything in reverse order of creation, and
@@ -504,6 +537,7 @@ impl Viewer {
             log::warn!("waiting for the device at exit: {e}");
         }
         let Viewer { slots, overlay, renderer, swapchain, surface, gpu, window, frames, shots, .. } = self;
+        let overlay_memory = overlay_memory(&gpu.ledger());
         drop(slots);
         drop(overlay);
         drop(renderer);
@@ -518,9 +552,27 @@ impl Viewer {
             seconds: started.elapsed().as_secs_f64(),
             leaked_allocations,
             shots,
+            overlay_memory,
             device,
             validation_errors: validation.errors(),
             validation_warnings: validation.warnings(),
         }
     }
+}
+
+/// The picture matters more than the panels: a device too full for the overlay leaves
+/// it out (an input error, which the caller turns into a warning).
+fn overlay_error(e: GpuError) -> AppError {
+    match e {
+        e @ GpuError::OutOfMemory { .. } => AppError::Input(e.to_string()),
+        e => AppError::from(e),
+    }
+}
+
+/// The overlay's allocations and sub-allocations in the ledger, by name.
+fn overlay_memory(ledger: &crate::gpu::LedgerReport) -> Vec<(String, u64)> {
+    let kind = crate::gpu::MemoryKind::Overlay;
+    let whole = ledger.allocations.iter().filter(|a| a.kind == kind).map(|a| (a.name.clone(), a.bytes));
+    let parts = ledger.sub_allocations.iter().filter(|a| a.kind == kind).map(|a| (a.name.clone(), a.bytes));
+    whole.chain(parts).collect()
 }

@@ -101,15 +101,7 @@ pub fn begin_rendering(gpu: &Gpu, cmd: vk::CommandBuffer, view: vk::ImageView, a
     commands::start_rendering(gpu, cmd, &info);
 }
 
-/// Draws `vertex_count` vertices with no vertex or index buffer (the vertex shader makes
-/// its positions from `gl_VertexIndex`).
-pub fn draw(gpu: &Gpu, cmd: vk::CommandBuffer, vertex_count: u32) {
-    // SAFETY: recording state inside a rendering scope with a pipeline bound.
-    unsafe { gpu.device().cmd_draw(cmd, vertex_count, 1, 0, 0) };
-    gpu.0.settle.after_draw(gpu.device(), cmd);
-}
-
-/// The overlay's pipeline: alpha-blended (straight alpha) into one colour attachment,
+/// The overlay's pipeline: blended (premultiplied alpha) into one colour attachment,
 /// with no depth and no culling.
 pub fn blend_pipeline(
     gpu: &Gpu,
