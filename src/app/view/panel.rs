@@ -204,18 +204,16 @@ impl Panel {
         self.widgets.clear();
         let mut changes = Changes::default();
         if self.show_stats {
-            let max_height = ctx.content_rect().height() - 2.0 * MARGIN;
+            // Sized to its content; in a window too small for it, the bottom is cut.
             let window = panel_window("stats").fixed_pos((MARGIN, MARGIN));
             let shown_panel = window.show(ctx, |ui| {
                 ui.set_width(STATS_WIDTH);
-                egui::ScrollArea::vertical().max_height(max_height).show(ui, |ui| {
-                    stats_section(ui, stats, history);
-                    ui.separator();
-                    changes = params_section(ui, &mut shown, &mut self.widgets);
-                    if let Some(message) = &self.message {
-                        ui.colored_label(WARN, message);
-                    }
-                });
+                stats_section(ui, stats, history);
+                ui.separator();
+                changes = params_section(ui, &mut shown, &mut self.widgets);
+                if let Some(message) = &self.message {
+                    ui.colored_label(WARN, message);
+                }
             });
             self.drawn.extend(shown_panel.map(|r| r.response.rect));
         }
@@ -519,6 +517,30 @@ mod tests {
             assert!(shown.iter().any(|t| t == expected), "'{expected}' not among {shown:?}");
         }
         assert!(shown.iter().any(|t| t == "Controls") && shown.iter().any(|t| t == "look around"));
+    }
+
+    #[test]
+    fn the_stats_panel_holds_every_widget_with_all_passes_listed() {
+        let ctx = Context::default();
+        style(&ctx);
+        let mut panel = Panel::new(true, false);
+        panel.message = Some("the budget refused it: a long message that wraps over lines".into());
+        let passes = pass::ALL.iter().map(|p| (PassTiming { pass: p.to_string(), ms: 1.0 }, true)).collect();
+        let stats = Stats { passes, ..Default::default() };
+        for _ in 0..3 {
+            let input = RawInput {
+                screen_rect: Some(Rect::from_min_size(Pos2::ZERO, egui::vec2(1280.0, 720.0))),
+                ..Default::default()
+            };
+            let _ = ctx.run(input, |ctx| {
+                panel.show(ctx, &stats, &VecDeque::new(), Params::of(&RenderSettings::default()));
+            });
+        }
+        let window = panel.drawn[0];
+        assert_eq!(panel.widgets.len(), 4 + SM_RATIOS.len() + 2 + 4, "every radio and slider");
+        for (label, rect) in &panel.widgets {
+            assert!(window.contains_rect(*rect), "{label} at {rect:?} is outside the panel {window:?}");
+        }
     }
 
     #[test]
