@@ -3,7 +3,8 @@
 use super::AppError;
 use crate::gpu::GpuOptions;
 use crate::lightwave::settings::{
-    GatherSchedule, Mode, NearField, OutsideMap, RenderSettings, Visibility, Wave,
+    GatherMethod, GatherSchedule, Mode, NearField, OutsideMap, RenderSettings, Visibility, Wave,
+    DEFAULT_CUT_ERROR,
 };
 
 /// Which device runs the command, and whether the validation layer watches it.
@@ -74,6 +75,14 @@ pub struct FrameArgs {
     /// thread).
     #[arg(long, value_enum, default_value_t = GatherSchedule::Auto)]
     pub gather_schedule: GatherSchedule,
+    /// How the gather sums each vertex's VPLs: full (every VPL, the thesis's) or cut (a
+    /// light-tree cut per vertex, each cluster within --cut-error of the vertex's light).
+    #[arg(long, value_enum, default_value_t = GatherMethod::Full)]
+    pub gather: GatherMethod,
+    /// With --gather cut: the error bound a cluster may keep, as a fraction of the
+    /// vertex's light, above 0 and at most 1.
+    #[arg(long, default_value_t = DEFAULT_CUT_ERROR)]
+    pub cut_error: f32,
     /// What an indirect-shadow test outside its map's frustum counts as: lit (the thesis's
     /// clamp-to-border rule) or left out of the mean.
     #[arg(long, value_enum, default_value_t = OutsideMap::Lit)]
@@ -107,6 +116,8 @@ impl FrameArgs {
             visibility: self.visibility,
             gather_schedule: self.gather_schedule,
             outside_map: self.outside_map,
+            gather: self.gather,
+            cut_error: self.cut_error,
         }
     }
 

@@ -32,6 +32,7 @@ pub mod frame {
     pub const NEAR_SAMPLES: u32 = 18;
     pub const DIRECT_DEPTH: u32 = 19;
     pub const STEP_EYES: u32 = 20;
+    pub const LIGHT_TREE: u32 = 21;
 }
 
 /// Binding numbers of the shadow pass's set (shadow_depth.vert).
@@ -49,6 +50,9 @@ pub const MODE_INDIRECT: u32 = 1;
 pub const VIS_NONE: u32 = 0;
 pub const VIS_ACCURATE: u32 = 1;
 pub const VIS_INTEGRATED: u32 = 2;
+
+/// The most passes the cut gather makes at a vertex (see light_tree.rs).
+pub const CUT_PASSES: u32 = 5;
 
 /// Slots of the indirect shadow-map array (binding `INDIRECT_DEPTH`).
 pub const MAX_INDIRECT_MAPS: u32 = 64;
@@ -76,6 +80,7 @@ pub const BINDINGS: &[(&str, u32)] = &[
     ("FRAME_NEAR_SAMPLES", frame::NEAR_SAMPLES),
     ("FRAME_DIRECT_DEPTH", frame::DIRECT_DEPTH),
     ("FRAME_STEP_EYES", frame::STEP_EYES),
+    ("FRAME_LIGHT_TREE", frame::LIGHT_TREE),
     ("SHADOW_POSITIONS", shadow::POSITIONS),
     ("SHADOW_OBJECT_OF_VERTEX", shadow::OBJECT_OF_VERTEX),
     ("SHADOW_OBJECT_TRANSFORMS", shadow::OBJECT_TRANSFORMS),
@@ -89,6 +94,7 @@ pub const CONSTANTS: &[(&str, u32)] = &[
     ("VIS_NONE", VIS_NONE),
     ("VIS_ACCURATE", VIS_ACCURATE),
     ("VIS_INTEGRATED", VIS_INTEGRATED),
+    ("CUT_PASSES", CUT_PASSES),
 ];
 
 /// A member of the frame uniform block: its GLSL type, name and what it holds.
@@ -134,6 +140,10 @@ pub const FRAME_UNIFORMS: &[UniformField] = &[
     field("float", "indirect_height", ""),
     field("uint", "outside_lit", "1: a test outside a map counts as lit"),
     field("uint", "cluster_count", "visibility clusters"),
+    field("uint", "cut_gather", "1: the gather takes a light-tree cut per vertex"),
+    field("float", "cut_error", "a cut's error bound per cluster, relative to the vertex's light"),
+    field("float", "cut_settled", "a cut pass that finds this fraction of the light it assumed is the last"),
+    field("uint", "tree_nodes", "the light forest's nodes"),
 ];
 
 /// std140 size and alignment of a block member's type (the types the block uses).

@@ -20,6 +20,7 @@ pub mod bvh;
 pub mod gather_simd;
 pub mod ground_truth;
 pub mod interface;
+pub mod light_tree;
 pub mod near_field;
 pub mod preflight;
 pub mod reference;

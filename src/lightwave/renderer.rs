@@ -11,10 +11,11 @@
 //! pool); the GPU-side results (maps, per-vertex buffers, targets) are shared, and the
 //! passes' barriers order the second frame's writes after the first frame's reads (on
 //! one queue, barriers cover everything submitted earlier).
+use super::light_tree::LightTree;
 use super::near_field::{self, NearFieldCache};
 use super::reference::Falloff;
 use super::scene_gpu::{SceneBuffers, TextureAtlas};
-use super::settings::{Mode, OutsideMap, RenderSettings, Visibility};
+use super::settings::{GatherMethod, Mode, OutsideMap, RenderSettings, Visibility};
 use super::shading::{self, FrameUniforms, GatherPass, ShadePass};
 use super::shadows::{self, IndirectShadowMaps, LightProjection, ShadowPass, NORMAL_OFFSET_TEXELS};
 use super::visibility::{self, Clusters};
@@ -28,7 +29,7 @@ use glam::{Mat4, Vec3};
 use std::time::Instant;
 
 mod resources;
-pub(crate) use resources::{cluster_capacity, step_eye_capacity};
+pub(crate) use resources::{cluster_capacity, light_tree_capacity, step_eye_capacity};
 use resources::{FrameSlot, SlotContext, Submitted, Targets};
 
 /// Frames the CPU may record ahead of the GPU.
@@ -111,6 +112,9 @@ pub struct Renderer {
     shaded_with: Option<FrameUniforms>,
     clusters: Option<Clusters>,
     cluster_count: u32,
+    /// The cut gather's light forest over the VPLs in the slot's order (empty with the
+    /// full gather).
+    light_tree: LightTree,
     /// The integrated method's in-between VPLs of the last recomputed frame (see
     /// [`in_between_eyes`]); empty in the other modes.
     in_between: Vec<Vpl>,
@@ -181,6 +185,7 @@ impl Renderer {
             computed_for: None,
             shaded_with: None,
             clusters: None,
+            light_tree: LightTree::default(),
             cluster_count: 0,
             in_between: Vec::new(),
             next_slot: 0,
@@ -380,7 +385,20 @@ impl Renderer {
                 0
             }
         };
+        self.light_tree = match self.settings.gather {
+            GatherMethod::Cut if self.settings.mode.has_indirect() => light_tree_of(vpls, clusters.as_ref()),
+            _ => LightTree::default(),
+        };
+        if !self.light_tree.nodes.is_empty() {
+            slot.light_tree.write(0, bytemuck::cast_slice(&self.light_tree.nodes));
+        }
         self.clusters = clusters;
+    }
+
+    /// The cut gather's light forest of the last recomputed frame (empty with the full
+    /// gather), over the VPLs in the order the GPU has them.
+    pub fn light_tree(&self) -> &LightTree {
+        &self.light_tree
     }
 
     /// The integrated method's in-between VPLs of the last recomputed frame, pair-major,
@@ -507,6 +525,10 @@ impl Renderer {
             indirect_height: sm_h as f32,
             outside_lit: (s.outside_map == OutsideMap::Lit) as u32,
             cluster_count: self.cluster_count,
+            cut_gather: !self.light_tree.nodes.is_empty() as u32,
+            cut_error: s.cut_error,
+            cut_settled: super::light_tree::SETTLED,
+            tree_nodes: self.light_tree.nodes.len() as u32,
         }
     }
 
@@ -561,6 +583,14 @@ impl Renderer {
         let raw: Vec<[f32; 4]> =
             read_buffer(&self.gpu, &self.targets.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
         Ok(raw.iter().map(|v| (v[0], v[1] as u32)).collect())
+    }
+
+    /// The VPL (full gather) or cluster (cut gather) evaluations each vertex's gather
+    /// made, as the shader counted them.
+    pub fn read_gather_evaluations(&self) -> GpuResult<Vec<u32>> {
+        let raw: Vec<[f32; 4]> =
+            read_buffer(&self.gpu, &self.targets.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
+        Ok(raw.iter().map(|v| v[2] as u32).collect())
     }
 
     /// The indirect shadow maps' depths (as for the direct one), one `Vec` per map.
@@ -621,4 +651,17 @@ pub fn in_between_eyes(
         _ => Some((origin + dir * radius, dir)),
     };
     super::vpl::in_between_vpls(vpls, chosen, settings.steps, origin, land)
+}
+
+/// One light tree per visibility cluster over the VPLs in cluster order, or one over all
+/// of them in wave order (global visibility, which multiplies after the gather).
+fn light_tree_of(vpls: &[Vpl], clusters: Option<&Clusters>) -> LightTree {
+    match clusters {
+        Some(c) => {
+            let ordered: Vec<Vpl> = c.order.iter().map(|&i| vpls[i]).collect();
+            let ranges: Vec<(usize, usize)> = c.ranges.iter().map(|r| (r.0 as usize, r.1 as usize)).collect();
+            LightTree::build(&ordered, &ranges)
+        }
+        None => LightTree::build(vpls, &[(0, vpls.len())]),
+    }
 }

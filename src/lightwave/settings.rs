@@ -128,6 +128,31 @@ pub enum GatherSchedule {
     Blocked,
 }
 
+/// How the gather sums a vertex's VPLs (`--gather`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum GatherMethod {
+    /// Every VPL at every vertex: vertices × VPLs evaluations (the thesis's).
+    #[default]
+    Full,
+    /// A cut through a light tree per vertex, each cluster's error bound under
+    /// `--cut-error` of the vertex's light (lightcuts; see light_tree.rs).
+    Cut,
+}
+
+impl GatherMethod {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            GatherMethod::Full => "full",
+            GatherMethod::Cut => "cut",
+        }
+    }
+}
+
+/// `--cut-error`'s default: a cluster is split while its error bound exceeds 2% of the
+/// vertex's estimated light (Walter et al.'s choice).
+pub const DEFAULT_CUT_ERROR: f32 = 0.02;
+
 /// Shadow maps the integrated method always uses (the thesis's five).
 pub const INTEGRATED_MAPS: u32 = 5;
 /// Pairs of integrated maps: C(5, 2).
@@ -166,6 +191,10 @@ pub struct RenderSettings {
     pub visibility: Visibility,
     pub gather_schedule: GatherSchedule,
     pub outside_map: OutsideMap,
+    /// Every VPL at every vertex, or a light-tree cut per vertex.
+    pub gather: GatherMethod,
+    /// The cut's error bound per cluster, relative to the vertex's light.
+    pub cut_error: f32,
 }
 
 impl Default for RenderSettings {
@@ -186,6 +215,8 @@ impl Default for RenderSettings {
             visibility: Visibility::Global,
             gather_schedule: GatherSchedule::Auto,
             outside_map: OutsideMap::Lit,
+            gather: GatherMethod::Full,
+            cut_error: DEFAULT_CUT_ERROR,
         }
     }
 }
@@ -203,6 +234,8 @@ pub enum SettingsError {
     ShadowMapCount(u32),
     #[error("--steps {0} is out of range: use 0..={MAX_STEPS}")]
     Steps(u32),
+    #[error("--cut-error {0} is out of range: use a fraction above 0 and at most 1 (0.02: each cluster within 2% of a vertex's light)")]
+    CutError(f32),
     #[error("{0}")]
     Wave(#[from] crate::lightwave::vpl::WaveError),
 }
@@ -229,6 +262,9 @@ impl RenderSettings {
         }
         if self.steps > MAX_STEPS {
             return Err(SettingsError::Steps(self.steps));
+        }
+        if !(self.cut_error > 0.0 && self.cut_error <= 1.0) {
+            return Err(SettingsError::CutError(self.cut_error));
         }
         Ok(())
     }
@@ -298,6 +334,9 @@ mod tests {
         assert!(bad(|s| s.sm_ratio = 1.5));
         assert!(bad(|s| s.angle = 7));
         assert!(bad(|s| s.indirect_shadow_maps = 65));
+        assert!(bad(|s| s.cut_error = 0.0));
+        assert!(bad(|s| s.cut_error = f32::NAN));
+        assert!(bad(|s| s.cut_error = 1.5));
         assert!(bad(|s| s.steps = 65));
         assert!(!bad(|_| {}));
     }

@@ -69,6 +69,10 @@ pub struct FrameUniforms {
     pub indirect_height: f32,
     pub outside_lit: u32,
     pub cluster_count: u32,
+    pub cut_gather: u32,
+    pub cut_error: f32,
+    pub cut_settled: f32,
+    pub tree_nodes: u32,
 }
 
 /// The buffers and images a frame set points at. A frame slot owns `uniforms`, `vpls`,
@@ -96,6 +100,8 @@ pub struct FrameInputs<'a> {
     pub near_samples: &'a Buffer,
     /// The integrated method's in-between VPLs, pair-major (see vpl::in_between_vpls).
     pub step_eyes: &'a Buffer,
+    /// The cut gather's light forest (see light_tree.rs).
+    pub light_tree: &'a Buffer,
 }
 
 /// The layout of the frame set (common.glsl's bindings), shared by both passes.
@@ -126,6 +132,7 @@ pub fn frame_layout(gpu: &Gpu) -> GpuResult<SetLayout> {
         // The direct shadow map again, unfiltered: the near field's visibility.
         Binding::images(b::DIRECT_DEPTH, S::COMPUTE, 1),
         Binding::storage(b::STEP_EYES, S::COMPUTE),
+        Binding::storage(b::LIGHT_TREE, S::COMPUTE),
     ];
     SetLayout::new(gpu, &bindings, None)
 }
@@ -152,6 +159,7 @@ pub fn frame_set(gpu: &Gpu, layout: &SetLayout, inputs: &FrameInputs) -> GpuResu
         (b::NEAR_RANGES, inputs.near_ranges),
         (b::NEAR_SAMPLES, inputs.near_samples),
         (b::STEP_EYES, inputs.step_eyes),
+        (b::LIGHT_TREE, inputs.light_tree),
     ];
     for (binding, buffer) in storage {
         set.write_storage(binding, buffer);

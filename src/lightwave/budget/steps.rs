@@ -3,6 +3,7 @@
 //! allocated, and checked against the real ledger by the `memory` tests.
 use crate::gpu::image::texel_bytes;
 use crate::gpu::{vk, Gpu, ImageDesc, MemoryKind, MemoryLocation};
+use crate::lightwave::light_tree::LightNode;
 use crate::lightwave::near_field;
 use crate::lightwave::renderer::{self, FRAMES_IN_FLIGHT};
 use crate::lightwave::scene_gpu;
@@ -97,6 +98,9 @@ pub(super) fn renderer_steps(gpu: &Gpu, scene: &Scene, settings: &RenderSettings
         ));
         let eyes = renderer::step_eye_capacity(settings) * size_of::<Vpl>() as u64;
         steps.push(b("in-between VPLs", K::VplBuffer, eyes));
+        let vpl_count = vpl::vpl_count(settings.angle, settings.vpls_per_ray);
+        let nodes = renderer::light_tree_capacity(settings, vpl_count);
+        steps.push(b("light tree", K::VplBuffer, nodes * size_of::<LightNode>() as u64));
     }
     steps
 }

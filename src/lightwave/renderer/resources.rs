@@ -2,9 +2,10 @@
 //! per-vertex results) and each frame slot's own buffers and descriptor sets. Kept apart
 //! from the frame logic in `renderer.rs`, which only reads and writes them;
 //! `budget.rs` replays these allocations, in this order, to estimate a configuration.
+use super::super::light_tree::LightNode;
 use super::super::near_field::{self, NearSample};
 use super::super::scene_gpu::{SceneBuffers, TextureAtlas};
-use super::super::settings::{Mode, RenderSettings};
+use super::super::settings::{GatherMethod, Mode, RenderSettings};
 use super::super::shading::{self, FrameInputs, FrameUniforms, COLOR_FORMAT, DEPTH_FORMAT};
 use super::super::shadows::{self, IndirectShadowMaps, ShadowPass};
 use super::super::visibility::Clusters;
@@ -40,6 +41,8 @@ pub(super) struct FrameSlot {
     pub(super) near_samples: Buffer,
     /// The integrated method's in-between VPLs.
     pub(super) step_eyes: Buffer,
+    /// The cut gather's light forest over the slot's VPLs.
+    pub(super) light_tree: Buffer,
     /// The wave generation `vpls` holds (0: none yet, or clustered order).
     pub(super) vpl_generation: u64,
     /// The near-field generation the near buffers hold (0: none yet).
@@ -143,6 +146,15 @@ pub(crate) fn step_eye_capacity(settings: &RenderSettings) -> u64 {
     }
 }
 
+/// Light-forest nodes the cut gather can need: fewer than two per VPL (a tree of n
+/// leaves has 2n − 1 nodes); one otherwise, as a storage buffer cannot be empty.
+pub(crate) fn light_tree_capacity(settings: &RenderSettings, vpl_count: usize) -> u64 {
+    match settings.gather {
+        GatherMethod::Cut if settings.mode.has_indirect() => 2 * vpl_count.max(1) as u64,
+        _ => 1,
+    }
+}
+
 /// Clusters the clustered estimator can have: one per map (accurate) or per test
 /// (integrated); at least one, as a storage buffer cannot be empty.
 pub(crate) fn cluster_capacity(settings: &RenderSettings) -> u64 {
@@ -222,6 +234,14 @@ impl FrameSlot {
             ssbo,
             host,
         )?;
+        let light_tree = buffer(
+            gpu,
+            "light tree",
+            MemoryKind::VplBuffer,
+            light_tree_capacity(c.settings, vpl_count) * std::mem::size_of::<LightNode>() as u64,
+            ssbo,
+            host,
+        )?;
         let t = c.targets;
         let inputs = FrameInputs {
             uniforms: &uniforms,
@@ -240,6 +260,7 @@ impl FrameSlot {
             near_ranges: &near_ranges,
             near_samples: &near_samples,
             step_eyes: &step_eyes,
+            light_tree: &light_tree,
         };
         Ok(FrameSlot {
             frame_set: shading::frame_set(gpu, c.layout, &inputs)?,
@@ -258,6 +279,7 @@ impl FrameSlot {
             near_ranges,
             near_samples,
             step_eyes,
+            light_tree,
             vpl_generation: 0,
             near_generation: 0,
             submitted: None,

@@ -1,0 +1,452 @@
+//! The cut gather's light tree (lightcuts, Walter et al. 2005): the VPLs as leaves of a
+//! binary tree whose inner nodes are clusters, each standing in for all its VPLs as one
+//! representative VPL. A vertex gathers from a *cut* through the tree: it starts from
+//! the roots and keeps splitting the cluster whose error bound is largest until every
+//! cluster's bound is below `cut_error` × the vertex's estimated irradiance.
+//!
+//! Why lightcuts and not matrix row-column sampling: the gather is per vertex and runs
+//! where the VPLs change every frame the light moves. A light tree is built in one CPU
+//! pass over the VPLs (no sampled rows to render first), each vertex gets its own cut
+//! with a bound that holds for *that* vertex (row-column sampling picks one clustering
+//! for all receivers, which a vertex next to a VPL cluster suits badly), and a cut made
+//! only of leaves is the full gather exactly, so the method degrades to the truth.
+//!
+//! - **The tree** is built top down: a node's VPLs are split at the median of its
+//!   box's longest axis, so it is balanced (depth ⌈log₂ n⌉) and neighbours share
+//!   clusters. Clustered visibility gets one tree per visibility cluster (a forest): a
+//!   cluster's VPLs share one depth test, so a light-tree node never mixes two of them.
+//! - **Laid out in depth-first order with skip links**: a node's left child follows it,
+//!   and its `skip` is the first node after its subtree. A cut is then one loop without
+//!   a stack: accept a node (add it, go to its skip) or descend (go to the next node).
+//!   That is what a GPU, and above all a CPU device running invocations in SIMD lanes,
+//!   does well; a per-invocation heap or stack in private memory is what it does worst.
+//! - **A node's representative** sits at its VPLs' luminance-weighted centroid, with the
+//!   summed intensity and the luminance-weighted *mean* normal, left unnormalised. The
+//!   volume wave's lobe, (1 + cos χ)/2, is linear in the normal, so for it the mean
+//!   normal is the cluster's lobe exactly; only the positions are approximated.
+//! - **The bound** of a node at a receiver bounds each factor of the gather over the
+//!   node's box and normal cone: the receiver cosine (Walter et al.'s box bound), the
+//!   VPLs' lobe (the cone's axis, widened by its half-angle and by the box's angular
+//!   radius from the receiver), and the clamped inverse square (to the box's nearest
+//!   point). A box wholly behind the receiver's plane, or whose VPLs all face away,
+//!   bounds to 0 and is skipped.
+//! - **The threshold** is lightcuts' relative one: a node is accepted when its bound is
+//!   at most `cut_error` × the vertex's light. That light is what the cut computes, so
+//!   the loop runs in passes: the first with `cut_error` × the roots' bounds (an upper
+//!   bound of the light), each next one with `cut_error` × what the last one found,
+//!   until a pass finds at least [`SETTLED`] of what it assumed. Lightcuts' own order
+//!   (split the largest bound first, from a heap) needs a per-invocation heap, which on
+//!   lavapipe cost 30 times a VPL per split; the passes reach the same error (1.8% at
+//!   a 2% bound on cornell-dense) for 10× fewer evaluations than the full gather.
+//!
+//! [`cut_vertex`] is the CPU oracle of the GPU's cut (`gather.glsl`), step for step.
+use super::reference::Falloff;
+use super::vpl::Vpl;
+use bytemuck::{Pod, Zeroable};
+use glam::Vec3;
+
+/// One node, as the shader reads it (std430, 80 bytes). A leaf is its VPL exactly.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct LightNode {
+    /// xyz: the representative's position; w: the first node after this one's subtree
+    /// (its skip link) as u32 bits: the next node for a leaf.
+    pub position: [f32; 4],
+    /// xyz: the luminance-weighted mean normal (|n| ≤ 1); w: the visibility cluster.
+    pub normal: [f32; 4],
+    /// rgb: the summed radiant intensity at χ = 0; w: the lobe's code (one per wave).
+    pub intensity: [f32; 4],
+    /// xyz: the box's lower corner; w: the summed intensity's luminance.
+    pub lower: [f32; 4],
+    /// xyz: the box's upper corner; w: the cosine of the normal cone's half-angle about
+    /// the mean normal's direction (−1: any direction).
+    pub upper: [f32; 4],
+}
+
+impl LightNode {
+    /// The first node after this one's subtree.
+    pub fn skip(&self) -> usize {
+        self.position[3].to_bits() as usize
+    }
+    fn luminance(&self) -> f32 {
+        self.lower[3]
+    }
+    fn cluster(&self) -> usize {
+        self.normal[3] as usize
+    }
+    /// The representative as a VPL (the gather's own formula then evaluates it).
+    fn representative(&self) -> Vpl {
+        Vpl { position: self.position, normal: self.normal, intensity: self.intensity }
+    }
+    fn lower(&self) -> Vec3 {
+        Vec3::from_slice(&self.lower[..3])
+    }
+    fn upper(&self) -> Vec3 {
+        Vec3::from_slice(&self.upper[..3])
+    }
+}
+
+/// Rec. 709 luminance: what the error bound compares.
+pub fn luminance(rgb: Vec3) -> f32 {
+    0.2126 * rgb.x + 0.7152 * rgb.y + 0.0722 * rgb.z
+}
+
+/// A forest of light trees, one per visibility cluster, in depth-first order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LightTree {
+    pub nodes: Vec<LightNode>,
+    /// Trees in the forest (the first root is node 0, each next one its predecessor's
+    /// skip).
+    pub roots: usize,
+}
+
+impl LightTree {
+    /// One tree per range of `vpls` (`clusters`: start and count; one range over all
+    /// VPLs for global visibility), named by its range's index. Empty ranges get no
+    /// tree; a forest of no VPLs is empty.
+    pub fn build(vpls: &[Vpl], clusters: &[(usize, usize)]) -> LightTree {
+        let mut nodes = Vec::with_capacity(2 * vpls.len());
+        let mut order: Vec<usize> = (0..vpls.len()).collect();
+        let mut roots = 0;
+        for (cluster, &(start, count)) in clusters.iter().enumerate() {
+            if count > 0 {
+                build_node(vpls, &mut order[start..start + count], cluster, &mut nodes);
+                roots += 1;
+            }
+        }
+        LightTree { nodes, roots }
+    }
+
+    fn is_leaf(&self, i: usize) -> bool {
+        self.nodes[i].skip() == i + 1
+    }
+}
+
+/// Appends the subtree of `indices` (reordered) in depth-first order: the node, its
+/// left subtree, its right subtree; then sets the node's skip link past them.
+fn build_node(vpls: &[Vpl], indices: &mut [usize], cluster: usize, nodes: &mut Vec<LightNode>) {
+    let at = nodes.len();
+    nodes.push(summarise(vpls, indices, cluster));
+    if indices.len() > 1 {
+        let extent = nodes[at].upper() - nodes[at].lower();
+        let axis = if extent.x >= extent.y && extent.x >= extent.z {
+            0
+        } else if extent.y >= extent.z {
+            1
+        } else {
+            2
+        };
+        indices.sort_by(|&a, &b| vpls[a].position[axis].total_cmp(&vpls[b].position[axis]).then(a.cmp(&b)));
+        let (low, high) = indices.split_at_mut(indices.len() / 2);
+        build_node(vpls, low, cluster, nodes);
+        build_node(vpls, high, cluster, nodes);
+    }
+    nodes[at].position[3] = f32::from_bits(nodes.len() as u32);
+}
+
+/// The representative and box of a set of VPLs (a leaf: the VPL itself).
+fn summarise(vpls: &[Vpl], indices: &[usize], cluster: usize) -> LightNode {
+    let (mut lower, mut upper) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    let (mut intensity, mut weight) = (Vec3::ZERO, 0.0f32);
+    let (mut centroid, mut normal) = (Vec3::ZERO, Vec3::ZERO);
+    for &i in indices {
+        let v = &vpls[i];
+        let p = v.position();
+        (lower, upper) = (lower.min(p), upper.max(p));
+        let w = luminance(v.radiant_intensity()).max(0.0);
+        intensity += v.radiant_intensity();
+        weight += w;
+        centroid += p * w;
+        normal += v.direction() * w;
+    }
+    let first = &vpls[indices[0]];
+    let (position, normal) = if indices.len() == 1 || weight <= 0.0 {
+        (first.position(), first.direction())
+    } else {
+        (centroid / weight, normal / weight)
+    };
+    // The cone about the mean normal's direction that holds every VPL's normal.
+    let cone = match normal.try_normalize() {
+        Some(axis) => indices.iter().map(|&i| axis.dot(vpls[i].direction())).fold(1.0f32, f32::min),
+        None => -1.0,
+    };
+    LightNode {
+        position: position.extend(0.0).to_array(),
+        normal: normal.extend(cluster as f32).to_array(),
+        intensity: intensity.extend(first.intensity[3]).to_array(),
+        lower: lower.extend(luminance(intensity)).to_array(),
+        upper: upper.extend(cone.clamp(-1.0, 1.0)).to_array(),
+    }
+}
+
+/// The receiver's frame: its normal and two tangents, so a box's extent along each is
+/// its centre's offset ± its half-size's absolute projection (Walter et al.'s bound).
+#[derive(Clone, Copy, Debug)]
+pub struct ReceiverFrame {
+    pub(crate) x: Vec3,
+    pub(crate) axes: [Vec3; 3],
+}
+
+impl ReceiverFrame {
+    pub fn new(x: Vec3, n: Vec3) -> ReceiverFrame {
+        let (t, b) = n.any_orthonormal_pair();
+        ReceiverFrame { x, axes: [t, b, n] }
+    }
+}
+
+/// The most a node's VPLs can give the receiver, in luminance: its luminance × the
+/// largest receiver cosine over its box / the clamped squared distance to its box.
+/// The cosine z/√(r² + z²) grows with z and falls with r, so over the box it is at most
+/// z_max / √(r_min² + z_max²), with z along the normal and r across it; a box wholly
+/// behind the receiver's plane (z_max ≤ 0) gives nothing.
+pub fn bound(node: &LightNode, frame: &ReceiverFrame, d_min2: f32) -> f32 {
+    let (lower, upper) = (node.lower(), node.upper());
+    let (centre, half) = ((lower + upper) * 0.5 - frame.x, (upper - lower) * 0.5);
+    let extent = |axis: Vec3| {
+        let (mid, reach) = (axis.dot(centre), axis.abs().dot(half));
+        (mid - reach, mid + reach)
+    };
+    let (z_max, (t0, t1), (b0, b1)) = (extent(frame.axes[2]).1, extent(frame.axes[0]), extent(frame.axes[1]));
+    if z_max <= 0.0 {
+        return 0.0;
+    }
+    let across = |lo: f32, hi: f32| 0f32.clamp(lo, hi);
+    let r2 = across(t0, t1).powi(2) + across(b0, b1).powi(2);
+    let cosine = z_max / (r2 + z_max * z_max).sqrt();
+    let emission = emission_bound(node, frame.x);
+    if emission <= 0.0 {
+        return 0.0;
+    }
+    let nearest = frame.x.clamp(lower, upper);
+    node.luminance() * cosine * emission / (nearest - frame.x).length_squared().max(d_min2)
+}
+
+/// The largest lobe factor any of the node's VPLs sends towards `x`: the lobe at the
+/// smallest angle between a normal in the cone and a direction from the box to `x`.
+/// That angle is at least the one between the cone's axis and the box centre's
+/// direction, less the cone's half-angle θ and the box's angular radius β (its bounding
+/// sphere's, seen from `x`).
+fn emission_bound(node: &LightNode, x: Vec3) -> f32 {
+    let lobe =
+        |cos_chi: f32| (0.5 * (1.0 - node.intensity[3]) + 0.5 * (1.0 + node.intensity[3]) * cos_chi).max(0.0);
+    let (lower, upper) = (node.lower(), node.upper());
+    let to_x = x - (lower + upper) * 0.5;
+    let (distance, radius) = (to_x.length(), (upper - lower).length() * 0.5);
+    let Some(axis) = Vec3::from_slice(&node.normal[..3]).try_normalize() else { return lobe(1.0) };
+    let cos_theta = node.upper[3];
+    if distance <= radius || cos_theta <= -1.0 {
+        return lobe(1.0);
+    }
+    let (sin_beta, sin_theta) = (radius / distance, (1.0 - cos_theta * cos_theta).max(0.0).sqrt());
+    let cos_beta = (1.0 - sin_beta * sin_beta).max(0.0).sqrt();
+    // φ = β + θ; past π, every direction is within reach.
+    let (cos_phi, sin_phi) =
+        (cos_beta * cos_theta - sin_beta * sin_theta, sin_beta * cos_theta + cos_beta * sin_theta);
+    let cos_a = axis.dot(to_x) / distance;
+    if sin_phi < 0.0 || cos_a >= cos_phi {
+        return lobe(1.0);
+    }
+    let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
+    lobe(cos_a * cos_phi + sin_a * sin_phi)
+}
+
+/// The most passes a cut makes: the first from an upper bound of the vertex's light,
+/// each next one from the light the last one found, until a pass finds at least
+/// [`SETTLED`] of what its threshold assumed. Measured on the Cornell box (2% error
+/// bound): most vertices settle in two passes, the ones beside the light in four.
+pub const CUT_PASSES: usize = super::interface::CUT_PASSES as usize;
+/// A pass settles the cut when it finds at least this fraction of the light its
+/// threshold assumed (below it, the threshold was too loose for this vertex).
+pub const SETTLED: f32 = 0.7;
+
+/// One vertex's cut: its irradiance and the work it took.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CutResult {
+    pub irradiance: Vec3,
+    /// Bounds and representatives evaluated, both passes: each costs about one VPL of
+    /// the full gather.
+    pub evaluations: u32,
+}
+
+/// A vertex the cut gathers for: where it is, and `visibility[c]`, the factor of
+/// visibility cluster c's light (all 1 for global visibility, which multiplies after
+/// the gather).
+#[derive(Clone, Copy, Debug)]
+pub struct Receiver<'a> {
+    pub x: Vec3,
+    pub n: Vec3,
+    pub visibility: &'a [f32],
+}
+
+/// The cut gather at one vertex alone.
+pub fn cut_vertex(
+    tree: &LightTree,
+    x: Vec3,
+    n: Vec3,
+    falloff: Falloff,
+    visibility: &[f32],
+    cut_error: f32,
+) -> CutResult {
+    cut_group(tree, &[Receiver { x, n, visibility }], falloff, cut_error)[0]
+}
+
+/// The cut gather at a group of vertices that walk the tree together, as a GPU's
+/// subgroup does: the group splits a node when any vertex still in the pass wants it
+/// split, and accepts it when none does, so every vertex's cut is at least as fine as
+/// its own would be. Each vertex keeps its own threshold and passes; one whose pass has
+/// settled no longer votes.
+pub fn cut_group(tree: &LightTree, group: &[Receiver], falloff: Falloff, cut_error: f32) -> Vec<CutResult> {
+    let d_min2 = falloff.d_min * falloff.d_min;
+    let frames: Vec<ReceiverFrame> = group.iter().map(|r| ReceiverFrame::new(r.x, r.n)).collect();
+    let mut results = vec![CutResult { irradiance: Vec3::ZERO, evaluations: 0 }; group.len()];
+    // An upper bound of each vertex's light: its roots' bounds.
+    let mut estimates = vec![0.0f32; group.len()];
+    let mut root = 0;
+    while root < tree.nodes.len() {
+        let node = &tree.nodes[root];
+        for ((r, frame), (estimate, result)) in
+            group.iter().zip(&frames).zip(estimates.iter_mut().zip(&mut results))
+        {
+            *estimate += r.visibility[node.cluster()] * bound(node, frame, d_min2);
+            result.evaluations += 1;
+        }
+        root = node.skip();
+    }
+    // Each pass's threshold comes from the light the last one found (the first from the
+    // upper bound); a pass that finds much less than it assumed is redone.
+    let mut settled = vec![false; group.len()];
+    for _ in 0..CUT_PASSES {
+        if settled.iter().all(|&s| s) {
+            break;
+        }
+        let thresholds: Vec<Option<f32>> =
+            estimates.iter().zip(&settled).map(|(e, &s)| (!s).then_some(cut_error * e)).collect();
+        let sums = cut_pass(tree, group, &frames, falloff, &thresholds, &mut results);
+        for (k, sum) in sums.into_iter().enumerate() {
+            let Some(sum) = sum else { continue };
+            results[k].irradiance = sum;
+            let found = luminance(sum);
+            if found >= SETTLED * estimates[k] {
+                settled[k] = true;
+            } else {
+                estimates[k] = found;
+            }
+        }
+    }
+    results
+}
+
+/// One depth-first pass of the group: a node is split when any vertex with a threshold
+/// finds its bound above it, else accepted by all (its representative's light added, its
+/// subtree skipped); leaves are their VPL, exactly. A vertex without a threshold (its
+/// cut has settled) neither votes nor sums.
+fn cut_pass(
+    tree: &LightTree,
+    group: &[Receiver],
+    frames: &[ReceiverFrame],
+    falloff: Falloff,
+    thresholds: &[Option<f32>],
+    results: &mut [CutResult],
+) -> Vec<Option<Vec3>> {
+    let d_min2 = falloff.d_min * falloff.d_min;
+    let mut sums: Vec<Option<Vec3>> = thresholds.iter().map(|t| t.map(|_| Vec3::ZERO)).collect();
+    let mut keys = vec![0.0f32; group.len()];
+    let mut i = 0;
+    while i < tree.nodes.len() {
+        let node = &tree.nodes[i];
+        let leaf = tree.is_leaf(i);
+        let mut split = false;
+        for k in 0..group.len() {
+            let Some(threshold) = thresholds[k] else { continue };
+            keys[k] = if leaf {
+                0.0
+            } else {
+                group[k].visibility[node.cluster()] * bound(node, &frames[k], d_min2)
+            };
+            results[k].evaluations += !leaf as u32;
+            split |= keys[k] > threshold;
+        }
+        if split {
+            i += 1;
+            continue;
+        }
+        for k in 0..group.len() {
+            let Some(sum) = sums[k].as_mut() else { continue };
+            if leaf || keys[k] > 0.0 {
+                let r = &group[k];
+                let light = super::reference::vpl_irradiance(&node.representative(), r.x, r.n, falloff);
+                *sum += r.visibility[node.cluster()] * light;
+                results[k].evaluations += 1;
+            }
+        }
+        i = node.skip();
+    }
+    sums
+}
+
+/// The cut gather at every vertex, each walking the tree alone (global visibility).
+pub fn gather_cut(
+    positions: &[Vec3],
+    normals: &[Vec3],
+    tree: &LightTree,
+    falloff: Falloff,
+    cut_error: f32,
+) -> Vec<CutResult> {
+    use rayon::prelude::*;
+    let ones = vec![1.0; tree.roots.max(1)];
+    positions
+        .par_iter()
+        .zip(normals.par_iter())
+        .map(|(&x, &n)| cut_vertex(tree, x, n, falloff, &ones, cut_error))
+        .collect()
+}
+
+/// The cut gather at every vertex in the groups the GPU walked the tree in
+/// (`groups[v]`: vertex v's group, as the shader reports it), global visibility.
+pub fn gather_cut_grouped(
+    positions: &[Vec3],
+    normals: &[Vec3],
+    groups: &[u32],
+    tree: &LightTree,
+    falloff: Falloff,
+    cut_error: f32,
+) -> Vec<CutResult> {
+    let ones = vec![1.0; tree.roots.max(1)];
+    let receivers: Vec<Receiver> =
+        positions.iter().zip(normals).map(|(&x, &n)| Receiver { x, n, visibility: &ones }).collect();
+    gather_in_groups(&receivers, groups, tree, falloff, cut_error)
+}
+
+/// [`cut_group`] over the vertices sharing each group id, in parallel over groups.
+pub fn gather_in_groups(
+    receivers: &[Receiver],
+    groups: &[u32],
+    tree: &LightTree,
+    falloff: Falloff,
+    cut_error: f32,
+) -> Vec<CutResult> {
+    use rayon::prelude::*;
+    let mut members: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+    for (v, &g) in groups.iter().enumerate() {
+        members.entry(g).or_default().push(v);
+    }
+    let members: Vec<Vec<usize>> = members.into_values().collect();
+    let cuts: Vec<(Vec<usize>, Vec<CutResult>)> = members
+        .into_par_iter()
+        .map(|vertices| {
+            let group: Vec<Receiver> = vertices.iter().map(|&v| receivers[v]).collect();
+            let cut = cut_group(tree, &group, falloff, cut_error);
+            (vertices, cut)
+        })
+        .collect();
+    let mut results = vec![CutResult { irradiance: Vec3::ZERO, evaluations: 0 }; receivers.len()];
+    for (vertices, cut) in cuts {
+        for (v, c) in vertices.into_iter().zip(cut) {
+            results[v] = c;
+        }
+    }
+    results
+}
+
+#[cfg(test)]
+mod tests;
