@@ -593,6 +593,14 @@ impl Renderer {
         Ok(raw.iter().map(|v| v[2] as u32).collect())
     }
 
+    /// The group of vertices each vertex's cut was walked with (the cut gather's GPU
+    /// subgroup; the oracle, `light_tree::gather_in_groups`, takes the same groups).
+    pub fn read_gather_groups(&self) -> GpuResult<Vec<u32>> {
+        let raw: Vec<[f32; 4]> =
+            read_buffer(&self.gpu, &self.targets.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
+        Ok(raw.iter().map(|v| v[3] as u32).collect())
+    }
+
     /// The indirect shadow maps' depths (as for the direct one), one `Vec` per map.
     pub fn read_indirect_shadow_maps(&self) -> GpuResult<Vec<Vec<f32>>> {
         self.targets.indirect.maps.iter().map(|m| read_depth_image(&self.gpu, m)).collect()

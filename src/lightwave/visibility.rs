@@ -399,6 +399,24 @@ impl ShadowTests<'_> {
     }
 }
 
+/// Each cluster's visibility factor at one vertex, in the order of `clusters.ranges`, as
+/// bounds (they differ only where a test is ambiguous): what the cut gather multiplies a
+/// cluster's tree by.
+pub fn cluster_answers(
+    tests: &ShadowTests,
+    clusters: &Clusters,
+    (x, n): (Vec3, Vec3),
+    falloff: Falloff,
+    rule: OutsideMap,
+) -> Vec<(f32, f32)> {
+    let global = tests.visibility((x, n), falloff, rule);
+    clusters
+        .ranges
+        .iter()
+        .map(|&(_, _, test)| cluster_answer(tests.one_test(test, x, n).under(rule), &global))
+        .collect()
+}
+
 /// The CPU reference of the clustered estimator at one vertex: the bounds (per channel)
 /// of Σ_clusters answer_c · Σ_{VPLs of c} contribution, over the ambiguous tests.
 pub fn clustered_irradiance(

@@ -1,0 +1,181 @@
+//! The cut gather (`--gather cut`) on the GPU against its CPU oracle
+//! (`light_tree::gather_in_groups`, the same passes over the same light forest, in the
+//! groups of vertices the GPU's subgroups walked it in), for both schedules of the
+//! shader, both waves, and clustered visibility; then against the full gather, which it
+//! approximates: within 2% per vertex, and no visible seam (FLIP).
+//!
+//! The oracle follows the shader step for step, but a bound within rounding of its
+//! threshold can be split on one side and accepted on the other. Such a vertex's two
+//! cuts are both valid and differ by at most the clusters' error bounds, so the test
+//! holds 99% of the vertices to 1e-3 and every vertex to a few times the cut's error.
+mod common;
+
+use common::with_renderer;
+use glam::Vec3;
+use lightwave::app::quality::flip;
+use lightwave::lightwave::light_tree::{gather_in_groups, luminance, Receiver};
+use lightwave::lightwave::renderer::Renderer;
+use lightwave::lightwave::settings::{
+    GatherMethod, GatherSchedule, Mode, NearField, RenderSettings, Visibility, Wave,
+};
+use lightwave::lightwave::visibility::{cluster_answers, DepthMap, ShadowTests};
+use lightwave::scene::builtin;
+
+/// Vertices held to 1e-3 of the oracle (the rest, where a decision tipped, to 8% of
+/// their light).
+const EXACT_SHARE: f64 = 0.99;
+const TIPPED_TOLERANCE: f32 = 0.08;
+
+fn settings(wave: Wave, gather_schedule: GatherSchedule) -> RenderSettings {
+    RenderSettings {
+        width: 160,
+        height: 90,
+        sm_ratio: 1.0,
+        mode: Mode::IndirectNoShadows,
+        wave,
+        near_field: NearField::Off,
+        gather: GatherMethod::Cut,
+        gather_schedule,
+        ..Default::default()
+    }
+}
+
+/// The GPU's irradiance and evaluation counts, and the oracle's, for `settings`, with
+/// `visibility` giving each vertex's per-cluster factors (all 1 for global visibility).
+fn gpu_and_oracle(
+    settings: RenderSettings,
+    visibility: impl Fn(&Renderer, usize) -> Vec<f32>,
+) -> (Vec<Vec3>, Vec<u32>, Vec<Vec3>, Vec<u32>) {
+    with_renderer(builtin("cornell").unwrap(), settings, |r| {
+        r.render().expect("frame");
+        let irradiance = r.read_irradiance().expect("irradiance");
+        let evaluations = r.read_gather_evaluations().expect("evaluations");
+        let groups = r.read_gather_groups().expect("groups");
+        let (p, n) = (r.scene.world_positions(), r.scene.world_normals());
+        let factors: Vec<Vec<f32>> = (0..p.len()).map(|v| visibility(r, v)).collect();
+        let receivers: Vec<Receiver> =
+            (0..p.len()).map(|v| Receiver { x: p[v], n: n[v], visibility: &factors[v] }).collect();
+        let tree = r.light_tree();
+        assert!(
+            tree.roots >= 1 && tree.nodes.len() < 2 * r.vpls().len(),
+            "a forest of {} nodes",
+            tree.nodes.len()
+        );
+        let oracle = gather_in_groups(&receivers, &groups, tree, r.falloff, r.settings.cut_error);
+        let global = r.read_visibility().expect("visibility");
+        // With global visibility V_ind multiplies after the cut, as in the shader.
+        let scale = |v: usize| if r.settings.visibility == Visibility::Global { global[v].0 } else { 1.0 };
+        let cpu: Vec<Vec3> = oracle.iter().enumerate().map(|(v, c)| c.irradiance * scale(v)).collect();
+        (irradiance, evaluations, cpu, oracle.iter().map(|c| c.evaluations).collect())
+    })
+}
+
+/// Asserts the GPU's cut is the oracle's: irradiance, and evaluations unless `counts`
+/// is `None` (where the oracle had to guess ambiguous tests, a neighbour's other
+/// reading can change the group's cut without changing the light).
+fn assert_matches(gpu: &[Vec3], cpu: &[Vec3], counts: Option<(&[u32], &[u32])>, what: &str) {
+    let max = cpu.iter().map(|c| c.max_element()).fold(0.0, f32::max);
+    let floor = 1e-6 * max;
+    let (mut exact, mut worst) = (0usize, 0.0f32);
+    for (v, (g, c)) in gpu.iter().zip(cpu).enumerate() {
+        let err = (*g - *c).abs().max_element();
+        let same_cut = counts.is_none_or(|(g, c)| g[v] == c[v]);
+        if err <= 1e-3 * c.max_element() + floor && same_cut {
+            exact += 1;
+        }
+        let relative = (err - floor).max(0.0) / c.max_element().max(floor);
+        worst = worst.max(relative);
+        assert!(relative <= TIPPED_TOLERANCE, "{what}: vertex {v}: GPU {g} vs oracle {c}");
+    }
+    let share = exact as f64 / gpu.len() as f64;
+    println!(
+        "{what}: {:.2}% of vertices match the oracle exactly, the worst {worst:.3} relative",
+        100.0 * share
+    );
+    assert!(share >= EXACT_SHARE, "{what}: only {:.2}% of the vertices match", 100.0 * share);
+}
+
+#[test]
+fn both_schedules_take_the_oracles_cut_on_both_waves() {
+    for schedule in [GatherSchedule::Blocked, GatherSchedule::Tiled] {
+        for wave in [Wave::Volume, Wave::Surface] {
+            let (gpu, ge, cpu, ce) = gpu_and_oracle(settings(wave, schedule), |_, _| vec![1.0]);
+            assert_matches(&gpu, &cpu, Some((&ge, &ce)), &format!("{schedule:?}, {wave:?}"));
+        }
+    }
+}
+
+/// Each cluster's visibility factors at vertex v as the CPU reads the GPU's maps: the
+/// lower (`upper` false) or upper ends of their bounds, which differ only where a test
+/// is ambiguous.
+fn cluster_factors(r: &Renderer, v: usize, upper: bool) -> Vec<f32> {
+    let depths = r.read_indirect_shadow_maps().unwrap();
+    let ind = r.indirect_maps();
+    let maps: Vec<DepthMap> = depths
+        .iter()
+        .enumerate()
+        .map(|(i, d)| DepthMap {
+            view_proj: ind.projections[i].view_proj(),
+            eye: ind.projections[i].eye(),
+            depth_range: (ind.projections[i].near, ind.projections[i].far),
+            normal_offset: ind.normal_offset(i),
+            width: ind.maps[i].width,
+            height: ind.maps[i].height,
+            depths: d,
+        })
+        .collect();
+    let (p, n) = (r.scene.world_positions()[v], r.scene.world_normals()[v]);
+    let clusters = r.clusters().expect("clustered");
+    let bounds =
+        cluster_answers(&ShadowTests::Accurate(&maps), clusters, (p, n), r.falloff, r.settings.outside_map);
+    bounds.iter().map(|&(lo, hi)| if upper { hi } else { lo }).collect()
+}
+
+#[test]
+fn clustered_visibility_weighs_each_clusters_tree_by_its_test() {
+    let s = RenderSettings {
+        mode: Mode::Accurate,
+        indirect_shadow_maps: 4,
+        visibility: Visibility::Clustered,
+        ..settings(Wave::Volume, GatherSchedule::Auto)
+    };
+    // The oracle with every ambiguous test read both ways: the GPU answers one of them.
+    let (gpu, _, lo, _) = gpu_and_oracle(s.clone(), |r, v| cluster_factors(r, v, false));
+    let (_, _, hi, _) = gpu_and_oracle(s, |r, v| cluster_factors(r, v, true));
+    let distance = |a: Vec3, b: Vec3| (a - b).abs().max_element();
+    let nearer: Vec<Vec3> = gpu
+        .iter()
+        .enumerate()
+        .map(|(v, &g)| if distance(g, lo[v]) <= distance(g, hi[v]) { lo[v] } else { hi[v] })
+        .collect();
+    assert_matches(&gpu, &nearer, None, "clustered accurate N = 4");
+}
+
+#[test]
+fn the_cut_is_within_two_percent_of_the_full_gather_and_shows_no_seam() {
+    let render = |gather| {
+        let s = RenderSettings {
+            width: 320,
+            height: 180,
+            gather,
+            ..settings(Wave::Volume, GatherSchedule::Auto)
+        };
+        with_renderer(builtin("cornell").unwrap(), s, |r| {
+            r.render().expect("frame");
+            (r.read_irradiance().expect("irradiance"), r.read_color())
+        })
+    };
+    let (full, full_picture) = render(GatherMethod::Full);
+    let (cut, cut_picture) = render(GatherMethod::Cut);
+    let lit: Vec<(Vec3, Vec3)> =
+        cut.iter().zip(&full).filter(|(_, f)| luminance(**f) > 1e-6).map(|(c, f)| (*c, *f)).collect();
+    let rel_rmse =
+        (lit.iter().map(|(c, f)| ((*c - *f).length_squared() / f.length_squared()) as f64).sum::<f64>()
+            / lit.len() as f64)
+            .sqrt();
+    println!("cut against full: per-vertex relative RMSE {rel_rmse:.4}");
+    assert!(rel_rmse <= 0.02, "relative RMSE {rel_rmse:.4}");
+    let score = flip::mean(&flip::flip_map(&full_picture, &cut_picture, flip::default_pixels_per_degree()));
+    println!("cut against full: FLIP {score:.4}");
+    assert!(score <= 0.02, "FLIP {score:.4}: a visible difference");
+}
