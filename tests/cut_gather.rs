@@ -13,7 +13,7 @@ mod common;
 use common::with_renderer;
 use glam::Vec3;
 use lightwave::app::quality::flip;
-use lightwave::lightwave::light_tree::{gather_in_groups, luminance, Receiver};
+use lightwave::lightwave::light_tree::{gather_in_groups, relative_rmse, Receiver};
 use lightwave::lightwave::renderer::Renderer;
 use lightwave::lightwave::settings::{
     GatherMethod, GatherSchedule, Mode, NearField, RenderSettings, Visibility, Wave,
@@ -167,12 +167,7 @@ fn the_cut_is_within_two_percent_of_the_full_gather_and_shows_no_seam() {
     };
     let (full, full_picture) = render(GatherMethod::Full);
     let (cut, cut_picture) = render(GatherMethod::Cut);
-    let lit: Vec<(Vec3, Vec3)> =
-        cut.iter().zip(&full).filter(|(_, f)| luminance(**f) > 1e-6).map(|(c, f)| (*c, *f)).collect();
-    let rel_rmse =
-        (lit.iter().map(|(c, f)| ((*c - *f).length_squared() / f.length_squared()) as f64).sum::<f64>()
-            / lit.len() as f64)
-            .sqrt();
+    let rel_rmse = relative_rmse(&cut, &full);
     println!("cut against full: per-vertex relative RMSE {rel_rmse:.4}");
     assert!(rel_rmse <= 0.02, "relative RMSE {rel_rmse:.4}");
     let score = flip::mean(&flip::flip_map(&full_picture, &cut_picture, flip::default_pixels_per_degree()));

@@ -167,12 +167,13 @@ impl BenchArgs {
         let g = &self.gather_args;
         let gather_only = g.scenes != "cornell,cornell-dense"
             || g.runs != 7
-            || g.angle != 5
+            || g.angles != "5"
+            || g.cut_error != crate::lightwave::settings::DEFAULT_CUT_ERROR
             || g.vpls_per_ray != 5
             || g.wave.is_some();
         if !self.gather && gather_only {
             return Err(AppError::Input(
-                "--scenes, --runs, --angle, --vpls-per-ray and --wave apply to bench --gather only (the tables \
+                "--scenes, --runs, --angles, --cut-error, --vpls-per-ray and --wave apply to bench --gather only (the tables \
                  reproduce the thesis's, with its volume wave)"
                     .into(),
             ));

@@ -13,7 +13,14 @@
 //!   (struct of arrays, 16 VPLs a step in SIMD lanes, AVX-512 or AVX2 chosen at run time,
 //!   all cores): the strongest opponent we could write, and the ratio that counts.
 //!
-//! The frame leaves the surface wave's near field off: this measures the VPL gather.
+//! * The cut gather (`--gather cut`, light_tree.rs) on the same device, timed the same
+//!   way, with the evaluations its shader counted, its per-vertex relative RMSE against
+//!   the full gather's irradiance, and a check against its CPU oracle (the same passes
+//!   in the groups the GPU walked them in): a cut that strays from its oracle fails.
+//!
+//! `--angles` sweeps the VPL count (a = 1° is 162,005 VPLs at K = 5); each scene and
+//! angle is a row. The frame leaves the surface wave's near field off: this measures
+//! the VPL gather.
 //!
 //! Each side gets one warm-up and then `--runs` timed repetitions; the report gives the
 //! median with min and max, and the throughput vertices × VPLs / median. Before a scene's
@@ -25,8 +32,8 @@ use super::table::{Align, Cell, Table};
 use super::AppError;
 use crate::gpu::Gpu;
 use crate::lightwave::renderer::{pass, Renderer};
-use crate::lightwave::settings::{Mode, NearField, RenderSettings, Wave};
-use crate::lightwave::{gather_simd, reference};
+use crate::lightwave::settings::{GatherMethod, Mode, NearField, RenderSettings, Wave};
+use crate::lightwave::{gather_simd, light_tree, reference};
 use crate::scene::Scene;
 use glam::Vec3;
 use serde::Serialize;
@@ -48,9 +55,13 @@ pub struct GatherBenchArgs {
     /// Timed repetitions of each side per scene (after one warm-up each).
     #[arg(long, default_value_t = 7)]
     pub runs: u32,
-    /// VPL angle step in degrees; must divide 90.
-    #[arg(long, default_value_t = 5)]
-    pub angle: u32,
+    /// Comma-separated VPL angle steps in degrees, each dividing 90: one row per scene
+    /// and angle (5: 6,485 VPLs at K = 5; 1: 162,005).
+    #[arg(long, default_value = "5")]
+    pub angles: String,
+    /// The cut gather's error bound per cluster, relative to a vertex's light.
+    #[arg(long, default_value_t = crate::lightwave::settings::DEFAULT_CUT_ERROR)]
+    pub cut_error: f32,
     /// VPLs per ray (stacked hemispherical shells), 1..=16.
     #[arg(long, default_value_t = 5)]
     pub vpls_per_ray: u32,
@@ -61,7 +72,7 @@ pub struct GatherBenchArgs {
     /// --validate slows the GPU side: timings are then not representative.
     #[command(flatten)]
     pub gpu: GpuArgs,
-    /// Print a JSON object on stdout instead of the Markdown table.
+    /// Print a JSON array on stdout (one object per row) instead of the Markdown table.
     #[arg(long)]
     pub json: bool,
 }
@@ -142,13 +153,33 @@ pub fn compare(gpu: &[Vec3], cpu: &[Vec3]) -> Agreement {
     a
 }
 
-/// One scene's figures.
+/// One scene's figures at one VPL count (a row).
 #[derive(Clone, Debug, Serialize)]
 pub struct SceneResult {
     pub scene: String,
+    pub device: String,
+    pub angle: u32,
     pub vertices: usize,
     pub vpls: usize,
+    /// The full gather's and the cut gather's GPU medians (ms).
+    pub full_ms: f64,
+    pub cut_ms: f64,
+    /// full_ms / cut_ms.
+    pub speedup: f64,
+    /// VPL evaluations of the full gather (vertices × VPLs) over the cut's (bounds and
+    /// representatives, as its shader counted them).
+    pub evaluations_ratio: f64,
+    pub full_evaluations: u64,
+    pub cut_evaluations: u64,
+    /// The cut's per-vertex relative RMSE against the full gather's irradiance.
+    pub rel_rmse: f64,
+    pub cut_error: f32,
+    /// The SIMD CPU gather's median (ms).
+    pub cpu_simd_ms: f64,
+    /// The share of vertices whose GPU cut matches the CPU oracle's to 1e-3.
+    pub cut_oracle_share: f64,
     pub gpu: Stats,
+    pub cut: Stats,
     /// The f64 oracle.
     pub cpu: Stats,
     /// The same algebra as the shader, f32.
@@ -169,13 +200,13 @@ pub struct SceneResult {
     pub agreement: Agreement,
 }
 
-/// The whole run (the `--json` object).
+/// The whole run (its rows are the `--json` array).
 #[derive(Clone, Debug, Serialize)]
 pub struct GatherBenchReport {
     pub device: String,
     pub device_type: String,
     pub rayon_threads: usize,
-    pub angle: u32,
+    pub angles: Vec<u32>,
     pub vpls_per_ray: u32,
     pub runs: u32,
     pub validation: bool,
@@ -183,8 +214,9 @@ pub struct GatherBenchReport {
     pub scenes: Vec<SceneResult>,
 }
 
-/// The frame each GPU sample renders: small, since only the per-vertex gather is timed.
-fn bench_settings(args: &GatherBenchArgs) -> RenderSettings {
+/// The frame each GPU sample renders at angle `angle`: small, since only the per-vertex
+/// gather is timed.
+fn bench_settings(args: &GatherBenchArgs, angle: u32) -> RenderSettings {
     RenderSettings {
         width: 160,
         height: 90,
@@ -192,20 +224,41 @@ fn bench_settings(args: &GatherBenchArgs) -> RenderSettings {
         mode: Mode::IndirectNoShadows,
         // The volume wave has exactly the thesis's VPL count, which is this benchmark's axis.
         wave: args.wave.unwrap_or(Wave::Volume),
-        angle: args.angle,
+        angle,
         vpls_per_ray: args.vpls_per_ray,
         near_field: NearField::Off,
+        cut_error: args.cut_error,
         ..Default::default()
     }
 }
 
+/// `--angles` as numbers (each then checked with the rest of the settings).
+fn parse_angles(text: &str) -> Result<Vec<u32>, AppError> {
+    let angles: Vec<u32> = text
+        .split(',')
+        .map(str::trim)
+        .filter(|a| !a.is_empty())
+        .map(|a| {
+            a.parse()
+                .map_err(|_| AppError::Input(format!("--angles: '{a}' is not a whole number of degrees")))
+        })
+        .collect::<Result<_, _>>()?;
+    if angles.is_empty() {
+        return Err(AppError::Input(format!("--angles '{text}' names no angle: give a list such as 5,2,1")));
+    }
+    Ok(angles)
+}
+
 /// Checks every flag and loads every scene before the device is opened.
-fn parse(args: &GatherBenchArgs) -> Result<(RenderSettings, Vec<(String, Scene)>), AppError> {
+fn parse(args: &GatherBenchArgs) -> Result<(Vec<RenderSettings>, Vec<(String, Scene)>), AppError> {
     if args.runs == 0 {
         return Err(AppError::Input("--runs 0: use at least 1 timed repetition (7 is the default)".into()));
     }
-    let settings = bench_settings(args);
-    settings.validate()?;
+    let settings: Vec<RenderSettings> =
+        parse_angles(&args.angles)?.into_iter().map(|a| bench_settings(args, a)).collect();
+    for s in &settings {
+        s.validate()?;
+    }
     let names: Vec<&str> = args.scenes.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
     if names.is_empty() {
         return Err(AppError::Input(format!(
@@ -227,10 +280,13 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
     let counts = gpu.validation();
     let (device, device_type) = (gpu.name(), gpu.device_type());
     let results = (|| -> Result<Vec<SceneResult>, AppError> {
-        settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
-        let mut results = Vec::with_capacity(scenes.len());
-        for (name, scene) in scenes {
-            results.push(bench_scene(&gpu, name, scene, &settings, args.runs)?);
+        let mut results = Vec::with_capacity(scenes.len() * settings.len());
+        for (name, scene) in &scenes {
+            for s in &settings {
+                s.check_device_limit(gpu.limits().max_image_dimension2_d)?;
+                eprintln!("bench --gather: {name}, a = {}°", s.angle);
+                results.push(bench_scene(&gpu, name.clone(), scene.clone(), s, args.runs)?);
+            }
         }
         Ok(results)
     })();
@@ -240,7 +296,7 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
         device,
         device_type,
         rayon_threads: rayon::current_num_threads(),
-        angle: args.angle,
+        angles: settings.iter().map(|s| s.angle).collect(),
         vpls_per_ray: args.vpls_per_ray,
         runs: args.runs,
         validation: args.gpu.validate,
@@ -248,7 +304,9 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
         scenes: results?,
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report).map_err(|e| AppError::Runtime(e.to_string()))?);
+        let rows =
+            serde_json::to_string_pretty(&report.scenes).map_err(|e| AppError::Runtime(e.to_string()))?;
+        println!("{rows}");
     } else {
         print_table(&report);
     }
@@ -275,7 +333,79 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
             wrong.join("; ")
         )));
     }
+    let strayed: Vec<String> = report
+        .scenes
+        .iter()
+        .filter(|s| s.cut_oracle_share < CUT_ORACLE_SHARE)
+        .map(|s| format!("{} a = {}: {:.1}% of vertices", s.scene, s.angle, 100.0 * s.cut_oracle_share))
+        .collect();
+    if !strayed.is_empty() {
+        return Err(AppError::Runtime(format!(
+            "the GPU's cut gather strays from its CPU oracle, so its timings mean nothing: only {} match",
+            strayed.join("; ")
+        )));
+    }
     Ok(())
+}
+
+/// The share of vertices whose cut must match the CPU oracle's to 1e-3 (a bound within
+/// rounding of its threshold may tip the other way on the GPU; tests/cut_gather.rs).
+pub const CUT_ORACLE_SHARE: f64 = 0.99;
+
+/// The gather pass's GPU time of one frame that recomputes it.
+fn gather_ms(renderer: &mut Renderer) -> Result<f64, AppError> {
+    // A frame recomputes the gather only when something moved, so each sample first
+    // invalidates the renderer's results (the VPLs stay cached: the light did not move).
+    // The other passes the frame then redoes (shadow map, raster, readback) are not counted.
+    renderer.invalidate();
+    let report = renderer.render()?;
+    if !report.recomputed.gather {
+        return Err(AppError::Runtime("the frame skipped the gather after invalidate()".into()));
+    }
+    report.pass_ms(pass::GATHER).ok_or_else(|| {
+        AppError::Runtime(
+            "no GPU timestamp for the gather pass: this device's queue cannot time (timestampValidBits = 0)"
+                .into(),
+        )
+    })
+}
+
+/// One warm-up (which also computes and uploads the VPLs), then `runs` timed gathers.
+fn gpu_samples(renderer: &mut Renderer, runs: u32) -> Result<Vec<f64>, AppError> {
+    gather_ms(renderer)?;
+    (0..runs).map(|_| gather_ms(renderer)).collect()
+}
+
+/// The cut gather's figures on one scene: its timings, evaluations and irradiance, and
+/// the share of vertices that match its CPU oracle.
+struct CutRun {
+    samples: Vec<f64>,
+    evaluations: u64,
+    irradiance: Vec<Vec3>,
+    oracle_share: f64,
+}
+
+fn bench_cut(gpu: &Gpu, scene: Scene, settings: &RenderSettings, runs: u32) -> Result<CutRun, AppError> {
+    let settings = RenderSettings { gather: GatherMethod::Cut, ..settings.clone() };
+    let mut renderer = Renderer::new(gpu, scene, settings)?;
+    let samples = gpu_samples(&mut renderer, runs)?;
+    let irradiance = renderer.read_irradiance()?;
+    let evaluations = renderer.read_gather_evaluations()?.iter().map(|&e| e as u64).sum();
+    let groups = renderer.read_gather_groups()?;
+    let (positions, normals) = (&renderer.scene.mesh.positions, &renderer.scene.mesh.normals);
+    let (tree, cut_error) = (renderer.light_tree(), renderer.settings.cut_error);
+    let oracle =
+        light_tree::gather_cut_grouped(positions, normals, &groups, tree, renderer.falloff, cut_error);
+    let max = oracle.iter().map(|c| c.irradiance.max_element()).fold(0.0, f32::max);
+    let matching = irradiance
+        .iter()
+        .zip(&oracle)
+        .filter(|(g, c)| {
+            (**g - c.irradiance).abs().max_element() <= 1e-3 * c.irradiance.max_element() + 1e-6 * max
+        })
+        .count();
+    let oracle_share = matching as f64 / irradiance.len().max(1) as f64;
+    Ok(CutRun { samples, evaluations, irradiance, oracle_share })
 }
 
 /// Times both sides on one scene and checks that they agree.
@@ -286,26 +416,8 @@ fn bench_scene(
     settings: &RenderSettings,
     runs: u32,
 ) -> Result<SceneResult, AppError> {
-    let mut renderer = Renderer::new(gpu, scene, settings.clone())?;
-    // GPU: the warm-up frame also computes and uploads the VPLs. A frame recomputes the
-    // gather only when something moved, so each sample first invalidates the renderer's
-    // results (the VPLs stay cached: the light did not move). The other passes the frame
-    // then redoes (shadow map, raster, readback) are not counted.
-    let gather_ms = |renderer: &mut Renderer| -> Result<f64, AppError> {
-        renderer.invalidate();
-        let report = renderer.render()?;
-        if !report.recomputed.gather {
-            return Err(AppError::Runtime("the frame skipped the gather after invalidate()".into()));
-        }
-        report.pass_ms(pass::GATHER).ok_or_else(|| {
-            AppError::Runtime(
-                "no GPU timestamp for the gather pass: this device's queue cannot time (timestampValidBits = 0)"
-                    .into(),
-            )
-        })
-    };
-    gather_ms(&mut renderer)?;
-    let gpu_samples = (0..runs).map(|_| gather_ms(&mut renderer)).collect::<Result<Vec<f64>, AppError>>()?;
+    let mut renderer = Renderer::new(gpu, scene.clone(), settings.clone())?;
+    let gpu_samples = gpu_samples(&mut renderer, runs)?;
     let gpu_irradiance = renderer.read_irradiance()?;
 
     // CPU: the same inputs the GPU had.
@@ -346,14 +458,30 @@ fn bench_scene(
     }
 
     let (vertices, vpl_count) = (positions.len(), vpls.len());
+    drop(renderer);
+    let cut = bench_cut(gpu, scene, settings, runs)?;
     let (gpu_stats, cpu_stats, fast_stats) =
         (Stats::of(&gpu_samples), Stats::of(&cpu_samples), Stats::of(&fast_samples));
-    let simd_stats = Stats::of(&simd_samples);
+    let (simd_stats, cut_stats) = (Stats::of(&simd_samples), Stats::of(&cut.samples));
     let gevals = |ms: f64| (vertices * vpl_count) as f64 / (ms * 1e-3) / 1e9;
+    let full_evaluations = (vertices * vpl_count) as u64;
     Ok(SceneResult {
         scene: name,
+        device: gpu.name(),
+        angle: settings.angle,
         vertices,
         vpls: vpl_count,
+        full_ms: gpu_stats.median_ms,
+        cut_ms: cut_stats.median_ms,
+        speedup: gpu_stats.median_ms / cut_stats.median_ms,
+        evaluations_ratio: full_evaluations as f64 / cut.evaluations.max(1) as f64,
+        full_evaluations,
+        cut_evaluations: cut.evaluations,
+        rel_rmse: light_tree::relative_rmse(&cut.irradiance, &gpu_irradiance),
+        cut_error: settings.cut_error,
+        cut_oracle_share: cut.oracle_share,
+        cpu_simd_ms: simd_stats.median_ms,
+        cut: cut_stats,
         gpu: gpu_stats,
         cpu: cpu_stats,
         cpu_fast: fast_stats,
@@ -371,11 +499,11 @@ fn bench_scene(
 
 fn print_table(r: &GatherBenchReport) {
     println!(
-        "gather throughput on {} ({}), CPU reference on {} rayon thread(s); a = {}, K = {}; {} run(s) after 1 warm-up{}",
+        "gather throughput on {} ({}), CPU reference on {} rayon thread(s); a = {:?}, K = {}; {} run(s) after 1 warm-up{}",
         r.device,
         r.device_type,
         r.rayon_threads,
-        r.angle,
+        r.angles,
         r.vpls_per_ray,
         r.runs,
         if r.validation { "; validation ON (timings not representative)" } else { "" }
@@ -394,9 +522,14 @@ fn print_table(r: &GatherBenchReport) {
 fn scene_table(scenes: &[SceneResult]) -> Table {
     let mut table = Table::new().markdown_column("scene", Align::Left);
     for header in [
+        "a",
         "vertices",
         "VPLs",
         "GPU median ms [min, max]",
+        "cut median ms [min, max]",
+        "cut speedup",
+        "evaluations full / cut",
+        "cut rel. RMSE",
         "CPU oracle median ms",
         "CPU fast median ms",
         "CPU SIMD median ms",
@@ -415,9 +548,14 @@ fn scene_table(scenes: &[SceneResult]) -> Table {
         let verdict = if s.agreement.passes() { "" } else { " FAIL" };
         table.row([
             Cell::text(&s.scene),
+            Cell::text(format!("{}°", s.angle)),
             Cell::text(s.vertices),
             Cell::text(s.vpls),
             ms(&s.gpu),
+            ms(&s.cut),
+            Cell::text(format!("{:.2}×", s.speedup)),
+            Cell::text(format!("{:.1}×", s.evaluations_ratio)),
+            Cell::text(format!("{:.4}", s.rel_rmse)),
             ms(&s.cpu),
             ms(&s.cpu_fast),
             ms(&s.cpu_simd),
@@ -462,7 +600,8 @@ mod tests {
         let args = GatherBenchArgs {
             scenes: "cornell".into(),
             runs: 7,
-            angle: 5,
+            angles: "5".into(),
+            cut_error: 0.02,
             vpls_per_ray: 5,
             wave: None,
             gpu: GpuArgs { device: None, validate: false },
@@ -471,7 +610,10 @@ mod tests {
         assert!(parse(&args).is_ok());
         let code = |a: GatherBenchArgs| parse(&a).err().map(|e| e.exit_code());
         assert_eq!(code(GatherBenchArgs { runs: 0, ..args.clone() }), Some(2));
-        assert_eq!(code(GatherBenchArgs { angle: 7, ..args.clone() }), Some(2));
+        assert_eq!(code(GatherBenchArgs { angles: "5,7".into(), ..args.clone() }), Some(2));
+        assert_eq!(code(GatherBenchArgs { angles: "5,x".into(), ..args.clone() }), Some(2));
+        assert_eq!(code(GatherBenchArgs { angles: ",".into(), ..args.clone() }), Some(2));
+        assert_eq!(code(GatherBenchArgs { cut_error: 0.0, ..args.clone() }), Some(2));
         assert_eq!(code(GatherBenchArgs { vpls_per_ray: 0, ..args.clone() }), Some(2));
         assert_eq!(code(GatherBenchArgs { scenes: "cornell,nope".into(), ..args.clone() }), Some(2));
         assert_eq!(code(GatherBenchArgs { scenes: " , ".into(), ..args }), Some(2));

@@ -448,5 +448,19 @@ pub fn gather_in_groups(
     results
 }
 
+/// The per-vertex relative RMSE of `cut` against `full`, √(mean |c − f|² / |f|²), over
+/// the vertices `full` lights (luminance above 1e-6 of the brightest: a relative error
+/// of an unlit vertex means nothing).
+pub fn relative_rmse(cut: &[Vec3], full: &[Vec3]) -> f64 {
+    let brightest = full.iter().map(|f| luminance(*f)).fold(0.0, f32::max);
+    let lit: Vec<f64> = cut
+        .iter()
+        .zip(full)
+        .filter(|(_, f)| luminance(**f) > 1e-6 * brightest)
+        .map(|(c, f)| ((*c - *f).length_squared() / f.length_squared()) as f64)
+        .collect();
+    (lit.iter().sum::<f64>() / lit.len().max(1) as f64).sqrt()
+}
+
 #[cfg(test)]
 mod tests;

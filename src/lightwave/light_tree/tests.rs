@@ -12,15 +12,6 @@ fn scene_wave(name: &str, angle: u32, k: u32) -> (Vec<Vec3>, Vec<Vec3>, Vec<Vpl>
     (scene.mesh.positions.clone(), scene.mesh.normals.clone(), vpls, falloff)
 }
 
-/// Per-vertex relative RMSE of `cut` against `full`: sqrt(mean(|c − f|² / |f|²)) over
-/// the vertices the full gather lights (a relative error of a black vertex means nothing).
-fn rel_rmse(cut: &[Vec3], full: &[Vec3]) -> f64 {
-    let lit: Vec<(Vec3, Vec3)> =
-        cut.iter().zip(full).filter(|(_, f)| luminance(**f) > 1e-6 * 1.0).map(|(c, f)| (*c, *f)).collect();
-    let sum: f64 = lit.iter().map(|(c, f)| ((*c - *f).length_squared() / f.length_squared()) as f64).sum();
-    (sum / lit.len().max(1) as f64).sqrt()
-}
-
 fn pseudo_random_vpls(count: usize, lobe: Lobe) -> Vec<Vpl> {
     let mut state = 0x2545_f491_u32;
     let mut next = move || {
@@ -186,7 +177,7 @@ fn on_cornell_dense_a_two_percent_cut_is_within_two_percent_for_an_eighth_of_the
     let irradiance: Vec<Vec3> = cut.iter().map(|c| c.irradiance).collect();
     let evaluations: u64 = cut.iter().map(|c| c.evaluations as u64).sum();
     let ratio = (positions.len() * vpls.len()) as f64 / evaluations as f64;
-    let error = rel_rmse(&irradiance, &full);
+    let error = relative_rmse(&irradiance, &full);
     assert!(error <= 0.02, "relative RMSE {error:.4}");
     assert!(ratio >= 8.0, "{ratio:.1}× fewer evaluations");
 }
@@ -208,7 +199,7 @@ fn print_cut_figures() {
             let g_irr: Vec<Vec3> = grouped.iter().map(|c| c.irradiance).collect();
             let g_evals: u64 = grouped.iter().map(|c| c.evaluations as u64).sum();
             let fewer = (positions.len() * vpls.len()) as f64 / g_evals as f64;
-            println!("  in groups of 8: {fewer:.1}x fewer, rel RMSE {:.4}", rel_rmse(&g_irr, &full));
+            println!("  in groups of 8: {fewer:.1}x fewer, rel RMSE {:.4}", relative_rmse(&g_irr, &full));
             let irradiance: Vec<Vec3> = cut.iter().map(|c| c.irradiance).collect();
             let evaluations: u64 = cut.iter().map(|c| c.evaluations as u64).sum();
             let mut sizes: Vec<u32> = cut.iter().map(|c| c.evaluations).collect();
@@ -224,7 +215,7 @@ fn print_cut_figures() {
                 positions.len(),
                 vpls.len(),
                 (positions.len() * vpls.len()) as f64 / evaluations as f64,
-                rel_rmse(&irradiance, &full)
+                relative_rmse(&irradiance, &full)
             );
         }
     }
