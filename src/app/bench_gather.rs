@@ -15,7 +15,7 @@
 //!
 //! * The cut gather (`--gather cut`, light_tree.rs) on the same device, timed the same
 //!   way, with the evaluations its shader counted, its per-vertex relative RMSE against
-//!   the full gather's irradiance, and a check against its CPU oracle (the same passes
+//!   the full gather's irradiance (the f64 oracle's), and a check against its CPU oracle (the same passes
 //!   in the groups the GPU walked them in): a cut that strays from its oracle fails.
 //!
 //! `--angles` sweeps the VPL count (a = 1° is 162,005 VPLs at K = 5); each scene and
@@ -171,7 +171,8 @@ pub struct SceneResult {
     pub evaluations_ratio: f64,
     pub full_evaluations: u64,
     pub cut_evaluations: u64,
-    /// The cut's per-vertex relative RMSE against the full gather's irradiance.
+    /// The cut's per-vertex relative RMSE against the full gather's irradiance (its f64
+    /// CPU oracle's).
     pub rel_rmse: f64,
     pub cut_error: f32,
     /// The SIMD CPU gather's median (ms).
@@ -250,7 +251,10 @@ fn parse_angles(text: &str) -> Result<Vec<u32>, AppError> {
 }
 
 /// Checks every flag and loads every scene before the device is opened.
-fn parse(args: &GatherBenchArgs) -> Result<(Vec<RenderSettings>, Vec<(String, Scene)>), AppError> {
+/// What a run measures: the settings of each angle, and each named scene.
+type Plan = (Vec<RenderSettings>, Vec<(String, Scene)>);
+
+fn parse(args: &GatherBenchArgs) -> Result<Plan, AppError> {
     if args.runs == 0 {
         return Err(AppError::Input("--runs 0: use at least 1 timed repetition (7 is the default)".into()));
     }
@@ -477,7 +481,9 @@ fn bench_scene(
         evaluations_ratio: full_evaluations as f64 / cut.evaluations.max(1) as f64,
         full_evaluations,
         cut_evaluations: cut.evaluations,
-        rel_rmse: light_tree::relative_rmse(&cut.irradiance, &gpu_irradiance),
+        // Against the f64 oracle of the full gather, which the GPU's full gather is
+        // checked against too: the cut's error, whatever the GPU's full gather did.
+        rel_rmse: light_tree::relative_rmse(&cut.irradiance, &cpu_irradiance),
         cut_error: settings.cut_error,
         cut_oracle_share: cut.oracle_share,
         cpu_simd_ms: simd_stats.median_ms,

@@ -9,6 +9,7 @@
 //! - [`budget`]: the memory a configuration needs, checked before it is allocated;
 //! - [`shadows`]: shadow-map projections and the depth-only pass;
 //! - [`shading`]: the per-vertex VPL gather and the final raster;
+//! - [`light_tree`]: the cut gather's light tree (lightcuts) and its CPU oracle;
 //! - [`interface`]: the shader interface (bindings, constants, uniforms), defined once;
 //! - [`visibility`]: which VPLs cast indirect shadows, and the CPU reference of V_ind;
 //! - [`ground_truth`]: the exact-visibility reference every approximation is judged by;

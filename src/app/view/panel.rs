@@ -8,7 +8,7 @@ use super::script::Param;
 use crate::gpu::PassTiming;
 use crate::lightwave::renderer::pass;
 use crate::lightwave::settings::{
-    Mode, RenderSettings, Wave, ALL_MODES, MAX_INDIRECT_MAPS, MAX_STEPS, SM_RATIOS,
+    GatherMethod, Mode, RenderSettings, Wave, ALL_MODES, MAX_INDIRECT_MAPS, MAX_STEPS, SM_RATIOS,
 };
 use crate::lightwave::vpl::MAX_VPLS_PER_RAY;
 use egui::{Align2, Color32, Context, FontId, Pos2, Rect, RichText, TextStyle, Ui};
@@ -33,7 +33,7 @@ pub const CONTROLS: [(&str, &str); 19] = [
     ("1 2 3 4", "direct, no shadows, accurate, integrated"),
     ("V", "wave: surface / volume"),
     ("Panel", "sliders: angle, K, N, steps (on release)"),
-    ("", "radios: mode, SM ratio, wave"),
+    ("", "radios: mode, SM ratio, wave, gather"),
     ("Tab", "show / hide the stats panel"),
     ("F1", "show / hide this help"),
     ("F12", "screenshot (PNG of the window)"),
@@ -84,6 +84,7 @@ pub struct Params {
     pub indirect_shadow_maps: u32,
     pub steps: u32,
     pub sm_ratio: f32,
+    pub gather: GatherMethod,
 }
 
 impl Params {
@@ -96,6 +97,7 @@ impl Params {
             indirect_shadow_maps: s.indirect_shadow_maps,
             steps: s.steps,
             sm_ratio: s.sm_ratio,
+            gather: s.gather,
         }
     }
 
@@ -109,6 +111,7 @@ impl Params {
             indirect_shadow_maps: self.indirect_shadow_maps,
             steps: self.steps,
             sm_ratio: self.sm_ratio,
+            gather: self.gather,
             ..base.clone()
         }
     }
@@ -324,6 +327,14 @@ fn params_section(ui: &mut Ui, shown: &mut Params, widgets: &mut Vec<(String, Re
             }
         }
     });
+    ui.horizontal(|ui| {
+        ui.label("Gather");
+        for (gather, label) in [(GatherMethod::Full, "Full"), (GatherMethod::Cut, "Cut")] {
+            if radio(ui, label.into(), shown.gather == gather) {
+                shown.gather = gather;
+            }
+        }
+    });
     sliders(ui, shown, widgets, &mut changes);
     changes
 }
@@ -468,6 +479,12 @@ mod tests {
     }
 
     #[test]
+    fn clicking_cut_switches_the_gather() {
+        let mut ui = Headless::new();
+        assert_eq!(ui.click("Cut").map(|p| p.gather), Some(GatherMethod::Cut));
+    }
+
+    #[test]
     fn a_slider_applies_its_value_when_let_go_not_while_dragged() {
         let mut ui = Headless::new();
         let track = ui.panel.widget("Angle").expect("laid out");
@@ -537,7 +554,7 @@ mod tests {
             });
         }
         let window = panel.drawn[0];
-        assert_eq!(panel.widgets.len(), 4 + SM_RATIOS.len() + 2 + 4, "every radio and slider");
+        assert_eq!(panel.widgets.len(), 4 + SM_RATIOS.len() + 2 + 2 + 4, "every radio and slider");
         for (label, rect) in &panel.widgets {
             assert!(window.contains_rect(*rect), "{label} at {rect:?} is outside the panel {window:?}");
         }
