@@ -156,6 +156,7 @@ impl Renderer {
             settings: &settings,
         };
         let vpl_count = super::vpl::vpl_count(settings.angle, settings.vpls_per_ray);
+        warn_of_long_loops(gpu, &settings, vpl_count);
         let slots = (0..FRAMES_IN_FLIGHT)
             .map(|_| FrameSlot::new(gpu, &slot_context, vpl_count))
             .collect::<GpuResult<Vec<_>>>()?;
@@ -671,5 +672,22 @@ fn light_tree_of(vpls: &[Vpl], clusters: Option<&Clusters>) -> LightTree {
             LightTree::build(&ordered, &ranges)
         }
         None => LightTree::build(vpls, &[(0, vpls.len())]),
+    }
+}
+
+/// The most iterations lavapipe runs a shader's loop for: past them it stops the loop
+/// silently (its guard against endless loops, measured: the full gather is right with
+/// 64,808 VPLs and misses some with 72,909; docs/performance.md).
+pub const LAVAPIPE_LOOP_LIMIT: usize = 65_535;
+
+/// Says, once per renderer, when the full gather on a CPU device would loop over more
+/// VPLs than lavapipe runs a loop for: its picture would miss some of them.
+fn warn_of_long_loops(gpu: &Gpu, settings: &RenderSettings, vpl_count: usize) {
+    let full = settings.gather == GatherMethod::Full && settings.mode.has_indirect();
+    if gpu.is_cpu() && full && vpl_count > LAVAPIPE_LOOP_LIMIT {
+        log::warn!(
+            "{vpl_count} VPLs: lavapipe stops a shader loop after {LAVAPIPE_LOOP_LIMIT} iterations, so the full gather \
+             misses some of them; use --gather cut, or a larger --angle or smaller --vpls-per-ray"
+        );
     }
 }
