@@ -18,7 +18,7 @@ use lightwave::lightwave::renderer::Renderer;
 use lightwave::lightwave::settings::{
     GatherMethod, GatherSchedule, Mode, NearField, RenderSettings, Visibility, Wave,
 };
-use lightwave::lightwave::visibility::{cluster_answers, DepthMap, ShadowTests};
+use lightwave::lightwave::visibility::{cluster_answers, ShadowTests};
 use lightwave::scene::builtin;
 
 /// Vertices held to 1e-3 of the oracle (the rest, where a decision tipped, to 8% of
@@ -110,20 +110,7 @@ fn both_schedules_take_the_oracles_cut_on_both_waves() {
 /// is ambiguous.
 fn cluster_factors(r: &Renderer, v: usize, upper: bool) -> Vec<f32> {
     let depths = r.read_indirect_shadow_maps().unwrap();
-    let ind = r.indirect_maps();
-    let maps: Vec<DepthMap> = depths
-        .iter()
-        .enumerate()
-        .map(|(i, d)| DepthMap {
-            view_proj: ind.projections[i].view_proj(),
-            eye: ind.projections[i].eye(),
-            depth_range: (ind.projections[i].near, ind.projections[i].far),
-            normal_offset: ind.normal_offset(i),
-            width: ind.maps[i].width,
-            height: ind.maps[i].height,
-            depths: d,
-        })
-        .collect();
+    let maps = common::depth_maps(r, &depths);
     let (p, n) = (r.scene.world_positions()[v], r.scene.world_normals()[v]);
     let clusters = r.clusters().expect("clustered");
     let bounds =

@@ -4,13 +4,11 @@ mod common;
 
 use common::lightwave;
 
-use common::with_renderer;
+use common::{depth_maps, with_renderer};
 use glam::Vec3;
 use lightwave::lightwave::renderer::Renderer;
 use lightwave::lightwave::settings::{Mode, OutsideMap, RenderSettings, Wave};
-use lightwave::lightwave::visibility::{
-    accurate_visibility, DepthMap, Integrated, ShadowTests, VisibilityBounds,
-};
+use lightwave::lightwave::visibility::{accurate_visibility, Integrated, ShadowTests, VisibilityBounds};
 use lightwave::scene::{builtin, raycast};
 
 fn small(mode: Mode, maps: u32, steps: u32) -> RenderSettings {
@@ -29,25 +27,6 @@ fn small(mode: Mode, maps: u32, steps: u32) -> RenderSettings {
 /// [`small`] with the thesis's volume wave.
 fn small_volume(mode: Mode, maps: u32, steps: u32) -> RenderSettings {
     RenderSettings { wave: Wave::Volume, ..small(mode, maps, steps) }
-}
-
-/// The CPU's view of the indirect maps the GPU rendered: read-back depths with the
-/// projections and offsets the shader used.
-fn depth_maps<'a>(r: &Renderer, depths: &'a [Vec<f32>]) -> Vec<DepthMap<'a>> {
-    let ind = r.indirect_maps();
-    depths
-        .iter()
-        .enumerate()
-        .map(|(i, d)| DepthMap {
-            view_proj: ind.projections[i].view_proj(),
-            eye: ind.projections[i].eye(),
-            depth_range: (ind.projections[i].near, ind.projections[i].far),
-            normal_offset: ind.normal_offset(i),
-            width: ind.maps[i].width,
-            height: ind.maps[i].height,
-            depths: d,
-        })
-        .collect()
 }
 
 /// GPU V_ind per vertex and the CPU's bounds for each, from the maps the GPU rendered.

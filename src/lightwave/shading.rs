@@ -337,6 +337,10 @@ mod tests {
             ("indirect_height", offset_of!(FrameUniforms, indirect_height)),
             ("outside_lit", offset_of!(FrameUniforms, outside_lit)),
             ("cluster_count", offset_of!(FrameUniforms, cluster_count)),
+            ("cut_gather", offset_of!(FrameUniforms, cut_gather)),
+            ("cut_error", offset_of!(FrameUniforms, cut_error)),
+            ("cut_settled", offset_of!(FrameUniforms, cut_settled)),
+            ("tree_nodes", offset_of!(FrameUniforms, tree_nodes)),
         ];
         let generated: Vec<(&str, usize)> =
             FRAME_UNIFORMS.iter().map(|f| f.name).zip(std140_offsets()).collect();

@@ -5,6 +5,7 @@ use glam::{Vec3, Vec4Swizzles};
 use lightwave::gpu::{Gpu, GpuOptions};
 use lightwave::lightwave::renderer::Renderer;
 use lightwave::lightwave::settings::RenderSettings;
+use lightwave::lightwave::visibility::DepthMap;
 use lightwave::scene::{raycast, Scene};
 
 /// A small frame: 320×180, shadow map 3× (960×540).
@@ -144,4 +145,26 @@ pub fn near_field_bounds(r: &Renderer) -> Vec<(glam::Vec3, glam::Vec3)> {
     let depths = r.read_direct_shadow_map().expect("direct shadow map readback");
     let direct = r.direct_depth_map(&depths);
     lightwave::lightwave::near_field::near_irradiance_bounds(r.near_field(), &r.scene.light, &direct)
+}
+
+/// The CPU's view of the indirect maps the GPU rendered: read-back depths with the
+/// projections and offsets the shader used.
+pub fn depth_maps<'a>(
+    r: &Renderer,
+    depths: &'a [Vec<f32>],
+) -> Vec<lightwave::lightwave::visibility::DepthMap<'a>> {
+    let ind = r.indirect_maps();
+    depths
+        .iter()
+        .enumerate()
+        .map(|(i, d)| DepthMap {
+            view_proj: ind.projections[i].view_proj(),
+            eye: ind.projections[i].eye(),
+            depth_range: (ind.projections[i].near, ind.projections[i].far),
+            normal_offset: ind.normal_offset(i),
+            width: ind.maps[i].width,
+            height: ind.maps[i].height,
+            depths: d,
+        })
+        .collect()
 }
