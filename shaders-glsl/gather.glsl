@@ -57,7 +57,7 @@ vec3 near_field(uint v) {
 }
 
 // Writes both outputs, the VPL (or cluster) evaluations the sum took and the group of
-// vertices that took the cut together (see cut_pass). With global visibility V_ind
+// vertices that took the cut together (see cut_block). With global visibility V_ind
 // multiplies the whole gather (the seed's one visibility per vertex); clustered sums
 // already carry theirs.
 void store_vertex_counted(uint v, vec2 vis, vec3 sum, uint evaluations, uint group) {

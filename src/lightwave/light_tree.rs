@@ -1,8 +1,8 @@
 //! The cut gather's light tree (lightcuts, Walter et al. 2005): the VPLs as leaves of a
 //! binary tree whose inner nodes are clusters, each standing in for all its VPLs as one
-//! representative VPL. A vertex gathers from a *cut* through the tree: it starts from
-//! the roots and keeps splitting the cluster whose error bound is largest until every
-//! cluster's bound is below `cut_error` × the vertex's estimated irradiance.
+//! representative VPL. A vertex gathers from a *cut* through the tree: from the roots
+//! down, it splits every cluster whose error bound is above `cut_error` × the vertex's
+//! estimated irradiance and takes the others whole.
 //!
 //! Why lightcuts and not matrix row-column sampling: the gather is per vertex and runs
 //! where the VPLs change every frame the light moves. A light tree is built in one CPU
@@ -39,7 +39,8 @@
 //!   lavapipe cost 30 times a VPL per split; the passes reach the same error (1.8% at
 //!   a 2% bound on cornell-dense) for 10× fewer evaluations than the full gather.
 //!
-//! [`cut_vertex`] is the CPU oracle of the GPU's cut (`gather.glsl`), step for step.
+//! [`cut_group`] is the CPU oracle of the GPU's cut (`gather.glsl`), step for step, for
+//! a group of vertices that walk the tree together as a GPU subgroup does.
 use super::reference::Falloff;
 use super::vpl::Vpl;
 use bytemuck::{Pod, Zeroable};
