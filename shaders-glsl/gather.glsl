@@ -91,6 +91,7 @@ vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
     return sum;
 }
 
+#ifdef CUT_BLOCK
 // ---- The cut gather (src/lightwave/light_tree.rs, whose cut_vertex is its CPU oracle) ----
 
 // A light-tree node, in depth-first order: its representative VPL (position.w = the
@@ -250,3 +251,4 @@ void cut_block(vec3 x[CUT_BLOCK], vec3 n[CUT_BLOCK], float global_v[CUT_BLOCK], 
         }
     }
 }
+#endif // CUT_BLOCK

@@ -3,11 +3,9 @@
 // context switch and shared memory is just memory, so tiling loses. Instead each thread
 // gathers VERTS_PER_THREAD consecutive vertices, and every VPL it loads serves all of
 // them (register blocking): 2.4x faster than the tiled schedule on lavapipe.
-#define VERTS_PER_THREAD 8
-// The cut gather walks the light tree for all of a thread's vertices at once (4 at a
-// time was 30% slower on lavapipe: the loop's cost is shared by fewer vertices).
-#define CUT_BLOCK VERTS_PER_THREAD
 #include "gather.glsl"
+
+#define VERTS_PER_THREAD 8
 layout(local_size_x = 64) in;
 
 void main() {
@@ -27,21 +25,6 @@ void main() {
     }
     vec2 vis[VERTS_PER_THREAD];
     for (uint k = 0u; k < VERTS_PER_THREAD; ++k) vis[k] = indirect_visibility(x[k], n[k]);
-    if (frame.cut_gather != 0u) {
-        // The subgroup's threads walk the light tree together, each for its vertices.
-        float global_v[VERTS_PER_THREAD];
-        bool valid[VERTS_PER_THREAD];
-        for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
-            global_v[k] = vis[k].x;
-            valid[k] = first + k < vertex_count;
-        }
-        uint evaluations[VERTS_PER_THREAD];
-        cut_block(x, n, global_v, valid, d_min2, sum, evaluations);
-        for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
-            if (valid[k]) store_vertex_counted(first + k, vis[k], sum[k], evaluations[k], global_subgroup());
-        }
-        return;
-    }
     // Global visibility: one pass over all VPLs. Clustered: per cluster, each vertex's
     // test, then the cluster's VPLs weighted by it.
     uint groups = clustered() ? frame.cluster_count : 1u;

@@ -3,8 +3,6 @@
 // the machine. Each workgroup walks the VPL list in tiles: the group loads TILE VPLs
 // into shared memory once (one VPL per thread, coalesced), then every thread reads them
 // from there, which turns N_vpl global loads per vertex into N_vpl / TILE per thread.
-// One vertex per invocation in the cut gather too.
-#define CUT_BLOCK 1
 #include "gather.glsl"
 
 #define TILE 128
@@ -23,14 +21,6 @@ void main() {
     vec3 n = in_range ? world_normal(v) : vec3(0.0);
     float d_min2 = frame.d_min2;
     vec2 vis = in_range ? indirect_visibility(x, n) : vec2(1.0, 0.0);
-    if (frame.cut_gather != 0u) {
-        // A cut per vertex, the subgroup walking the light tree together; no tiles.
-        vec3 sum[1];
-        uint evaluations[1];
-        cut_block(vec3[1](x), vec3[1](n), float[1](vis.x), bool[1](in_range), d_min2, sum, evaluations);
-        if (in_range) store_vertex_counted(v, vis, sum[0], evaluations[0], global_subgroup());
-        return;
-    }
     if (clustered()) {
         // Clusters are ranges of differing lengths: read the VPLs directly, no tiles.
         if (in_range) store_vertex(v, vis, clustered_sum(x, n, vis.x, d_min2));

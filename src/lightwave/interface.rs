@@ -140,7 +140,11 @@ pub const FRAME_UNIFORMS: &[UniformField] = &[
     field("float", "indirect_height", ""),
     field("uint", "outside_lit", "1: a test outside a map counts as lit"),
     field("uint", "cluster_count", "visibility clusters"),
-    field("uint", "cut_gather", "1: the gather takes a light-tree cut per vertex"),
+    field(
+        "uint",
+        "cut_gather",
+        "1: the gather takes a light-tree cut per vertex (its own pipeline; for reports)",
+    ),
     field("float", "cut_error", "a cut's error bound per cluster, relative to the vertex's light"),
     field("float", "cut_settled", "a cut pass that finds this fraction of the light it assumed is the last"),
     field("uint", "tree_nodes", "the light forest's nodes"),

@@ -168,7 +168,7 @@ impl Renderer {
             Falloff::clamped(d_min)
         };
         let shade = ShadePass::new(gpu, &frame_layout)?;
-        let gather = GatherPass::new(gpu, &frame_layout, settings.gather_schedule)?;
+        let gather = GatherPass::new(gpu, &frame_layout, settings.gather_schedule, settings.gather)?;
         fault("renderer: passes");
         Ok(Renderer {
             slots,

@@ -5,7 +5,7 @@
 //! uniforms, the scene's structure-of-arrays buffers, the per-vertex irradiance, the
 //! VPLs, the shadow maps and the near field.
 use super::scene_gpu::{SceneBuffers, TextureAtlas};
-use super::settings::{GatherSchedule, MAX_INDIRECT_MAPS};
+use super::settings::{GatherMethod, GatherSchedule, MAX_INDIRECT_MAPS};
 use crate::gpu::pipeline::Binding;
 use crate::gpu::{
     self, vk, Buffer, ComputePipeline, DescriptorSet, Gpu, GpuResult, GraphicsPipeline, GraphicsPipelineDesc,
@@ -29,10 +29,15 @@ impl GatherSchedule {
             GatherSchedule::Blocked => 64 * 8,
         }
     }
-    fn spirv(self) -> &'static [u8] {
-        match self {
-            GatherSchedule::Tiled | GatherSchedule::Auto => gpu::shaders::GATHER_TILED_COMP,
-            GatherSchedule::Blocked => gpu::shaders::GATHER_BLOCKED_COMP,
+    /// The shader of this schedule for `method`: the cut has pipelines of its own, whose
+    /// code a full gather should not wait for lavapipe to compile.
+    fn spirv(self, method: GatherMethod) -> &'static [u8] {
+        use gpu::shaders as s;
+        match (self, method) {
+            (GatherSchedule::Tiled | GatherSchedule::Auto, GatherMethod::Full) => s::GATHER_TILED_COMP,
+            (GatherSchedule::Blocked, GatherMethod::Full) => s::GATHER_BLOCKED_COMP,
+            (GatherSchedule::Tiled | GatherSchedule::Auto, GatherMethod::Cut) => s::GATHER_CUT_TILED_COMP,
+            (GatherSchedule::Blocked, GatherMethod::Cut) => s::GATHER_CUT_BLOCKED_COMP,
         }
     }
 }
@@ -191,9 +196,15 @@ pub struct GatherPass {
 }
 
 impl GatherPass {
-    pub fn new(gpu: &Gpu, layout: &SetLayout, schedule: GatherSchedule) -> GpuResult<GatherPass> {
+    /// The gather of `method` (full or cut) in `schedule` (resolved for the device).
+    pub fn new(
+        gpu: &Gpu,
+        layout: &SetLayout,
+        schedule: GatherSchedule,
+        method: GatherMethod,
+    ) -> GpuResult<GatherPass> {
         let schedule = schedule.resolve(gpu);
-        let pipeline = ComputePipeline::new(gpu, schedule.spirv(), layout)?;
+        let pipeline = ComputePipeline::new(gpu, schedule.spirv(method), layout)?;
         Ok(GatherPass { gpu: gpu.clone(), pipeline, schedule })
     }
 
