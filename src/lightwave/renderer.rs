@@ -579,26 +579,29 @@ impl Renderer {
         Ok(raw.iter().map(|v| Vec3::new(v[0], v[1], v[2])).collect())
     }
 
+    /// The per-vertex buffer the gather writes beside the irradiance: (V_ind, depth
+    /// tests, evaluations, cut group), as floats.
+    fn read_visibility_buffer(&self) -> GpuResult<Vec<[f32; 4]>> {
+        read_buffer(&self.gpu, &self.targets.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)
+    }
+
     /// The per-vertex (V_ind, number of depth tests) from the last gather.
     pub fn read_visibility(&self) -> GpuResult<Vec<(f32, u32)>> {
-        let raw: Vec<[f32; 4]> =
-            read_buffer(&self.gpu, &self.targets.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
+        let raw = self.read_visibility_buffer()?;
         Ok(raw.iter().map(|v| (v[0], v[1] as u32)).collect())
     }
 
     /// The VPL (full gather) or cluster (cut gather) evaluations each vertex's gather
     /// made, as the shader counted them.
     pub fn read_gather_evaluations(&self) -> GpuResult<Vec<u32>> {
-        let raw: Vec<[f32; 4]> =
-            read_buffer(&self.gpu, &self.targets.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
+        let raw = self.read_visibility_buffer()?;
         Ok(raw.iter().map(|v| v[2] as u32).collect())
     }
 
     /// The group of vertices each vertex's cut was walked with (the cut gather's GPU
     /// subgroup; the oracle, `light_tree::gather_in_groups`, takes the same groups).
     pub fn read_gather_groups(&self) -> GpuResult<Vec<u32>> {
-        let raw: Vec<[f32; 4]> =
-            read_buffer(&self.gpu, &self.targets.visibility, vk::PipelineStageFlags2::COMPUTE_SHADER)?;
+        let raw = self.read_visibility_buffer()?;
         Ok(raw.iter().map(|v| v[3] as u32).collect())
     }
 
