@@ -8,13 +8,19 @@
 // gather_tiled.comp for GPUs, gather_blocked.comp for CPU devices (lavapipe).
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_vote : require
+#extension GL_KHR_shader_subgroup_ballot : require
 #include "common.glsl"
 #include "visibility.glsl"
 
 struct Vpl { vec4 position; vec4 normal; vec4 intensity; };
 // albedo = packUnorm4x8(rgba); normal faces the vertex (std430: 32 bytes, as near_field.rs).
 struct NearSample { vec3 position; uint albedo; vec4 normal; };
-layout(std430, set = 0, binding = BINDING_FRAME_IRRADIANCE) writeonly buffer Irradiance { vec4 irradiance[]; };
+// Read as well as written: each range of the full gather after the first adds to it.
+layout(std430, set = 0, binding = BINDING_FRAME_IRRADIANCE) buffer Irradiance { vec4 irradiance[]; };
+// The VPLs this dispatch takes, [first, first + count) (shading.rs, VplRange): the full
+// gather runs in ranges of at most GATHER_CHUNK, since lavapipe silently stops a
+// shader's loops after 65,535 iterations; the cut takes every VPL in one dispatch.
+layout(push_constant) uniform VplRange { uint first; uint count; } vpl_range;
 layout(std430, set = 0, binding = BINDING_FRAME_VPLS) readonly buffer Vpls { Vpl vpls[]; };
 // x = V_ind, y = the number of depth tests behind it.
 layout(std430, set = 0, binding = BINDING_FRAME_VISIBILITY) writeonly buffer Visibility { vec4 visibility[]; };
@@ -60,14 +66,26 @@ vec3 near_field(uint v) {
 // vertices that took the cut together (see cut_block). With global visibility V_ind
 // multiplies the whole gather (the seed's one visibility per vertex); clustered sums
 // already carry theirs.
-void store_vertex_counted(uint v, vec2 vis, vec3 sum, uint evaluations, uint group) {
+void store_vertex_counted(uint v, vec2 vis, vec3 sum, float evaluations, uint group) {
     irradiance[v] = vec4((clustered() ? sum : sum * vis.x) + near_field(v), 0.0);
-    visibility[v] = vec4(vis, float(evaluations), float(group));
+    visibility[v] = vec4(vis, evaluations, float(group));
 }
 
-// The full gather's: every VPL, once.
+// The full gather's, for its range of VPLs (`sum`): the first range writes both
+// outputs, each later one adds its light.
 void store_vertex(uint v, vec2 vis, vec3 sum) {
-    store_vertex_counted(v, vis, sum, frame.vpl_count, 0u);
+    if (vpl_range.first == 0u) {
+        store_vertex_counted(v, vis, sum, float(frame.vpl_count), 0u);
+    } else {
+        irradiance[v].xyz += clustered() ? sum : sum * vis.x;
+    }
+}
+
+// The part of VPLs [start, start + count) in this dispatch's range, as (first, end).
+uvec2 in_vpl_range(uint start, uint count) {
+    uint lo = max(start, vpl_range.first);
+    uint hi = min(start + count, vpl_range.first + vpl_range.count);
+    return uvec2(lo, max(lo, hi));
 }
 
 // The subgroup this invocation is in, numbered across the dispatch.
@@ -81,9 +99,11 @@ vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
     uint count = frame.cluster_count;
     for (uint c = 0u; c < count; ++c) {
         uvec4 cl = clusters[c];
+        uvec2 range = in_vpl_range(cl.x, cl.y);
+        if (range.x == range.y) continue;
         float vis = cluster_visibility(c, x, n, global_v);
         vec3 part = vec3(0.0);
-        for (uint j = cl.x; j < cl.x + cl.y; ++j) {
+        for (uint j = range.x; j < range.y; ++j) {
             part += vpl_irradiance(x, n, vpls[j].position.xyz, vpls[j].normal.xyz, vpls[j].intensity, d_min2);
         }
         sum += vis * part;
@@ -110,16 +130,65 @@ uint skip_of(uint i) {
     return floatBitsToUint(nodes[i].position.w);
 }
 
-// The largest lobe factor a node's VPLs send towards x: the lobe at the smallest angle
-// between a normal in the cone and a direction from the box to x, which is at least the
-// angle from the cone's axis to the box centre's direction less the cone's half-angle
-// and the box's angular radius seen from x.
-float emission_bound(LightNode node, vec3 x) {
+// The receivers an invocation gathers for, bounded together (light_tree.rs,
+// ReceiverBlock): the box of their positions (centre, half-size, bounding radius), the
+// direction of their normals' sum with two tangents, and the chord: the farthest any
+// of their normals is from that direction (0 for one normal).
+struct ReceiverBlock { vec3 centre; vec3 half_size; float radius; vec3 t; vec3 b; vec3 n; float chord; };
+
+// A chord below this is the rounding of equal normals (light_tree.rs, SAME_NORMAL).
+const float SAME_NORMAL = 1e-5;
+
+// Two unit tangents of n, as glam's any_orthonormal_pair makes them (Duff et al. 2017),
+// so the CPU oracle's bounds are the same numbers.
+void tangents(vec3 n, out vec3 t, out vec3 b) {
+    float s = n.z >= 0.0 ? 1.0 : -1.0;
+    float a = -1.0 / (s + n.z);
+    float c = n.x * n.y * a;
+    t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
+    b = vec3(c, s + n.y * n.y * a, -n.y);
+}
+
+ReceiverBlock receiver_block(vec3 x[CUT_BLOCK], vec3 n[CUT_BLOCK], bool valid[CUT_BLOCK]) {
+    vec3 lower = x[0], upper = x[0], normal_sum = vec3(0.0);
+    for (uint k = 0u; k < CUT_BLOCK; ++k) {
+        if (!valid[k]) continue;
+        lower = min(lower, x[k]);
+        upper = max(upper, x[k]);
+        normal_sum += n[k];
+    }
+    ReceiverBlock r;
+    r.centre = (lower + upper) * 0.5;
+    r.half_size = (upper - lower) * 0.5;
+    r.radius = length(r.half_size);
+    float len = length(normal_sum);
+    if (len > 1e-6) {
+        r.n = normal_sum / len;
+        r.chord = 0.0;
+        for (uint k = 0u; k < CUT_BLOCK; ++k) {
+            if (valid[k]) r.chord = max(r.chord, length(n[k] - r.n));
+        }
+        if (r.chord < SAME_NORMAL) r.chord = 0.0;
+    } else {
+        // Normals that cancel out: any direction, every cosine up to 1.
+        r.n = vec3(0.0, 0.0, 1.0);
+        r.chord = 2.0;
+    }
+    tangents(r.n, r.t, r.b);
+    return r;
+}
+
+// The largest lobe factor a node's VPLs send towards any point within `reach` of x: the
+// lobe at the smallest angle between a normal in the cone and a direction from the box
+// to such a point, which is at least the angle from the cone's axis to the box centre's
+// direction to x, less the cone's half-angle and the angular radius of a sphere about
+// the box's centre holding the box and the points.
+float emission_bound(LightNode node, vec3 x, float reach) {
     float w = node.intensity.w;
     float a = 0.5 - 0.5 * w, b = 0.5 + 0.5 * w;
     vec3 lower = node.lower.xyz, upper = node.upper.xyz;
     vec3 to_x = x - (lower + upper) * 0.5;
-    float distance = length(to_x), radius = length(upper - lower) * 0.5;
+    float distance = length(to_x), radius = length(upper - lower) * 0.5 + reach;
     vec3 mean = node.normal.xyz;
     float cos_theta = node.upper.w;
     if (dot(mean, mean) == 0.0 || distance <= radius || cos_theta <= -1.0) return max(0.0, a + b);
@@ -134,34 +203,27 @@ float emission_bound(LightNode node, vec3 x) {
     return max(0.0, a + b * (cos_a * cos_phi + sin_a * sin_phi));
 }
 
-// The most a node's VPLs can give the receiver (x; tangents t, b; normal n), in
-// luminance: its luminance × the largest receiver cosine over its box (z_max over
-// sqrt(r_min² + z_max²), z along n, r across) × its lobe's bound / the clamped squared
-// distance to the box; 0 when the box is wholly behind the receiver's plane.
-float node_bound(LightNode node, vec3 x, vec3 t, vec3 b, vec3 n, float d_min2) {
+// The most a node's VPLs can give any receiver of the block, in luminance. Every offset
+// from a receiver to a VPL lies in the node's box less the block's (their Minkowski
+// difference), so one receiver's bounds hold with that box: its luminance × the largest
+// cosine along the block's axis (z_max over sqrt(r_min² + z_max²), z along the axis, r
+// across; 0 wholly behind the plane) plus the chord × the lobe's bound / the clamped
+// squared distance to the box's nearest point.
+float node_bound(LightNode node, ReceiverBlock r, float d_min2) {
     vec3 lower = node.lower.xyz, upper = node.upper.xyz;
-    vec3 centre = (lower + upper) * 0.5 - x, half_size = (upper - lower) * 0.5;
-    float z_max = dot(n, centre) + dot(abs(n), half_size);
-    if (z_max <= 0.0) return 0.0;
-    float t_mid = dot(t, centre), t_reach = dot(abs(t), half_size);
-    float b_mid = dot(b, centre), b_reach = dot(abs(b), half_size);
+    vec3 centre = (lower + upper) * 0.5 - r.centre, half_size = (upper - lower) * 0.5 + r.half_size;
+    float z_max = dot(r.n, centre) + dot(abs(r.n), half_size);
+    float t_mid = dot(r.t, centre), t_reach = dot(abs(r.t), half_size);
+    float b_mid = dot(r.b, centre), b_reach = dot(abs(r.b), half_size);
     float r_t = clamp(0.0, t_mid - t_reach, t_mid + t_reach);
     float r_b = clamp(0.0, b_mid - b_reach, b_mid + b_reach);
-    float cosine = z_max / sqrt(r_t * r_t + r_b * r_b + z_max * z_max);
-    float emission = emission_bound(node, x);
+    float facing = z_max > 0.0 ? z_max / sqrt(r_t * r_t + r_b * r_b + z_max * z_max) : 0.0;
+    float cosine = min(1.0, facing + r.chord);
+    if (cosine <= 0.0) return 0.0;
+    float emission = emission_bound(node, r.centre, r.radius);
     if (emission <= 0.0) return 0.0;
-    vec3 nearest = clamp(x, lower, upper) - x;
+    vec3 nearest = clamp(vec3(0.0), centre - half_size, centre + half_size);
     return node.lower.w * cosine * emission / max(dot(nearest, nearest), d_min2);
-}
-
-// Two unit tangents of n, as glam's any_orthonormal_pair makes them (Duff et al. 2017),
-// so the CPU oracle's bounds are the same numbers.
-void tangents(vec3 n, out vec3 t, out vec3 b) {
-    float s = n.z >= 0.0 ? 1.0 : -1.0;
-    float a = -1.0 / (s + n.z);
-    float c = n.x * n.y * a;
-    t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
-    b = vec3(c, s + n.y * n.y * a, -n.y);
 }
 
 // The visibility of a tree's cluster: 1 for global visibility (it multiplies after the
@@ -176,64 +238,77 @@ float tree_visibility(uint root, vec3 x, vec3 n, float global_v) {
 // light) as its threshold, each next one with cut_error × what the last one found,
 // until a pass finds at least cut_settled of what it assumed.
 //
-// A pass walks each tree depth first, the whole subgroup together: a node is split when
-// any vertex of any invocation still in the pass finds its bound above its threshold,
-// else accepted by all (its representative's light added, its subtree skipped); leaves
-// are their VPL exactly. No stack: a split goes to the next node, an acceptance to the
-// skip. The node index is the same in every invocation, so the loop does not diverge,
-// each node is read once for the subgroup, and on a CPU device the loop's cost is
-// shared by the CUT_BLOCK vertices as the full gather's VPL loop is. Each vertex's cut
-// is at least as fine as its own would be (src/lightwave/light_tree.rs, cut_group).
+// The block bounds a node once for all its vertices still in the pass (node_bound,
+// times the most visible one's factor) and holds it to the least light any of them
+// assumes, so each vertex is held to its own threshold or a stricter one. A pass walks
+// each tree depth first, the whole subgroup together: a node is split when any
+// invocation's block finds its bound above its threshold, else accepted by all (its
+// representative's light added, its subtree skipped); leaves are their VPL exactly. No
+// stack: a split goes to the next node, an acceptance to the skip. The node index is
+// the same in every invocation, so the loop does not diverge, each node is read once
+// for the subgroup, and on a CPU device one bound serves the CUT_BLOCK vertices as one
+// VPL load serves them in the full gather (src/lightwave/light_tree.rs, cut_group).
+// `evaluations`: each vertex's representatives plus its share of the block's bounds.
 void cut_block(vec3 x[CUT_BLOCK], vec3 n[CUT_BLOCK], float global_v[CUT_BLOCK], bool valid[CUT_BLOCK], float d_min2,
-               out vec3 sum[CUT_BLOCK], out uint evaluations[CUT_BLOCK]) {
-    vec3 t[CUT_BLOCK], b[CUT_BLOCK];
+               out vec3 sum[CUT_BLOCK], out float evaluations[CUT_BLOCK]) {
+    ReceiverBlock block = receiver_block(x, n, valid);
     float estimate[CUT_BLOCK];
     bool settled[CUT_BLOCK];
+    uint representatives[CUT_BLOCK];
+    uint bounds = 0u, members = 0u;
     for (uint k = 0u; k < CUT_BLOCK; ++k) {
-        tangents(n[k], t[k], b[k]);
         sum[k] = vec3(0.0);
-        evaluations[k] = 0u;
+        representatives[k] = 0u;
         estimate[k] = 0.0;
         settled[k] = !valid[k];
+        members += valid[k] ? 1u : 0u;
     }
     for (uint root = 0u; root < frame.tree_nodes; root = skip_of(root)) {
-        LightNode node = nodes[root];
+        float b = node_bound(nodes[root], block, d_min2);
+        bounds += 1u;
         for (uint k = 0u; k < CUT_BLOCK; ++k) {
-            estimate[k] += tree_visibility(root, x[k], n[k], global_v[k]) * node_bound(node, x[k], t[k], b[k], n[k], d_min2);
-            evaluations[k] += 1u;
+            estimate[k] += tree_visibility(root, x[k], n[k], global_v[k]) * b;
         }
     }
     for (uint pass = 0u; pass < CUT_PASSES; ++pass) {
-        bool all_settled = true;
-        for (uint k = 0u; k < CUT_BLOCK; ++k) all_settled = all_settled && settled[k];
-        if (subgroupAll(all_settled)) break;
+        bool in_pass = false;
+        float least = 3.4e38;
+        for (uint k = 0u; k < CUT_BLOCK; ++k) {
+            if (settled[k]) continue;
+            in_pass = true;
+            least = min(least, estimate[k]);
+        }
+        if (!subgroupAny(in_pass)) break;
+        float threshold = frame.cut_error * least;
         vec3 found[CUT_BLOCK];
         for (uint k = 0u; k < CUT_BLOCK; ++k) found[k] = vec3(0.0);
         for (uint root = 0u; root < frame.tree_nodes; root = skip_of(root)) {
             float v[CUT_BLOCK];
-            for (uint k = 0u; k < CUT_BLOCK; ++k) v[k] = tree_visibility(root, x[k], n[k], global_v[k]);
+            float most_visible = 0.0;
+            for (uint k = 0u; k < CUT_BLOCK; ++k) {
+                v[k] = tree_visibility(root, x[k], n[k], global_v[k]);
+                if (!settled[k]) most_visible = max(most_visible, v[k]);
+            }
             uint end = skip_of(root);
             uint i = root;
             while (i < end) {
+                // The same node in every invocation: said so, the load is one for all.
+                i = subgroupBroadcastFirst(i);
                 LightNode node = nodes[i];
                 uint skip = floatBitsToUint(node.position.w);
                 bool leaf = skip == i + 1u;
-                float key[CUT_BLOCK];
-                bool split = false;
-                for (uint k = 0u; k < CUT_BLOCK; ++k) {
-                    bool voting = !settled[k];
-                    key[k] = (leaf || !voting) ? 0.0 : v[k] * node_bound(node, x[k], t[k], b[k], n[k], d_min2);
-                    evaluations[k] += (leaf || !voting) ? 0u : 1u;
-                    split = split || (voting && key[k] > frame.cut_error * estimate[k]);
-                }
-                if (subgroupAny(split)) {
+                bool bounding = in_pass && !leaf;
+                float key = bounding ? most_visible * node_bound(node, block, d_min2) : 0.0;
+                bounds += bounding ? 1u : 0u;
+                if (subgroupAny(bounding && key > threshold)) {
                     i += 1u;
                     continue;
                 }
-                for (uint k = 0u; k < CUT_BLOCK; ++k) {
-                    if (!settled[k] && (leaf || key[k] > 0.0)) {
+                if (leaf || key > 0.0) {
+                    for (uint k = 0u; k < CUT_BLOCK; ++k) {
+                        if (settled[k]) continue;
                         found[k] += v[k] * vpl_irradiance(x[k], n[k], node.position.xyz, node.normal.xyz, node.intensity, d_min2);
-                        evaluations[k] += 1u;
+                        representatives[k] += 1u;
                     }
                 }
                 i = skip;
@@ -250,5 +325,7 @@ void cut_block(vec3 x[CUT_BLOCK], vec3 n[CUT_BLOCK], float global_v[CUT_BLOCK], 
             }
         }
     }
+    float share = float(bounds) / float(max(members, 1u));
+    for (uint k = 0u; k < CUT_BLOCK; ++k) evaluations[k] = float(representatives[k]) + share;
 }
 #endif // CUT_BLOCK

@@ -5,13 +5,12 @@
 // them (register blocking): 2.4x faster than the tiled schedule on lavapipe.
 #include "gather.glsl"
 
-#define VERTS_PER_THREAD 8
+#define VERTS_PER_THREAD BLOCKED_VERTICES
 layout(local_size_x = 64) in;
 
 void main() {
     uint first = gl_GlobalInvocationID.x * VERTS_PER_THREAD;
     uint vertex_count = frame.vertex_count;
-    uint vpl_count = frame.vpl_count;
     float d_min2 = frame.d_min2;
     vec3 x[VERTS_PER_THREAD];
     vec3 n[VERTS_PER_THREAD];
@@ -25,14 +24,15 @@ void main() {
     }
     vec2 vis[VERTS_PER_THREAD];
     for (uint k = 0u; k < VERTS_PER_THREAD; ++k) vis[k] = indirect_visibility(x[k], n[k]);
-    // Global visibility: one pass over all VPLs. Clustered: per cluster, each vertex's
-    // test, then the cluster's VPLs weighted by it.
+    // Global visibility: one pass over the dispatch's VPLs. Clustered: per cluster, each
+    // vertex's test, then the cluster's VPLs in the dispatch's range weighted by it.
     uint groups = clustered() ? frame.cluster_count : 1u;
     for (uint c = 0u; c < groups; ++c) {
-        uvec2 range = clustered() ? clusters[c].xy : uvec2(0u, vpl_count);
+        uvec2 range = clustered() ? in_vpl_range(clusters[c].x, clusters[c].y) : in_vpl_range(0u, frame.vpl_count);
+        if (range.x == range.y) continue;
         vec3 part[VERTS_PER_THREAD];
         for (uint k = 0u; k < VERTS_PER_THREAD; ++k) part[k] = vec3(0.0);
-        for (uint j = range.x; j < range.x + range.y; ++j) {
+        for (uint j = range.x; j < range.y; ++j) {
             vec3 p = vpls[j].position.xyz;
             vec3 omega = vpls[j].normal.xyz;
             vec4 intensity = vpls[j].intensity;

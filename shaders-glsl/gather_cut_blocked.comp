@@ -4,7 +4,7 @@
 // subgroup's invocations together (gather.glsl's cut_block): the loop's cost is shared
 // by all of them (four at a time was 30% slower). A pipeline of its own: its code,
 // unrolled, costs lavapipe seconds to compile, which a full gather should not pay.
-#define VERTS_PER_THREAD 8
+#define VERTS_PER_THREAD BLOCKED_VERTICES
 #define CUT_BLOCK VERTS_PER_THREAD
 #include "gather.glsl"
 
@@ -26,7 +26,7 @@ void main() {
         global_v[k] = vis[k].x;
         valid[k] = first + k < vertex_count;
     }
-    uint evaluations[VERTS_PER_THREAD];
+    float evaluations[VERTS_PER_THREAD];
     cut_block(x, n, global_v, valid, frame.d_min2, sum, evaluations);
     for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
         if (valid[k]) store_vertex_counted(first + k, vis[k], sum[k], evaluations[k], global_subgroup());

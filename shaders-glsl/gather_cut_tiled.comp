@@ -15,7 +15,7 @@ void main() {
     vec3 n = in_range ? world_normal(v) : vec3(0.0, 0.0, 1.0);
     vec2 vis = in_range ? indirect_visibility(x, n) : vec2(1.0, 0.0);
     vec3 sum[1];
-    uint evaluations[1];
+    float evaluations[1];
     cut_block(vec3[1](x), vec3[1](n), float[1](vis.x), bool[1](in_range), frame.d_min2, sum, evaluations);
     if (in_range) store_vertex_counted(v, vis, sum[0], evaluations[0], global_subgroup());
 }

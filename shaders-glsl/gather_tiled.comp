@@ -15,7 +15,6 @@ shared vec4 tile_intensity[TILE];
 void main() {
     uint v = gl_GlobalInvocationID.x;
     uint vertex_count = frame.vertex_count;
-    uint vpl_count = frame.vpl_count;
     bool in_range = v < vertex_count;
     vec3 x = in_range ? world_position(v) : vec3(0.0);
     vec3 n = in_range ? world_normal(v) : vec3(0.0);
@@ -28,13 +27,14 @@ void main() {
     }
     vec3 sum = vec3(0.0);
     uint slot = gl_LocalInvocationID.x;
-    for (uint base = 0u; base < vpl_count; base += TILE) {
+    uvec2 range = in_vpl_range(0u, frame.vpl_count);
+    for (uint base = range.x; base < range.y; base += TILE) {
         uint i = base + slot;
         // Threads past the end load a zero-intensity VPL, so the inner loop needs no test.
         tile_position[slot] = vec4(0.0);
         tile_normal[slot] = vec4(0.0);
         tile_intensity[slot] = vec4(0.0);
-        if (i < vpl_count) {
+        if (i < range.y) {
             tile_position[slot] = vpls[i].position;
             tile_normal[slot] = vpls[i].normal;
             tile_intensity[slot] = vpls[i].intensity;

@@ -45,7 +45,7 @@ fn settings(wave: Wave, gather_schedule: GatherSchedule) -> RenderSettings {
 fn gpu_and_oracle(
     settings: RenderSettings,
     visibility: impl Fn(&Renderer, usize) -> Vec<f32>,
-) -> (Vec<Vec3>, Vec<u32>, Vec<Vec3>, Vec<u32>) {
+) -> (Vec<Vec3>, Vec<f32>, Vec<Vec3>, Vec<f32>) {
     with_renderer(builtin("cornell").unwrap(), settings, |r| {
         r.render().expect("frame");
         let irradiance = r.read_irradiance().expect("irradiance");
@@ -61,7 +61,8 @@ fn gpu_and_oracle(
             "a forest of {} nodes",
             tree.nodes.len()
         );
-        let oracle = gather_in_groups(&receivers, &groups, tree, r.falloff, r.settings.cut_error);
+        let oracle =
+            gather_in_groups(&receivers, &groups, r.gather_block(), tree, r.falloff, r.settings.cut_error);
         let global = r.read_visibility().expect("visibility");
         // With global visibility V_ind multiplies after the cut, as in the shader.
         let scale = |v: usize| if r.settings.visibility == Visibility::Global { global[v].0 } else { 1.0 };
@@ -73,13 +74,14 @@ fn gpu_and_oracle(
 /// Asserts the GPU's cut is the oracle's: irradiance, and evaluations unless `counts`
 /// is `None` (where the oracle had to guess ambiguous tests, a neighbour's other
 /// reading can change the group's cut without changing the light).
-fn assert_matches(gpu: &[Vec3], cpu: &[Vec3], counts: Option<(&[u32], &[u32])>, what: &str) {
+fn assert_matches(gpu: &[Vec3], cpu: &[Vec3], counts: Option<(&[f32], &[f32])>, what: &str) {
     let max = cpu.iter().map(|c| c.max_element()).fold(0.0, f32::max);
     let floor = 1e-6 * max;
     let (mut exact, mut worst) = (0usize, 0.0f32);
     for (v, (g, c)) in gpu.iter().zip(cpu).enumerate() {
         let err = (*g - *c).abs().max_element();
-        let same_cut = counts.is_none_or(|(g, c)| g[v] == c[v]);
+        // A block's share of its bounds is a division, which may round differently.
+        let same_cut = counts.is_none_or(|(g, c)| (g[v] - c[v]).abs() <= 1e-4 * c[v].max(1.0));
         if err <= 1e-3 * c.max_element() + floor && same_cut {
             exact += 1;
         }

@@ -208,6 +208,17 @@ fn gather_matches_reference_angle_5_k_6() {
     gpu_matches_cpu(5, 6, 7782);
 }
 
+#[test]
+fn more_vpls_than_one_dispatch_takes_are_gathered_in_ranges_that_add_up() {
+    // 72,909 VPLs (a = 2°, K = 9): past GATHER_CHUNK, so the full gather runs in two
+    // dispatches, the second adding to the first. In one loop lavapipe stopped short of
+    // them (its loops end after 65,535 iterations) and this missed light.
+    let chunk = lightwave::lightwave::interface::GATHER_CHUNK as usize;
+    let vpls = lightwave::lightwave::vpl::vpl_count(2, 9);
+    assert!(vpls > chunk && vpls > 65_535, "{vpls} VPLs");
+    gpu_matches_cpu(2, 9, vpls);
+}
+
 // ---------------------------------------------------------------------------------------
 // What the gathered light does to the picture (320×180).
 // ---------------------------------------------------------------------------------------

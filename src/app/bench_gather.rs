@@ -75,6 +75,10 @@ pub struct GatherBenchArgs {
     /// Print a JSON array on stdout (one object per row) instead of the Markdown table.
     #[arg(long)]
     pub json: bool,
+    /// Also write a PNG chart of gather time against VPL count (full, cut and the SIMD
+    /// CPU gather; log time), one line per scene and gather.
+    #[arg(long)]
+    pub plot: Option<std::path::PathBuf>,
 }
 
 /// Median, min and max of a set of timings (milliseconds).
@@ -314,6 +318,10 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
     } else {
         print_table(&report);
     }
+    if let Some(path) = &args.plot {
+        super::bench::plot::write_png(&time_chart(&report), path).map_err(AppError::Runtime)?;
+        eprintln!("wrote {}", path.display());
+    }
     if counts.errors() > 0 {
         return Err(AppError::Runtime(format!(
             "{} validation error(s); rerun with RUST_LOG=warn to see them",
@@ -350,6 +358,44 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
         )));
     }
     Ok(())
+}
+
+/// Gather time against VPL count: per scene, the full and the cut gather on the device
+/// and the SIMD CPU gather, each a line over the sweep's angles.
+fn time_chart(report: &GatherBenchReport) -> super::bench::plot::Chart {
+    use super::bench::plot::{Chart, Series};
+    type Gather = (&'static str, [u8; 3], fn(&SceneResult) -> f64);
+    let gathers: [Gather; 3] = [
+        ("full gather (GPU)", [214, 39, 40], |r| r.full_ms),
+        ("cut gather (GPU)", [31, 119, 180], |r| r.cut_ms),
+        ("SIMD CPU full gather", [44, 160, 44], |r| r.cpu_simd_ms),
+    ];
+    let mut scenes: Vec<&str> = report.scenes.iter().map(|r| r.scene.as_str()).collect();
+    scenes.dedup();
+    let series = scenes
+        .iter()
+        .enumerate()
+        .flat_map(|(i, &scene)| {
+            gathers.iter().map(move |&(what, color, ms)| {
+                let mut points: Vec<(f64, f64)> = report
+                    .scenes
+                    .iter()
+                    .filter(|r| r.scene == scene)
+                    .map(|r| (r.vpls as f64 / 1000.0, ms(r)))
+                    .collect();
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Series { name: format!("{scene}: {what}"), color, dashed: i > 0, markers: true, points }
+            })
+        })
+        .collect();
+    Chart {
+        title: format!("Gather time against VPL count ({})", report.device),
+        x_label: "VPLs (thousands)".into(),
+        y_label: "gather ms (log)".into(),
+        series,
+        log_y: true,
+        x_ticks: None,
+    }
 }
 
 /// The share of vertices whose cut must match the CPU oracle's to 1e-3 (a bound within
@@ -394,12 +440,13 @@ fn bench_cut(gpu: &Gpu, scene: Scene, settings: &RenderSettings, runs: u32) -> R
     let mut renderer = Renderer::new(gpu, scene, settings)?;
     let samples = gpu_samples(&mut renderer, runs)?;
     let irradiance = renderer.read_irradiance()?;
-    let evaluations = renderer.read_gather_evaluations()?.iter().map(|&e| e as u64).sum();
-    let groups = renderer.read_gather_groups()?;
+    let evaluations =
+        renderer.read_gather_evaluations()?.iter().map(|&e| e as f64).sum::<f64>().round() as u64;
+    let (groups, block) = (renderer.read_gather_groups()?, renderer.gather_block());
     let (positions, normals) = (&renderer.scene.mesh.positions, &renderer.scene.mesh.normals);
     let (tree, cut_error) = (renderer.light_tree(), renderer.settings.cut_error);
     let oracle =
-        light_tree::gather_cut_grouped(positions, normals, &groups, tree, renderer.falloff, cut_error);
+        light_tree::gather_cut_grouped(positions, normals, &groups, block, tree, renderer.falloff, cut_error);
     let max = oracle.iter().map(|c| c.irradiance.max_element()).fold(0.0, f32::max);
     let matching = irradiance
         .iter()
@@ -612,6 +659,7 @@ mod tests {
             wave: None,
             gpu: GpuArgs { device: None, validate: false },
             json: false,
+            plot: None,
         };
         assert!(parse(&args).is_ok());
         let code = |a: GatherBenchArgs| parse(&a).err().map(|e| e.exit_code());

@@ -40,7 +40,7 @@ use super::flags::GpuArgs;
 use super::render::{load_scene_args, SceneArgs};
 use super::AppError;
 use crate::gpu::Gpu;
-use crate::lightwave::settings::{RenderSettings, Wave};
+use crate::lightwave::settings::{GatherMethod, RenderSettings, Wave, DEFAULT_CUT_ERROR};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug, Clone)]
@@ -92,6 +92,14 @@ pub struct CompareArgs {
     /// redoes the shadow maps and the gather, as a frame in which the light moved.
     #[arg(long, default_value_t = 3)]
     pub frames: u32,
+    /// How every compared mode's gather sums its VPLs: full (every VPL, the thesis's) or
+    /// cut (a light-tree cut per vertex within --cut-error); the truth is unaffected.
+    #[arg(long, value_enum, default_value_t = GatherMethod::Full)]
+    pub gather: GatherMethod,
+    /// With --gather cut: the error bound a cluster may keep, as a fraction of the
+    /// vertex's light, above 0 and at most 1.
+    #[arg(long, default_value_t = DEFAULT_CUT_ERROR)]
+    pub cut_error: f32,
     #[command(flatten)]
     pub gpu: GpuArgs,
     /// Fewer modes (N = 5, S = 2 and their clustered twins) and a smaller default frame.
@@ -134,6 +142,8 @@ impl CompareArgs {
             angle: self.angle,
             vpls_per_ray,
             seed: self.seed,
+            gather: self.gather,
+            cut_error: self.cut_error,
             ..Default::default()
         }
     }

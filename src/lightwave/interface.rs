@@ -54,6 +54,16 @@ pub const VIS_INTEGRATED: u32 = 2;
 /// The most passes the cut gather makes at a vertex (see light_tree.rs).
 pub const CUT_PASSES: u32 = 5;
 
+/// Consecutive vertices one invocation of the blocked (CPU-device) gathers takes.
+pub const BLOCKED_VERTICES: u32 = 8;
+
+/// The most VPLs one dispatch of the full gather loops over. Lavapipe stops a shader's
+/// loops silently after 65,535 iterations in all (its guard against endless loops:
+/// measured, the full gather was right with 64,808 VPLs in one loop and missed some
+/// with 72,909), so more VPLs are gathered in several dispatches, each adding its range;
+/// the margin leaves room for the visibility's own loops.
+pub const GATHER_CHUNK: u32 = 60_000;
+
 /// Slots of the indirect shadow-map array (binding `INDIRECT_DEPTH`).
 pub const MAX_INDIRECT_MAPS: u32 = 64;
 
@@ -95,6 +105,7 @@ pub const CONSTANTS: &[(&str, u32)] = &[
     ("VIS_ACCURATE", VIS_ACCURATE),
     ("VIS_INTEGRATED", VIS_INTEGRATED),
     ("CUT_PASSES", CUT_PASSES),
+    ("BLOCKED_VERTICES", BLOCKED_VERTICES),
 ];
 
 /// A member of the frame uniform block: its GLSL type, name and what it holds.

@@ -30,6 +30,12 @@
 //!   radius from the receiver), and the clamped inverse square (to the box's nearest
 //!   point). A box wholly behind the receiver's plane, or whose VPLs all face away,
 //!   bounds to 0 and is skipped.
+//! - **Receivers are bounded in blocks**: the vertices one GPU invocation gathers (eight
+//!   neighbours on a CPU device, one on a GPU) share one bound per node, over the box of
+//!   their positions and the cone of their normals ([`ReceiverBlock`]), held to the least
+//!   light any of them assumes. On lavapipe a bound costs about three VPLs' work and the
+//!   eight vertices sit side by side, so one bound for eight is most of what the cut
+//!   saves there, for a bound barely looser than each vertex's own.
 //! - **The threshold** is lightcuts' relative one: a node is accepted when its bound is
 //!   at most `cut_error` × the vertex's light. That light is what the cut computes, so
 //!   the loop runs in passes: the first with `cut_error` × the roots' bounds (an upper
@@ -180,59 +186,109 @@ fn summarise(vpls: &[Vpl], indices: &[usize], cluster: usize) -> LightNode {
     }
 }
 
-/// The receiver's frame: its normal and two tangents, so a box's extent along each is
-/// its centre's offset ± its half-size's absolute projection (Walter et al.'s bound).
+/// The receivers that share one bound per node: the vertices one GPU invocation gathers
+/// (eight on a CPU device, one elsewhere). Bounding them together costs one bound per
+/// node instead of one per vertex, and on lavapipe a bound costs about three VPLs' work,
+/// so this is most of what the cut saves there; the vertices an invocation takes are
+/// neighbours, so their common bound is barely looser than each one's.
 #[derive(Clone, Copy, Debug)]
-pub struct ReceiverFrame {
-    pub(crate) x: Vec3,
-    pub(crate) axes: [Vec3; 3],
+pub struct ReceiverBlock {
+    /// The centre and half-size of the box of their positions.
+    centre: Vec3,
+    half: Vec3,
+    /// The box's bounding radius, |half|.
+    radius: f32,
+    /// Two tangents and the direction of their normals' sum: the frame whose axes a
+    /// box's extent is measured along (Walter et al.'s bound).
+    axes: [Vec3; 3],
+    /// The farthest any of their normals is from that direction (a chord, 0 when they
+    /// are one normal): n·d ≤ axis·d + |n − axis| for every unit d.
+    chord: f32,
 }
 
-impl ReceiverFrame {
-    pub fn new(x: Vec3, n: Vec3) -> ReceiverFrame {
-        let (t, b) = n.any_orthonormal_pair();
-        ReceiverFrame { x, axes: [t, b, n] }
+/// A chord below this is the rounding of equal normals: one normal.
+const SAME_NORMAL: f32 = 1e-5;
+
+impl ReceiverBlock {
+    /// The block of `points` (position, unit normal), at least one.
+    pub fn new(points: impl Iterator<Item = (Vec3, Vec3)> + Clone) -> ReceiverBlock {
+        let (mut lower, mut upper) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        let mut normal_sum = Vec3::ZERO;
+        for (x, n) in points.clone() {
+            (lower, upper) = (lower.min(x), upper.max(x));
+            normal_sum += n;
+        }
+        let length = normal_sum.length();
+        let (axis, chord) = if length > 1e-6 {
+            let axis = normal_sum / length;
+            let chord = points.map(|(_, n)| (n - axis).length()).fold(0.0f32, f32::max);
+            (axis, if chord < SAME_NORMAL { 0.0 } else { chord })
+        } else {
+            // Normals that cancel out: any direction, every cosine up to 1.
+            (Vec3::Z, 2.0)
+        };
+        let (t, b) = axis.any_orthonormal_pair();
+        let half = (upper - lower) * 0.5;
+        ReceiverBlock {
+            centre: (lower + upper) * 0.5,
+            half,
+            radius: half.length(),
+            axes: [t, b, axis],
+            chord,
+        }
+    }
+
+    /// One receiver alone.
+    pub fn point(x: Vec3, n: Vec3) -> ReceiverBlock {
+        ReceiverBlock::new(std::iter::once((x, n)))
     }
 }
 
-/// The most a node's VPLs can give the receiver, in luminance: its luminance × the
-/// largest receiver cosine over its box / the clamped squared distance to its box.
-/// The cosine z/√(r² + z²) grows with z and falls with r, so over the box it is at most
-/// z_max / √(r_min² + z_max²), with z along the normal and r across it; a box wholly
-/// behind the receiver's plane (z_max ≤ 0) gives nothing.
-pub fn bound(node: &LightNode, frame: &ReceiverFrame, d_min2: f32) -> f32 {
+/// The most a node's VPLs can give any receiver of the block, in luminance: its
+/// luminance × the largest receiver cosine × the largest lobe factor / the clamped
+/// squared distance, each over every receiver and VPL. Every offset d from a receiver
+/// to a VPL lies in one box, the node's box less the block's (their Minkowski
+/// difference), so the bounds of one receiver apply with that box:
+/// - the cosine along the block's axis, z/√(r² + z²), grows with z and falls with r, so
+///   over the box it is at most z_max / √(r_min² + z_max²), with z along the axis and r
+///   across it (0 when the box is wholly behind the plane); a receiver's own normal
+///   adds at most the chord to it;
+/// - the distance is at least the box's nearest point's from the origin.
+pub fn bound(node: &LightNode, block: &ReceiverBlock, d_min2: f32) -> f32 {
     let (lower, upper) = (node.lower(), node.upper());
-    let (centre, half) = ((lower + upper) * 0.5 - frame.x, (upper - lower) * 0.5);
+    let (centre, half) = ((lower + upper) * 0.5 - block.centre, (upper - lower) * 0.5 + block.half);
     let extent = |axis: Vec3| {
         let (mid, reach) = (axis.dot(centre), axis.abs().dot(half));
         (mid - reach, mid + reach)
     };
-    let (z_max, (t0, t1), (b0, b1)) = (extent(frame.axes[2]).1, extent(frame.axes[0]), extent(frame.axes[1]));
-    if z_max <= 0.0 {
-        return 0.0;
-    }
+    let (z_max, (t0, t1), (b0, b1)) = (extent(block.axes[2]).1, extent(block.axes[0]), extent(block.axes[1]));
     let across = |lo: f32, hi: f32| 0f32.clamp(lo, hi);
     let r2 = across(t0, t1).powi(2) + across(b0, b1).powi(2);
-    let cosine = z_max / (r2 + z_max * z_max).sqrt();
-    let emission = emission_bound(node, frame.x);
+    let facing = if z_max > 0.0 { z_max / (r2 + z_max * z_max).sqrt() } else { 0.0 };
+    let cosine = (facing + block.chord).min(1.0);
+    if cosine <= 0.0 {
+        return 0.0;
+    }
+    let emission = emission_bound(node, block.centre, block.radius);
     if emission <= 0.0 {
         return 0.0;
     }
-    let nearest = frame.x.clamp(lower, upper);
-    node.luminance() * cosine * emission / (nearest - frame.x).length_squared().max(d_min2)
+    let nearest = Vec3::ZERO.clamp(centre - half, centre + half);
+    node.luminance() * cosine * emission / nearest.length_squared().max(d_min2)
 }
 
-/// The largest lobe factor any of the node's VPLs sends towards `x`: the lobe at the
-/// smallest angle between a normal in the cone and a direction from the box to `x`.
-/// That angle is at least the one between the cone's axis and the box centre's
-/// direction, less the cone's half-angle θ and the box's angular radius β (its bounding
-/// sphere's, seen from `x`).
-fn emission_bound(node: &LightNode, x: Vec3) -> f32 {
+/// The largest lobe factor any of the node's VPLs sends towards any point within
+/// `reach` of `x`: the lobe at the smallest angle between a normal in the cone and a
+/// direction from the box to such a point. That angle is at least the one between the
+/// cone's axis and the box centre's direction to `x`, less the cone's half-angle θ and
+/// the angular radius β of a sphere about the box's centre that holds both the box and
+/// the points (its radius is the box's bounding radius plus `reach`).
+fn emission_bound(node: &LightNode, x: Vec3, reach: f32) -> f32 {
     let lobe =
         |cos_chi: f32| (0.5 * (1.0 - node.intensity[3]) + 0.5 * (1.0 + node.intensity[3]) * cos_chi).max(0.0);
     let (lower, upper) = (node.lower(), node.upper());
     let to_x = x - (lower + upper) * 0.5;
-    let (distance, radius) = (to_x.length(), (upper - lower).length() * 0.5);
+    let (distance, radius) = (to_x.length(), (upper - lower).length() * 0.5 + reach);
     let Some(axis) = Vec3::from_slice(&node.normal[..3]).try_normalize() else { return lobe(1.0) };
     let cos_theta = node.upper[3];
     if distance <= radius || cos_theta <= -1.0 {
@@ -264,9 +320,12 @@ pub const SETTLED: f32 = 0.7;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CutResult {
     pub irradiance: Vec3,
-    /// Bounds and representatives evaluated, both passes: each costs about one VPL of
-    /// the full gather.
-    pub evaluations: u32,
+    /// VPL-sized evaluations, every pass: the representatives it summed, and its share
+    /// of its block's bounds (each bound serves the whole block). Each costs about one
+    /// VPL of the full gather.
+    pub evaluations: f32,
+    /// Of them, the representatives (and leaves) it summed.
+    pub representatives: u32,
 }
 
 /// A vertex the cut gathers for: where it is, and `visibility[c]`, the factor of
@@ -288,96 +347,159 @@ pub fn cut_vertex(
     visibility: &[f32],
     cut_error: f32,
 ) -> CutResult {
-    cut_group(tree, &[Receiver { x, n, visibility }], falloff, cut_error)[0]
+    cut_group(tree, &[vec![Receiver { x, n, visibility }]], falloff, cut_error)[0][0]
 }
 
-/// The cut gather at a group of vertices that walk the tree together, as a GPU's
-/// subgroup does: the group splits a node when any vertex still in the pass wants it
-/// split, and accepts it when none does, so every vertex's cut is at least as fine as
-/// its own would be. Each vertex keeps its own threshold and passes; one whose pass has
-/// settled no longer votes.
-pub fn cut_group(tree: &LightTree, group: &[Receiver], falloff: Falloff, cut_error: f32) -> Vec<CutResult> {
-    let d_min2 = falloff.d_min * falloff.d_min;
-    let frames: Vec<ReceiverFrame> = group.iter().map(|r| ReceiverFrame::new(r.x, r.n)).collect();
-    let mut results = vec![CutResult { irradiance: Vec3::ZERO, evaluations: 0 }; group.len()];
-    // An upper bound of each vertex's light: its roots' bounds.
-    let mut estimates = vec![0.0f32; group.len()];
-    let mut root = 0;
-    while root < tree.nodes.len() {
-        let node = &tree.nodes[root];
-        for ((r, frame), (estimate, result)) in
-            group.iter().zip(&frames).zip(estimates.iter_mut().zip(&mut results))
-        {
-            *estimate += r.visibility[node.cluster()] * bound(node, frame, d_min2);
-            result.evaluations += 1;
-        }
-        root = node.skip();
+/// A block's state in a pass: the receivers still in it (their cut not yet settled).
+struct BlockPass<'a> {
+    receivers: &'a [Receiver<'a>],
+    shape: ReceiverBlock,
+    /// Per receiver: the light its threshold assumes, and whether its cut has settled.
+    estimates: Vec<f32>,
+    settled: Vec<bool>,
+    /// Bounds taken for the block, and per receiver the representatives it summed.
+    bounds: u32,
+    representatives: Vec<u32>,
+    irradiance: Vec<Vec3>,
+}
+
+impl BlockPass<'_> {
+    fn active(&self) -> bool {
+        self.settled.iter().any(|&s| !s)
     }
+    /// The block's threshold: `cut_error` × the least light one of its receivers still
+    /// in the pass assumes, so each of them is held to its own threshold or a stricter one.
+    fn threshold(&self, cut_error: f32) -> f32 {
+        let least = self.estimates.iter().zip(&self.settled).filter(|(_, &s)| !s).map(|(e, _)| *e);
+        cut_error * least.fold(f32::INFINITY, f32::min)
+    }
+    /// The largest visibility factor of `cluster` among its receivers still in the pass.
+    fn most_visible(&self, cluster: usize) -> f32 {
+        let factors = self.receivers.iter().zip(&self.settled).filter(|(_, &s)| !s);
+        factors.map(|(r, _)| r.visibility[cluster]).fold(0.0, f32::max)
+    }
+}
+
+/// The cut gather at a group of blocks that walk the tree together, as a GPU's subgroup
+/// of invocations does: each block bounds a node once for its receivers, and the group
+/// splits the node when any block still in the pass finds that bound above its
+/// threshold, and accepts it when none does. Every receiver's cut is then at least as
+/// fine as its own bound and threshold would make it. Each receiver keeps its own
+/// estimate and passes; one whose pass has settled no longer counts in its block's
+/// threshold and visibility.
+pub fn cut_group(
+    tree: &LightTree,
+    group: &[Vec<Receiver>],
+    falloff: Falloff,
+    cut_error: f32,
+) -> Vec<Vec<CutResult>> {
+    let d_min2 = falloff.d_min * falloff.d_min;
+    let mut blocks: Vec<BlockPass> =
+        group.iter().map(|receivers| start_block(tree, receivers, d_min2)).collect();
     // Each pass's threshold comes from the light the last one found (the first from the
     // upper bound); a pass that finds much less than it assumed is redone.
-    let mut settled = vec![false; group.len()];
     for _ in 0..CUT_PASSES {
-        if settled.iter().all(|&s| s) {
+        if !blocks.iter().any(BlockPass::active) {
             break;
         }
-        let thresholds: Vec<Option<f32>> =
-            estimates.iter().zip(&settled).map(|(e, &s)| (!s).then_some(cut_error * e)).collect();
-        let sums = cut_pass(tree, group, &frames, falloff, &thresholds, &mut results);
-        for (k, sum) in sums.into_iter().enumerate() {
-            let Some(sum) = sum else { continue };
-            results[k].irradiance = sum;
-            let found = luminance(sum);
-            if found >= SETTLED * estimates[k] {
-                settled[k] = true;
-            } else {
-                estimates[k] = found;
+        let sums = cut_pass(tree, &mut blocks, falloff, cut_error);
+        for (block, sums) in blocks.iter_mut().zip(sums) {
+            for (k, sum) in sums.into_iter().enumerate() {
+                let Some(sum) = sum else { continue };
+                block.irradiance[k] = sum;
+                let found = luminance(sum);
+                if found >= SETTLED * block.estimates[k] {
+                    block.settled[k] = true;
+                } else {
+                    block.estimates[k] = found;
+                }
             }
         }
     }
-    results
+    blocks.iter().map(block_results).collect()
 }
 
-/// One depth-first pass of the group: a node is split when any vertex with a threshold
-/// finds its bound above it, else accepted by all (its representative's light added, its
-/// subtree skipped); leaves are their VPL, exactly. A vertex without a threshold (its
-/// cut has settled) neither votes nor sums.
+/// A block before its first pass: each receiver's estimate is an upper bound of its
+/// light, the block's bounds of the roots.
+fn start_block<'a>(tree: &LightTree, receivers: &'a [Receiver<'a>], d_min2: f32) -> BlockPass<'a> {
+    let shape = ReceiverBlock::new(receivers.iter().map(|r| (r.x, r.n)));
+    let mut estimates = vec![0.0f32; receivers.len()];
+    let (mut root, mut bounds) = (0, 0);
+    while root < tree.nodes.len() {
+        let node = &tree.nodes[root];
+        let b = bound(node, &shape, d_min2);
+        bounds += 1;
+        for (estimate, r) in estimates.iter_mut().zip(receivers) {
+            *estimate += r.visibility[node.cluster()] * b;
+        }
+        root = node.skip();
+    }
+    let n = receivers.len();
+    BlockPass {
+        receivers,
+        shape,
+        estimates,
+        settled: vec![false; n],
+        bounds,
+        representatives: vec![0; n],
+        irradiance: vec![Vec3::ZERO; n],
+    }
+}
+
+/// Each receiver's light and its evaluations: its representatives, and its share of the
+/// block's bounds (as the shader counts them).
+fn block_results(block: &BlockPass) -> Vec<CutResult> {
+    let share = block.bounds as f32 / block.receivers.len() as f32;
+    let results = block.irradiance.iter().zip(&block.representatives);
+    results
+        .map(|(&irradiance, &r)| CutResult { irradiance, evaluations: r as f32 + share, representatives: r })
+        .collect()
+}
+
+/// One depth-first pass of the group: a node is split when any block still in the pass
+/// finds its bound (× the most visible of its receivers' factors) above its threshold,
+/// else accepted by all (its representative's light added, its subtree skipped); leaves
+/// are their VPL, exactly. A receiver whose cut has settled neither counts nor sums.
 fn cut_pass(
     tree: &LightTree,
-    group: &[Receiver],
-    frames: &[ReceiverFrame],
+    blocks: &mut [BlockPass],
     falloff: Falloff,
-    thresholds: &[Option<f32>],
-    results: &mut [CutResult],
-) -> Vec<Option<Vec3>> {
+    cut_error: f32,
+) -> Vec<Vec<Option<Vec3>>> {
     let d_min2 = falloff.d_min * falloff.d_min;
-    let mut sums: Vec<Option<Vec3>> = thresholds.iter().map(|t| t.map(|_| Vec3::ZERO)).collect();
-    let mut keys = vec![0.0f32; group.len()];
+    let mut sums: Vec<Vec<Option<Vec3>>> =
+        blocks.iter().map(|b| b.settled.iter().map(|&s| (!s).then_some(Vec3::ZERO)).collect()).collect();
+    let thresholds: Vec<f32> = blocks.iter().map(|b| b.threshold(cut_error)).collect();
+    let mut keys = vec![0.0f32; blocks.len()];
     let mut i = 0;
     while i < tree.nodes.len() {
         let node = &tree.nodes[i];
         let leaf = tree.is_leaf(i);
         let mut split = false;
-        for k in 0..group.len() {
-            let Some(threshold) = thresholds[k] else { continue };
-            keys[k] = if leaf {
+        for ((block, key), &threshold) in blocks.iter_mut().zip(&mut keys).zip(&thresholds) {
+            let active = block.active();
+            *key = if leaf || !active {
                 0.0
             } else {
-                group[k].visibility[node.cluster()] * bound(node, &frames[k], d_min2)
+                block.most_visible(node.cluster()) * bound(node, &block.shape, d_min2)
             };
-            results[k].evaluations += !leaf as u32;
-            split |= keys[k] > threshold;
+            block.bounds += (!leaf && active) as u32;
+            split |= active && *key > threshold;
         }
         if split {
             i += 1;
             continue;
         }
-        for k in 0..group.len() {
-            let Some(sum) = sums[k].as_mut() else { continue };
-            if leaf || keys[k] > 0.0 {
-                let r = &group[k];
+        for ((block, sums), &key) in blocks.iter_mut().zip(&mut sums).zip(&keys) {
+            if !(leaf || key > 0.0) {
+                continue;
+            }
+            for (k, sum) in sums.iter_mut().enumerate() {
+                let Some(sum) = sum.as_mut() else { continue };
+                let r = &block.receivers[k];
                 let light = super::reference::vpl_irradiance(&node.representative(), r.x, r.n, falloff);
                 *sum += r.visibility[node.cluster()] * light;
-                results[k].evaluations += 1;
+                block.representatives[k] += 1;
             }
         }
         i = node.skip();
@@ -403,11 +525,13 @@ pub fn gather_cut(
 }
 
 /// The cut gather at every vertex in the groups the GPU walked the tree in
-/// (`groups[v]`: vertex v's group, as the shader reports it), global visibility.
+/// (`groups[v]`: vertex v's group, as the shader reports it; `block`: the vertices an
+/// invocation takes, consecutive), global visibility.
 pub fn gather_cut_grouped(
     positions: &[Vec3],
     normals: &[Vec3],
     groups: &[u32],
+    block: usize,
     tree: &LightTree,
     falloff: Falloff,
     cut_error: f32,
@@ -415,34 +539,42 @@ pub fn gather_cut_grouped(
     let ones = vec![1.0; tree.roots.max(1)];
     let receivers: Vec<Receiver> =
         positions.iter().zip(normals).map(|(&x, &n)| Receiver { x, n, visibility: &ones }).collect();
-    gather_in_groups(&receivers, groups, tree, falloff, cut_error)
+    gather_in_groups(&receivers, groups, block, tree, falloff, cut_error)
 }
 
-/// [`cut_group`] over the vertices sharing each group id, in parallel over groups.
+/// [`cut_group`] over the vertices sharing each group id, in blocks of the vertices
+/// v / `block` names (an invocation's: the shader's vertices `block`·i .. `block`·(i + 1)),
+/// in parallel over groups.
 pub fn gather_in_groups(
     receivers: &[Receiver],
     groups: &[u32],
+    block: usize,
     tree: &LightTree,
     falloff: Falloff,
     cut_error: f32,
 ) -> Vec<CutResult> {
     use rayon::prelude::*;
-    let mut members: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+    use std::collections::BTreeMap;
+    let mut members: BTreeMap<u32, BTreeMap<usize, Vec<usize>>> = Default::default();
     for (v, &g) in groups.iter().enumerate() {
-        members.entry(g).or_default().push(v);
+        members.entry(g).or_default().entry(v / block.max(1)).or_default().push(v);
     }
-    let members: Vec<Vec<usize>> = members.into_values().collect();
-    let cuts: Vec<(Vec<usize>, Vec<CutResult>)> = members
+    let members: Vec<Vec<Vec<usize>>> = members.into_values().map(|b| b.into_values().collect()).collect();
+    // Per group: its blocks' vertices, and their cuts.
+    type GroupCut = (Vec<Vec<usize>>, Vec<Vec<CutResult>>);
+    let cuts: Vec<GroupCut> = members
         .into_par_iter()
-        .map(|vertices| {
-            let group: Vec<Receiver> = vertices.iter().map(|&v| receivers[v]).collect();
+        .map(|blocks| {
+            let group: Vec<Vec<Receiver>> =
+                blocks.iter().map(|b| b.iter().map(|&v| receivers[v]).collect()).collect();
             let cut = cut_group(tree, &group, falloff, cut_error);
-            (vertices, cut)
+            (blocks, cut)
         })
         .collect();
-    let mut results = vec![CutResult { irradiance: Vec3::ZERO, evaluations: 0 }; receivers.len()];
-    for (vertices, cut) in cuts {
-        for (v, c) in vertices.into_iter().zip(cut) {
+    let mut results =
+        vec![CutResult { irradiance: Vec3::ZERO, evaluations: 0.0, representatives: 0 }; receivers.len()];
+    for (blocks, cut) in cuts {
+        for (v, c) in blocks.into_iter().flatten().zip(cut.into_iter().flatten()) {
             results[v] = c;
         }
     }

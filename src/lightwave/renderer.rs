@@ -156,7 +156,6 @@ impl Renderer {
             settings: &settings,
         };
         let vpl_count = super::vpl::vpl_count(settings.angle, settings.vpls_per_ray);
-        warn_of_long_loops(gpu, &settings, vpl_count);
         let slots = (0..FRAMES_IN_FLIGHT)
             .map(|_| FrameSlot::new(gpu, &slot_context, vpl_count))
             .collect::<GpuResult<Vec<_>>>()?;
@@ -468,10 +467,9 @@ impl Renderer {
             }
         }
         if recomputed.gather && self.settings.mode != Mode::Reference {
-            let layout = &self.frame_layout;
-            stamps.scope(cmd, pass::GATHER, || {
-                self.gather.record(cmd, layout, &slot.frame_set, b.vertex_count)
-            });
+            let set = (&self.frame_layout, &slot.frame_set);
+            let vpl_count = self.wave.vpls().len() as u32;
+            stamps.scope(cmd, pass::GATHER, || self.gather.record(cmd, set, b.vertex_count, vpl_count));
         }
         if recomputed.shading {
             stamps.scope(cmd, pass::FINAL, || {
@@ -591,11 +589,18 @@ impl Renderer {
         Ok(raw.iter().map(|v| (v[0], v[1] as u32)).collect())
     }
 
-    /// The VPL (full gather) or cluster (cut gather) evaluations each vertex's gather
-    /// made, as the shader counted them.
-    pub fn read_gather_evaluations(&self) -> GpuResult<Vec<u32>> {
+    /// The VPL-sized evaluations each vertex's gather made, as the shader counted them:
+    /// every VPL for the full gather; for the cut, its representatives and its share of
+    /// its block's bounds.
+    pub fn read_gather_evaluations(&self) -> GpuResult<Vec<f32>> {
         let raw = self.read_visibility_buffer()?;
-        Ok(raw.iter().map(|v| v[2] as u32).collect())
+        Ok(raw.iter().map(|v| v[2]).collect())
+    }
+
+    /// The consecutive vertices one gather invocation takes: the cut's blocks of
+    /// receivers that share a bound (`light_tree::gather_in_groups` takes the same).
+    pub fn gather_block(&self) -> usize {
+        self.gather.schedule.vertices_per_invocation() as usize
     }
 
     /// The group of vertices each vertex's cut was walked with (the cut gather's GPU
@@ -675,22 +680,5 @@ fn light_tree_of(vpls: &[Vpl], clusters: Option<&Clusters>) -> LightTree {
             LightTree::build(&ordered, &ranges)
         }
         None => LightTree::build(vpls, &[(0, vpls.len())]),
-    }
-}
-
-/// The most iterations lavapipe runs a shader's loop for: past them it stops the loop
-/// silently (its guard against endless loops, measured: the full gather is right with
-/// 64,808 VPLs and misses some with 72,909; docs/performance.md).
-pub const LAVAPIPE_LOOP_LIMIT: usize = 65_535;
-
-/// Says, once per renderer, when the full gather on a CPU device would loop over more
-/// VPLs than lavapipe runs a loop for: its picture would miss some of them.
-fn warn_of_long_loops(gpu: &Gpu, settings: &RenderSettings, vpl_count: usize) {
-    let full = settings.gather == GatherMethod::Full && settings.mode.has_indirect();
-    if gpu.is_cpu() && full && vpl_count > LAVAPIPE_LOOP_LIMIT {
-        log::warn!(
-            "{vpl_count} VPLs: lavapipe stops a shader loop after {LAVAPIPE_LOOP_LIMIT} iterations, so the full gather \
-             misses some of them; use --gather cut, or a larger --angle or smaller --vpls-per-ray"
-        );
     }
 }

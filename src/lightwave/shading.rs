@@ -22,11 +22,20 @@ impl GatherSchedule {
             chosen => chosen,
         }
     }
-    /// Vertices one workgroup gathers.
+    /// Vertices one invocation gathers, consecutive: the cut gather's block of receivers
+    /// that share one bound per node (light_tree.rs, `ReceiverBlock`).
+    pub fn vertices_per_invocation(self) -> u32 {
+        match self {
+            GatherSchedule::Tiled | GatherSchedule::Auto => 1,
+            GatherSchedule::Blocked => super::interface::BLOCKED_VERTICES,
+        }
+    }
+    /// Vertices one workgroup gathers (the tiled shaders' 128 invocations, the blocked
+    /// ones' 64).
     fn vertices_per_group(self) -> u32 {
         match self {
             GatherSchedule::Tiled | GatherSchedule::Auto => 128,
-            GatherSchedule::Blocked => 64 * 8,
+            GatherSchedule::Blocked => 64 * self.vertices_per_invocation(),
         }
     }
     /// The shader of this schedule for `method`: the cut has pipelines of its own, whose
@@ -139,7 +148,30 @@ pub fn frame_layout(gpu: &Gpu) -> GpuResult<SetLayout> {
         Binding::storage(b::STEP_EYES, S::COMPUTE),
         Binding::storage(b::LIGHT_TREE, S::COMPUTE),
     ];
-    SetLayout::new(gpu, &bindings, None)
+    // The full gather's push constants: the range of VPLs a dispatch takes.
+    SetLayout::new(gpu, &bindings, Some((S::COMPUTE, std::mem::size_of::<VplRange>() as u32)))
+}
+
+/// The VPLs one dispatch of the gather takes (gather.glsl's `vpl_range`): the full
+/// gather runs in ranges of at most [`GATHER_CHUNK`](super::interface::GATHER_CHUNK), the
+/// first writing each vertex's light and the others adding theirs; the cut takes all.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct VplRange {
+    first: u32,
+    count: u32,
+}
+
+impl VplRange {
+    /// The ranges a gather of `vpl_count` VPLs dispatches (one, empty, for none).
+    fn chunks(vpl_count: u32, method: GatherMethod) -> Vec<VplRange> {
+        let chunk = match method {
+            GatherMethod::Full => super::interface::GATHER_CHUNK,
+            GatherMethod::Cut => vpl_count.max(1),
+        };
+        let starts = (0..vpl_count.max(1)).step_by(chunk as usize);
+        starts.map(|first| VplRange { first, count: chunk.min(vpl_count - first) }).collect()
+    }
 }
 
 /// One frame slot's descriptor set on [`frame_layout`].
@@ -193,6 +225,7 @@ pub struct GatherPass {
     gpu: Gpu,
     pipeline: ComputePipeline,
     pub schedule: GatherSchedule,
+    method: GatherMethod,
 }
 
 impl GatherPass {
@@ -205,11 +238,18 @@ impl GatherPass {
     ) -> GpuResult<GatherPass> {
         let schedule = schedule.resolve(gpu);
         let pipeline = ComputePipeline::new(gpu, schedule.spirv(method), layout)?;
-        Ok(GatherPass { gpu: gpu.clone(), pipeline, schedule })
+        Ok(GatherPass { gpu: gpu.clone(), pipeline, schedule, method })
     }
 
-    /// Records the gather and makes its output visible to the raster's vertex stage.
-    pub fn record(&self, cmd: vk::CommandBuffer, layout: &SetLayout, set: &DescriptorSet, vertex_count: u32) {
+    /// Records the gather of `vpl_count` VPLs, in ranges (see [`VplRange`]), and makes its
+    /// output visible to the raster's vertex stage.
+    pub fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        (layout, set): (&SetLayout, &DescriptorSet),
+        vertex_count: u32,
+        vpl_count: u32,
+    ) {
         let gpu = &self.gpu;
         // Last frame's vertex shader read the irradiance this pass overwrites (WAR).
         gpu::commands::memory_barrier(
@@ -220,7 +260,20 @@ impl GatherPass {
         );
         self.pipeline.bind(cmd);
         set.bind(cmd, vk::PipelineBindPoint::COMPUTE, layout);
-        gpu::commands::dispatch(gpu, cmd, vertex_count.div_ceil(self.schedule.vertices_per_group()));
+        for (i, range) in VplRange::chunks(vpl_count, self.method).iter().enumerate() {
+            if i > 0 {
+                // Each range adds to what the ones before it wrote (RAW and WAW).
+                let storage = vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE;
+                gpu::commands::memory_barrier(
+                    gpu,
+                    cmd,
+                    (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
+                    (vk::PipelineStageFlags2::COMPUTE_SHADER, storage),
+                );
+            }
+            layout.push(cmd, bytemuck::bytes_of(range));
+            gpu::commands::dispatch(gpu, cmd, vertex_count.div_ceil(self.schedule.vertices_per_group()));
+        }
         gpu::commands::memory_barrier(
             gpu,
             cmd,

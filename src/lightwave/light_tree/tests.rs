@@ -94,13 +94,45 @@ fn a_bound_holds_for_every_vpl_of_its_node() {
         let receivers = pseudo_random_vpls(40, Lobe::Lambertian);
         for r in &receivers {
             let (x, n) = (r.position() * 1.5, r.direction());
-            let frame = ReceiverFrame::new(x, n);
+            let frame = ReceiverBlock::point(x, n);
             for (i, node) in tree.nodes.iter().enumerate() {
                 let most = leaves_under(&tree, i)
                     .iter()
                     .map(|v| luminance(crate::lightwave::reference::vpl_irradiance(v, x, n, falloff)))
                     .fold(0.0, f32::max);
                 let b = bound(node, &frame, d_min2);
+                assert!(b >= most * (1.0 - 1e-3), "{lobe:?} node {i}: bound {b} < a VPL's {most}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_blocks_bound_holds_for_every_receiver_of_the_block_and_every_vpl_of_its_node() {
+    // Blocks of eight neighbours, as an invocation of the blocked schedule takes them:
+    // on one plane with one normal, and spread over a corner with three.
+    for lobe in [Lobe::Lambertian, Lobe::Obliquity] {
+        let vpls = pseudo_random_vpls(120, lobe);
+        let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
+        let falloff = Falloff::clamped(0.05);
+        let d_min2 = falloff.d_min * falloff.d_min;
+        let flat: Vec<(Vec3, Vec3)> =
+            (0..8).map(|i| (Vec3::new(0.02 * i as f32, 0.0, 0.3), Vec3::Y)).collect();
+        let corner: Vec<(Vec3, Vec3)> = (0..8)
+            .map(|i| {
+                let n = [Vec3::Y, Vec3::X, Vec3::Z][i % 3];
+                (Vec3::new(-1.0, 0.0, -1.0) + 0.03 * i as f32 * Vec3::ONE, n)
+            })
+            .collect();
+        for points in [flat, corner] {
+            let block = ReceiverBlock::new(points.iter().copied());
+            for (i, node) in tree.nodes.iter().enumerate() {
+                let most = leaves_under(&tree, i)
+                    .iter()
+                    .flat_map(|v| points.iter().map(move |&(x, n)| (v, x, n)))
+                    .map(|(v, x, n)| luminance(crate::lightwave::reference::vpl_irradiance(v, x, n, falloff)))
+                    .fold(0.0, f32::max);
+                let b = bound(node, &block, d_min2);
                 assert!(b >= most * (1.0 - 1e-3), "{lobe:?} node {i}: bound {b} < a VPL's {most}");
             }
         }
@@ -152,7 +184,7 @@ fn clusters_behind_the_receiver_are_never_split_and_give_nothing() {
     let cut = cut_vertex(&tree, Vec3::new(0.0, 10.0, 0.0), Vec3::Y, Falloff::clamped(0.05), &[1.0], 0.0);
     assert_eq!(
         (cut.irradiance, cut.evaluations),
-        (Vec3::ZERO, 2),
+        (Vec3::ZERO, 2.0),
         "the root's bound, 0, twice: nothing to evaluate"
     );
 }
@@ -170,16 +202,22 @@ fn each_visibility_cluster_weighs_its_own_tree() {
 
 #[test]
 fn on_cornell_dense_a_two_percent_cut_is_within_two_percent_for_an_eighth_of_the_work() {
+    // Each vertex alone (a GPU's tiled schedule walks subgroups of such), and as lavapipe
+    // walks them: subgroups of 64 consecutive vertices in blocks of 8 sharing bounds.
     let (positions, normals, vpls, falloff) = scene_wave("cornell-dense", 5, 5);
     let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
     let full = crate::lightwave::reference::gather_cpu(&positions, &normals, &vpls, falloff);
-    let cut = gather_cut(&positions, &normals, &tree, falloff, 0.02);
-    let irradiance: Vec<Vec3> = cut.iter().map(|c| c.irradiance).collect();
-    let evaluations: u64 = cut.iter().map(|c| c.evaluations as u64).sum();
-    let ratio = (positions.len() * vpls.len()) as f64 / evaluations as f64;
-    let error = relative_rmse(&irradiance, &full);
-    assert!(error <= 0.02, "relative RMSE {error:.4}");
-    assert!(ratio >= 8.0, "{ratio:.1}× fewer evaluations");
+    let lavapipe_groups: Vec<u32> = (0..positions.len() as u32).map(|v| v / 64).collect();
+    let alone = gather_cut(&positions, &normals, &tree, falloff, 0.02);
+    let blocked = gather_cut_grouped(&positions, &normals, &lavapipe_groups, 8, &tree, falloff, 0.02);
+    for (cut, how) in [(alone, "alone"), (blocked, "in blocks of 8")] {
+        let irradiance: Vec<Vec3> = cut.iter().map(|c| c.irradiance).collect();
+        let evaluations: f64 = cut.iter().map(|c| c.evaluations as f64).sum();
+        let ratio = (positions.len() * vpls.len()) as f64 / evaluations;
+        let error = relative_rmse(&irradiance, &full);
+        assert!(error <= 0.02, "{how}: relative RMSE {error:.4}");
+        assert!(ratio >= 8.0, "{how}: {ratio:.1}× fewer evaluations");
+    }
 }
 
 /// `cargo test --lib light_tree -- --ignored --nocapture`: the cut's figures on the
@@ -193,17 +231,20 @@ fn print_cut_figures() {
         let full = crate::lightwave::reference::gather_cpu(&positions, &normals, &vpls, falloff);
         for error in [0.005, 0.01, 0.02, 0.05] {
             let cut = gather_cut(&positions, &normals, &tree, falloff, error);
-            // In groups of 8 consecutive vertices, as lavapipe's subgroups walk the tree.
-            let groups: Vec<u32> = (0..positions.len() as u32).map(|v| v / 8).collect();
-            let grouped = gather_cut_grouped(&positions, &normals, &groups, &tree, falloff, error);
+            // As lavapipe's subgroups walk the tree: 64 consecutive vertices, in blocks of 8.
+            let groups: Vec<u32> = (0..positions.len() as u32).map(|v| v / 64).collect();
+            let grouped = gather_cut_grouped(&positions, &normals, &groups, 8, &tree, falloff, error);
             let g_irr: Vec<Vec3> = grouped.iter().map(|c| c.irradiance).collect();
-            let g_evals: u64 = grouped.iter().map(|c| c.evaluations as u64).sum();
-            let fewer = (positions.len() * vpls.len()) as f64 / g_evals as f64;
-            println!("  in groups of 8: {fewer:.1}x fewer, rel RMSE {:.4}", relative_rmse(&g_irr, &full));
+            let g_evals: f64 = grouped.iter().map(|c| c.evaluations as f64).sum();
+            let fewer = (positions.len() * vpls.len()) as f64 / g_evals;
+            println!(
+                "  in groups of 64 (blocks of 8): {fewer:.1}x fewer, rel RMSE {:.4}",
+                relative_rmse(&g_irr, &full)
+            );
             let irradiance: Vec<Vec3> = cut.iter().map(|c| c.irradiance).collect();
-            let evaluations: u64 = cut.iter().map(|c| c.evaluations as u64).sum();
-            let mut sizes: Vec<u32> = cut.iter().map(|c| c.evaluations).collect();
-            sizes.sort();
+            let evaluations: f64 = cut.iter().map(|c| c.evaluations as f64).sum();
+            let mut sizes: Vec<f32> = cut.iter().map(|c| c.evaluations).collect();
+            sizes.sort_by(f32::total_cmp);
             let capped = format!(
                 "evaluations median {} p90 {} max {}",
                 sizes[sizes.len() / 2],
@@ -214,7 +255,7 @@ fn print_cut_figures() {
                 "{name} a={angle}: {} vertices, {} VPLs, error {error}: {:.1}x fewer evaluations, rel RMSE {:.4}, {capped} capped",
                 positions.len(),
                 vpls.len(),
-                (positions.len() * vpls.len()) as f64 / evaluations as f64,
+                (positions.len() * vpls.len()) as f64 / evaluations,
                 relative_rmse(&irradiance, &full)
             );
         }
