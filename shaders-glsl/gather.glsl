@@ -203,13 +203,13 @@ float emission_bound(LightNode node, vec3 x, float reach) {
     return max(0.0, a + b * (cos_a * cos_phi + sin_a * sin_phi));
 }
 
-// The most a node's VPLs can give any receiver of the block, in luminance. Every offset
-// from a receiver to a VPL lies in the node's box less the block's (their Minkowski
-// difference), so one receiver's bounds hold with that box: its luminance × the largest
-// cosine along the block's axis (z_max over sqrt(r_min² + z_max²), z along the axis, r
-// across; 0 wholly behind the plane) plus the chord × the lobe's bound / the clamped
-// squared distance to the box's nearest point.
-float node_bound(LightNode node, ReceiverBlock r, float d_min2) {
+// The most a node's VPLs can give any receiver of the block, in luminance, but for the
+// inverse square (light_tree.rs, direction_bound): its luminance × the largest cosine
+// along the block's axis plus the chord × the lobe's bound. Every offset from a
+// receiver to a VPL lies in the node's box less the block's (their Minkowski
+// difference), so one receiver's bounds hold with that box: the cosine is at most
+// z_max over sqrt(r_min² + z_max²), z along the axis, r across; 0 wholly behind.
+float direction_bound(LightNode node, ReceiverBlock r) {
     vec3 lower = node.lower.xyz, upper = node.upper.xyz;
     vec3 centre = (lower + upper) * 0.5 - r.centre, half_size = (upper - lower) * 0.5 + r.half_size;
     float z_max = dot(r.n, centre) + dot(abs(r.n), half_size);
@@ -220,10 +220,15 @@ float node_bound(LightNode node, ReceiverBlock r, float d_min2) {
     float facing = z_max > 0.0 ? z_max / sqrt(r_t * r_t + r_b * r_b + z_max * z_max) : 0.0;
     float cosine = min(1.0, facing + r.chord);
     if (cosine <= 0.0) return 0.0;
-    float emission = emission_bound(node, r.centre, r.radius);
-    if (emission <= 0.0) return 0.0;
-    vec3 nearest = clamp(vec3(0.0), centre - half_size, centre + half_size);
-    return node.lower.w * cosine * emission / max(dot(nearest, nearest), d_min2);
+    return node.lower.w * cosine * emission_bound(node, r.centre, r.radius);
+}
+
+// A receiver's own bound from its block's direction bound: over its own clamped squared
+// distance to the node's box, cheap and, beside the receiver, the tightest factor.
+float node_bound(LightNode node, float direction, vec3 x, float d_min2) {
+    if (direction <= 0.0) return 0.0;
+    vec3 nearest = clamp(x, node.lower.xyz, node.upper.xyz) - x;
+    return direction / max(dot(nearest, nearest), d_min2);
 }
 
 // The visibility of a tree's cluster: 1 for global visibility (it multiplies after the
@@ -264,31 +269,26 @@ void cut_block(vec3 x[CUT_BLOCK], vec3 n[CUT_BLOCK], float global_v[CUT_BLOCK], 
         members += valid[k] ? 1u : 0u;
     }
     for (uint root = 0u; root < frame.tree_nodes; root = skip_of(root)) {
-        float b = node_bound(nodes[root], block, d_min2);
+        LightNode node = nodes[root];
+        float direction = direction_bound(node, block);
         bounds += 1u;
         for (uint k = 0u; k < CUT_BLOCK; ++k) {
-            estimate[k] += tree_visibility(root, x[k], n[k], global_v[k]) * b;
+            estimate[k] += tree_visibility(root, x[k], n[k], global_v[k]) * node_bound(node, direction, x[k], d_min2);
         }
     }
     for (uint pass = 0u; pass < CUT_PASSES; ++pass) {
         bool in_pass = false;
-        float least = 3.4e38;
+        float threshold[CUT_BLOCK];
         for (uint k = 0u; k < CUT_BLOCK; ++k) {
-            if (settled[k]) continue;
-            in_pass = true;
-            least = min(least, estimate[k]);
+            in_pass = in_pass || !settled[k];
+            threshold[k] = frame.cut_error * estimate[k];
         }
         if (!subgroupAny(in_pass)) break;
-        float threshold = frame.cut_error * least;
         vec3 found[CUT_BLOCK];
         for (uint k = 0u; k < CUT_BLOCK; ++k) found[k] = vec3(0.0);
         for (uint root = 0u; root < frame.tree_nodes; root = skip_of(root)) {
             float v[CUT_BLOCK];
-            float most_visible = 0.0;
-            for (uint k = 0u; k < CUT_BLOCK; ++k) {
-                v[k] = tree_visibility(root, x[k], n[k], global_v[k]);
-                if (!settled[k]) most_visible = max(most_visible, v[k]);
-            }
+            for (uint k = 0u; k < CUT_BLOCK; ++k) v[k] = tree_visibility(root, x[k], n[k], global_v[k]);
             uint end = skip_of(root);
             uint i = root;
             while (i < end) {
@@ -298,18 +298,23 @@ void cut_block(vec3 x[CUT_BLOCK], vec3 n[CUT_BLOCK], float global_v[CUT_BLOCK], 
                 uint skip = floatBitsToUint(node.position.w);
                 bool leaf = skip == i + 1u;
                 bool bounding = in_pass && !leaf;
-                float key = bounding ? most_visible * node_bound(node, block, d_min2) : 0.0;
+                float direction = bounding ? direction_bound(node, block) : 0.0;
                 bounds += bounding ? 1u : 0u;
-                if (subgroupAny(bounding && key > threshold)) {
+                float key[CUT_BLOCK];
+                bool split = false;
+                for (uint k = 0u; k < CUT_BLOCK; ++k) {
+                    bool voting = bounding && !settled[k];
+                    key[k] = voting ? v[k] * node_bound(node, direction, x[k], d_min2) : 0.0;
+                    split = split || (voting && key[k] > threshold[k]);
+                }
+                if (subgroupAny(split)) {
                     i += 1u;
                     continue;
                 }
-                if (leaf || key > 0.0) {
-                    for (uint k = 0u; k < CUT_BLOCK; ++k) {
-                        if (settled[k]) continue;
-                        found[k] += v[k] * vpl_irradiance(x[k], n[k], node.position.xyz, node.normal.xyz, node.intensity, d_min2);
-                        representatives[k] += 1u;
-                    }
+                for (uint k = 0u; k < CUT_BLOCK; ++k) {
+                    if (settled[k] || !(leaf || key[k] > 0.0)) continue;
+                    found[k] += v[k] * vpl_irradiance(x[k], n[k], node.position.xyz, node.normal.xyz, node.intensity, d_min2);
+                    representatives[k] += 1u;
                 }
                 i = skip;
             }

@@ -244,17 +244,17 @@ impl ReceiverBlock {
     }
 }
 
-/// The most a node's VPLs can give any receiver of the block, in luminance: its
-/// luminance × the largest receiver cosine × the largest lobe factor / the clamped
-/// squared distance, each over every receiver and VPL. Every offset d from a receiver
-/// to a VPL lies in one box, the node's box less the block's (their Minkowski
-/// difference), so the bounds of one receiver apply with that box:
-/// - the cosine along the block's axis, z/√(r² + z²), grows with z and falls with r, so
-///   over the box it is at most z_max / √(r_min² + z_max²), with z along the axis and r
-///   across it (0 when the box is wholly behind the plane); a receiver's own normal
-///   adds at most the chord to it;
-/// - the distance is at least the box's nearest point's from the origin.
-pub fn bound(node: &LightNode, block: &ReceiverBlock, d_min2: f32) -> f32 {
+/// The most a node's VPLs can give any receiver of the block, in luminance, but for the
+/// inverse square: its luminance × the largest receiver cosine × the largest lobe
+/// factor, each over every receiver and VPL. [`bound`] divides it by each receiver's own
+/// clamped squared distance, which is cheap and, for the nodes beside a receiver that
+/// decide most of a cut, by far the tightest factor. Every offset d from a receiver to
+/// a VPL lies in one box, the node's box less the block's (their Minkowski difference),
+/// so the bounds of one receiver apply with that box: the cosine along the block's
+/// axis, z/√(r² + z²), grows with z and falls with r, so over the box it is at most
+/// z_max / √(r_min² + z_max²), with z along the axis and r across it (0 when the box is
+/// wholly behind the plane); a receiver's own normal adds at most the chord to it.
+pub fn direction_bound(node: &LightNode, block: &ReceiverBlock) -> f32 {
     let (lower, upper) = (node.lower(), node.upper());
     let (centre, half) = ((lower + upper) * 0.5 - block.centre, (upper - lower) * 0.5 + block.half);
     let extent = |axis: Vec3| {
@@ -269,12 +269,18 @@ pub fn bound(node: &LightNode, block: &ReceiverBlock, d_min2: f32) -> f32 {
     if cosine <= 0.0 {
         return 0.0;
     }
-    let emission = emission_bound(node, block.centre, block.radius);
-    if emission <= 0.0 {
+    node.luminance() * cosine * emission_bound(node, block.centre, block.radius)
+}
+
+/// The most a node's VPLs can give a receiver at `x` in a block whose
+/// [`direction_bound`] is `direction`: that over the clamped squared distance from `x`
+/// to the node's box.
+pub fn bound(node: &LightNode, direction: f32, x: Vec3, d_min2: f32) -> f32 {
+    if direction <= 0.0 {
         return 0.0;
     }
-    let nearest = Vec3::ZERO.clamp(centre - half, centre + half);
-    node.luminance() * cosine * emission / nearest.length_squared().max(d_min2)
+    let nearest = x.clamp(node.lower(), node.upper()) - x;
+    direction / nearest.length_squared().max(d_min2)
 }
 
 /// The largest lobe factor any of the node's VPLs sends towards any point within
@@ -357,7 +363,8 @@ struct BlockPass<'a> {
     /// Per receiver: the light its threshold assumes, and whether its cut has settled.
     estimates: Vec<f32>,
     settled: Vec<bool>,
-    /// Bounds taken for the block, and per receiver the representatives it summed.
+    /// Direction bounds taken for the block, and per receiver the representatives it
+    /// summed.
     bounds: u32,
     representatives: Vec<u32>,
     irradiance: Vec<Vec3>,
@@ -367,26 +374,15 @@ impl BlockPass<'_> {
     fn active(&self) -> bool {
         self.settled.iter().any(|&s| !s)
     }
-    /// The block's threshold: `cut_error` × the least light one of its receivers still
-    /// in the pass assumes, so each of them is held to its own threshold or a stricter one.
-    fn threshold(&self, cut_error: f32) -> f32 {
-        let least = self.estimates.iter().zip(&self.settled).filter(|(_, &s)| !s).map(|(e, _)| *e);
-        cut_error * least.fold(f32::INFINITY, f32::min)
-    }
-    /// The largest visibility factor of `cluster` among its receivers still in the pass.
-    fn most_visible(&self, cluster: usize) -> f32 {
-        let factors = self.receivers.iter().zip(&self.settled).filter(|(_, &s)| !s);
-        factors.map(|(r, _)| r.visibility[cluster]).fold(0.0, f32::max)
-    }
 }
 
 /// The cut gather at a group of blocks that walk the tree together, as a GPU's subgroup
-/// of invocations does: each block bounds a node once for its receivers, and the group
-/// splits the node when any block still in the pass finds that bound above its
+/// of invocations does: each block bounds a node's direction once for its receivers
+/// ([`direction_bound`]), each receiver divides that by its own distance, and the group
+/// splits the node when any receiver still in the pass finds its bound above its own
 /// threshold, and accepts it when none does. Every receiver's cut is then at least as
-/// fine as its own bound and threshold would make it. Each receiver keeps its own
-/// estimate and passes; one whose pass has settled no longer counts in its block's
-/// threshold and visibility.
+/// fine as its own bound would make it. Each receiver keeps its own estimate and
+/// passes; one whose pass has settled no longer votes.
 pub fn cut_group(
     tree: &LightTree,
     group: &[Vec<Receiver>],
@@ -420,17 +416,17 @@ pub fn cut_group(
 }
 
 /// A block before its first pass: each receiver's estimate is an upper bound of its
-/// light, the block's bounds of the roots.
+/// light, its bounds of the roots.
 fn start_block<'a>(tree: &LightTree, receivers: &'a [Receiver<'a>], d_min2: f32) -> BlockPass<'a> {
     let shape = ReceiverBlock::new(receivers.iter().map(|r| (r.x, r.n)));
     let mut estimates = vec![0.0f32; receivers.len()];
     let (mut root, mut bounds) = (0, 0);
     while root < tree.nodes.len() {
         let node = &tree.nodes[root];
-        let b = bound(node, &shape, d_min2);
+        let direction = direction_bound(node, &shape);
         bounds += 1;
         for (estimate, r) in estimates.iter_mut().zip(receivers) {
-            *estimate += r.visibility[node.cluster()] * b;
+            *estimate += r.visibility[node.cluster()] * bound(node, direction, r.x, d_min2);
         }
         root = node.skip();
     }
@@ -447,7 +443,7 @@ fn start_block<'a>(tree: &LightTree, receivers: &'a [Receiver<'a>], d_min2: f32)
 }
 
 /// Each receiver's light and its evaluations: its representatives, and its share of the
-/// block's bounds (as the shader counts them).
+/// block's direction bounds (as the shader counts them; the distances are not counted).
 fn block_results(block: &BlockPass) -> Vec<CutResult> {
     let share = block.bounds as f32 / block.receivers.len() as f32;
     let results = block.irradiance.iter().zip(&block.representatives);
@@ -456,10 +452,11 @@ fn block_results(block: &BlockPass) -> Vec<CutResult> {
         .collect()
 }
 
-/// One depth-first pass of the group: a node is split when any block still in the pass
-/// finds its bound (× the most visible of its receivers' factors) above its threshold,
-/// else accepted by all (its representative's light added, its subtree skipped); leaves
-/// are their VPL, exactly. A receiver whose cut has settled neither counts nor sums.
+/// One depth-first pass of the group: a node is split when any receiver still in the
+/// pass finds its bound (× its visibility factor) above its threshold, else accepted by
+/// all (its representative's light added where the bound is not 0, its subtree
+/// skipped); leaves are their VPL, exactly. A receiver whose cut has settled neither
+/// votes nor sums.
 fn cut_pass(
     tree: &LightTree,
     blocks: &mut [BlockPass],
@@ -469,33 +466,37 @@ fn cut_pass(
     let d_min2 = falloff.d_min * falloff.d_min;
     let mut sums: Vec<Vec<Option<Vec3>>> =
         blocks.iter().map(|b| b.settled.iter().map(|&s| (!s).then_some(Vec3::ZERO)).collect()).collect();
-    let thresholds: Vec<f32> = blocks.iter().map(|b| b.threshold(cut_error)).collect();
-    let mut keys = vec![0.0f32; blocks.len()];
+    let mut keys: Vec<Vec<f32>> = blocks.iter().map(|b| vec![0.0; b.receivers.len()]).collect();
     let mut i = 0;
     while i < tree.nodes.len() {
         let node = &tree.nodes[i];
         let leaf = tree.is_leaf(i);
         let mut split = false;
-        for ((block, key), &threshold) in blocks.iter_mut().zip(&mut keys).zip(&thresholds) {
-            let active = block.active();
-            *key = if leaf || !active {
-                0.0
-            } else {
-                block.most_visible(node.cluster()) * bound(node, &block.shape, d_min2)
-            };
-            block.bounds += (!leaf && active) as u32;
-            split |= active && *key > threshold;
+        for (block, keys) in blocks.iter_mut().zip(&mut keys) {
+            let bounding = !leaf && block.active();
+            let direction = if bounding { direction_bound(node, &block.shape) } else { 0.0 };
+            block.bounds += bounding as u32;
+            for (k, key) in keys.iter_mut().enumerate() {
+                let r = &block.receivers[k];
+                let voting = bounding && !block.settled[k];
+                *key = if voting {
+                    r.visibility[node.cluster()] * bound(node, direction, r.x, d_min2)
+                } else {
+                    0.0
+                };
+                split |= voting && *key > cut_error * block.estimates[k];
+            }
         }
         if split {
             i += 1;
             continue;
         }
-        for ((block, sums), &key) in blocks.iter_mut().zip(&mut sums).zip(&keys) {
-            if !(leaf || key > 0.0) {
-                continue;
-            }
+        for ((block, sums), keys) in blocks.iter_mut().zip(&mut sums).zip(&keys) {
             for (k, sum) in sums.iter_mut().enumerate() {
                 let Some(sum) = sum.as_mut() else { continue };
+                if !(leaf || keys[k] > 0.0) {
+                    continue;
+                }
                 let r = &block.receivers[k];
                 let light = super::reference::vpl_irradiance(&node.representative(), r.x, r.n, falloff);
                 *sum += r.visibility[node.cluster()] * light;

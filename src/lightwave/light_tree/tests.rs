@@ -100,7 +100,7 @@ fn a_bound_holds_for_every_vpl_of_its_node() {
                     .iter()
                     .map(|v| luminance(crate::lightwave::reference::vpl_irradiance(v, x, n, falloff)))
                     .fold(0.0, f32::max);
-                let b = bound(node, &frame, d_min2);
+                let b = bound(node, direction_bound(node, &frame), x, d_min2);
                 assert!(b >= most * (1.0 - 1e-3), "{lobe:?} node {i}: bound {b} < a VPL's {most}");
             }
         }
@@ -127,13 +127,15 @@ fn a_blocks_bound_holds_for_every_receiver_of_the_block_and_every_vpl_of_its_nod
         for points in [flat, corner] {
             let block = ReceiverBlock::new(points.iter().copied());
             for (i, node) in tree.nodes.iter().enumerate() {
-                let most = leaves_under(&tree, i)
-                    .iter()
-                    .flat_map(|v| points.iter().map(move |&(x, n)| (v, x, n)))
-                    .map(|(v, x, n)| luminance(crate::lightwave::reference::vpl_irradiance(v, x, n, falloff)))
-                    .fold(0.0, f32::max);
-                let b = bound(node, &block, d_min2);
-                assert!(b >= most * (1.0 - 1e-3), "{lobe:?} node {i}: bound {b} < a VPL's {most}");
+                let direction = direction_bound(node, &block);
+                for &(x, n) in &points {
+                    let most = leaves_under(&tree, i)
+                        .iter()
+                        .map(|v| luminance(crate::lightwave::reference::vpl_irradiance(v, x, n, falloff)))
+                        .fold(0.0, f32::max);
+                    let b = bound(node, direction, x, d_min2);
+                    assert!(b >= most * (1.0 - 1e-3), "{lobe:?} node {i}: bound {b} < a VPL's {most}");
+                }
             }
         }
     }
