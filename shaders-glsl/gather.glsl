@@ -243,17 +243,18 @@ float tree_visibility(uint root, vec3 x, vec3 n, float global_v) {
 // light) as its threshold, each next one with cut_error × what the last one found,
 // until a pass finds at least cut_settled of what it assumed.
 //
-// The block bounds a node once for all its vertices still in the pass (node_bound,
-// times the most visible one's factor) and holds it to the least light any of them
-// assumes, so each vertex is held to its own threshold or a stricter one. A pass walks
-// each tree depth first, the whole subgroup together: a node is split when any
-// invocation's block finds its bound above its threshold, else accepted by all (its
-// representative's light added, its subtree skipped); leaves are their VPL exactly. No
-// stack: a split goes to the next node, an acceptance to the skip. The node index is
-// the same in every invocation, so the loop does not diverge, each node is read once
-// for the subgroup, and on a CPU device one bound serves the CUT_BLOCK vertices as one
-// VPL load serves them in the full gather (src/lightwave/light_tree.rs, cut_group).
-// `evaluations`: each vertex's representatives plus its share of the block's bounds.
+// The block bounds a node's direction once for all its vertices (direction_bound);
+// each vertex still in the pass divides that by its own distance (node_bound) and holds
+// it to its own threshold. A pass walks each tree depth first, the whole subgroup
+// together: a node is split when any vertex of any invocation finds its bound above its
+// threshold, else accepted by all (its representative's light added, its subtree
+// skipped); leaves are their VPL exactly. No stack: a split goes to the next node, an
+// acceptance to the skip. The node index is the same in every invocation, so the loop
+// does not diverge, each node is read once for the subgroup, and on a CPU device one
+// direction bound serves the CUT_BLOCK vertices as one VPL load serves them in the full
+// gather (src/lightwave/light_tree.rs, cut_group). `evaluations`: each vertex's
+// representatives plus its share of the block's direction bounds (the distances, a
+// clamp and a dot product each, are not counted).
 void cut_block(vec3 x[CUT_BLOCK], vec3 n[CUT_BLOCK], float global_v[CUT_BLOCK], bool valid[CUT_BLOCK], float d_min2,
                out vec3 sum[CUT_BLOCK], out float evaluations[CUT_BLOCK]) {
     ReceiverBlock block = receiver_block(x, n, valid);

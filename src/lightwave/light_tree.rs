@@ -31,11 +31,15 @@
 //!   point). A box wholly behind the receiver's plane, or whose VPLs all face away,
 //!   bounds to 0 and is skipped.
 //! - **Receivers are bounded in blocks**: the vertices one GPU invocation gathers (eight
-//!   neighbours on a CPU device, one on a GPU) share one bound per node, over the box of
-//!   their positions and the cone of their normals ([`ReceiverBlock`]), held to the least
-//!   light any of them assumes. On lavapipe a bound costs about three VPLs' work and the
-//!   eight vertices sit side by side, so one bound for eight is most of what the cut
-//!   saves there, for a bound barely looser than each vertex's own.
+//!   neighbours on a CPU device, one on a GPU) share the costly part of a node's bound,
+//!   its receiver cosine and lobe over the box of their positions and the cone of their
+//!   normals ([`direction_bound`]); each vertex divides it by its own clamped squared
+//!   distance to the node's box ([`bound`]), a clamp and a dot product, and holds it to
+//!   its own threshold. On lavapipe a whole bound costs about three VPLs' work, so
+//!   sharing it roughly halves the evaluations; the distance, kept per vertex, is the
+//!   factor that decides the nodes beside a vertex, so the cut stays as fine as each
+//!   vertex's own (bounding the distance over the block too made the cut at 162,005
+//!   VPLs three times as deep).
 //! - **The threshold** is lightcuts' relative one: a node is accepted when its bound is
 //!   at most `cut_error` × the vertex's light. That light is what the cut computes, so
 //!   the loop runs in passes: the first with `cut_error` × the roots' bounds (an upper
