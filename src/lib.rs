@@ -7,12 +7,15 @@
 //! - [`scene`]: plain data (meshes, lights, cameras, materials), the built-in scenes and
 //!   glTF;
 //! - [`lightwave`]: the technique: the VPL waves, the CPU reference, the passes and the
-//!   renderer; beside it [`truth`], an independent CPU path tracer that judges it;
+//!   renderer; beside it [`truth`], an independent CPU path tracer that judges it, and
+//!   the FLIP image metric;
+//! - [`chart`]: PNG line charts and text labels (plotters), for the reports;
 //! - [`app`]: the command line and the viewer.
 //!
 //! [`fault`] injects failures for the tests, at any layer. One use points up a layer:
 //! `scene::raycast` casts through the BVH of [`lightwave::bvh`] (as [`truth`] does).
 pub mod app;
+pub mod chart;
 pub mod fault;
 pub mod gpu;
 pub mod lightwave;

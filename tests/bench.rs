@@ -7,8 +7,8 @@ mod common;
 use common::lightwave;
 
 use indicatif::ProgressBar;
-use lightwave::app::bench::plot::{PLOT_HEIGHT, PLOT_WIDTH};
 use lightwave::app::bench::{self, seed, shape, Bench, BenchOptions};
+use lightwave::chart::{PLOT_HEIGHT, PLOT_WIDTH};
 use lightwave::gpu::{Gpu, GpuOptions};
 use std::path::PathBuf;
 
@@ -104,7 +104,7 @@ fn the_shape_table_derives_its_ratios_in_one_run() {
     let lines: Vec<usize> = csv.lines().map(|l| l.split(',').count()).collect();
     assert!(lines.iter().all(|&n| n == lines[0]), "{csv}");
     for (_, chart) in shape::charts(&r) {
-        let image = bench::plot::render(&chart).unwrap();
+        let image = lightwave::chart::render(&chart).unwrap();
         assert_eq!(image.dimensions(), (PLOT_WIDTH, PLOT_HEIGHT));
     }
 }

@@ -12,7 +12,6 @@ mod common;
 
 use common::with_renderer;
 use glam::Vec3;
-use lightwave::app::quality::flip;
 use lightwave::lightwave::light_tree::{gather_in_groups, relative_rmse, Receiver};
 use lightwave::lightwave::renderer::Renderer;
 use lightwave::lightwave::settings::{
@@ -20,6 +19,7 @@ use lightwave::lightwave::settings::{
 };
 use lightwave::lightwave::visibility::{cluster_answers, ShadowTests};
 use lightwave::scene::builtin;
+use lightwave::truth::flip;
 
 /// Vertices held to 1e-3 of the oracle (the rest, where a decision tipped, to 8% of
 /// their light).

@@ -1,11 +1,11 @@
-//! The project's LDR-FLIP (`lightwave::app::quality::flip`) against NVIDIA's reference
+//! The project's LDR-FLIP (`lightwave::truth::flip`) against NVIDIA's reference
 //! implementation (the `flip-evaluator` package), on the fixed image pairs in
 //! `tests/data/flip/`. NVIDIA's figures were recorded once by
 //! `scripts/flip-reference.sh` into `reference.json` (means for every pair, whole
 //! per-pixel maps for a few), so this test needs neither Python nor the package.
 //! docs/flip.md has the table and how to regenerate it.
 use image::RgbaImage;
-use lightwave::app::quality::flip;
+use lightwave::truth::flip;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 

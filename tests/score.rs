@@ -6,7 +6,7 @@ mod common;
 
 use common::lightwave;
 use glam::Vec3;
-use lightwave::app::quality::flip;
+use lightwave::truth::flip;
 use serde::Deserialize;
 use serde_json::Value;
 use std::path::{Path, PathBuf};

@@ -19,7 +19,7 @@
 //! every table shares (the device, the scenes, the progress bar), `measured` a seed table
 //! run and written out, [`shape`] the ratios, [`plot`] the charts.
 mod measured;
-pub mod plot;
+use crate::chart as plot;
 pub mod seed;
 pub mod shape;
 mod sweep;

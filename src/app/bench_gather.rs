@@ -319,7 +319,7 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
         print_table(&report);
     }
     if let Some(path) = &args.plot {
-        super::bench::plot::write_png(&time_chart(&report), path).map_err(AppError::Runtime)?;
+        crate::chart::write_png(&time_chart(&report), path).map_err(AppError::Runtime)?;
         eprintln!("wrote {}", path.display());
     }
     if counts.errors() > 0 {
@@ -362,8 +362,8 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
 
 /// Gather time against VPL count: per scene, the full and the cut gather on the device
 /// and the SIMD CPU gather, each a line over the sweep's angles.
-fn time_chart(report: &GatherBenchReport) -> super::bench::plot::Chart {
-    use super::bench::plot::{Chart, Series};
+fn time_chart(report: &GatherBenchReport) -> crate::chart::Chart {
+    use crate::chart::{Chart, Series};
     type Gather = (&'static str, [u8; 3], fn(&SceneResult) -> f64);
     let gathers: [Gather; 3] = [
         ("full gather (GPU)", [214, 39, 40], |r| r.full_ms),

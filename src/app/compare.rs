@@ -1,6 +1,6 @@
 //! The thesis's "Image Comparison": the same view in the four modes, as a labelled 2×2 grid.
-use super::plot_text;
 use super::render::RenderedFrame;
+use crate::chart::text as plot_text;
 use crate::lightwave::settings::{Mode, RenderSettings};
 use image::RgbaImage;
 

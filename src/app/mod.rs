@@ -1,6 +1,7 @@
 //! The command line: the `lightwave` subcommands ([`Command`]), one module each, and what
 //! they share: the flags ([`flags`]), the error type with its exit code ([`AppError`]),
-//! the tables they write as Markdown and CSV ([`table`]), and the plots' and grids' text ([`plot_text`]).
+//! the tables they write as Markdown and CSV ([`table`]). Charts and the picture grids'
+//! labels are drawn by [`crate::chart`].
 //!
 //! Exit codes: 0 success, 2 bad input (flags, sizes, paths; clap's own usage errors are
 //! 2 as well), 1 anything else (no Vulkan device, a driver failure).
@@ -11,7 +12,6 @@ pub mod compare;
 pub mod devices;
 pub mod flags;
 pub mod memory;
-pub mod plot_text;
 pub mod profile;
 pub mod quality;
 pub mod render;

@@ -18,14 +18,13 @@
 //! - `plot.png`: cost against error.
 //!
 //! Errors: RMSE and PSNR on the 8-bit sRGB frames (the renderer reads back only those),
-//! FLIP ([`flip`]) on the same, and the relative RMSE of the per-vertex indirect
+//! FLIP ([`crate::truth::flip`]) on the same, and the relative RMSE of the per-vertex indirect
 //! irradiance V·E_ind (read back from the renderer), which isolates the indirect light
 //! from rasterization and from the direct light that all modes share.
 //!
 //! This file holds the flags and the run, in order: `modes` (what is compared, and its
 //! names), `measure` (render and time each), `scores` (the errors), `output` (the
-//! files), `truth` (the path-traced truth), [`flip`] and `plot`.
-pub mod flip;
+//! files), `truth` (the path-traced truth) and `plot`.
 mod measure;
 mod modes;
 mod output;

@@ -2,13 +2,13 @@
 //! size, so that a render can be scored against any reference (ours, another renderer's,
 //! a path tracer's `truth.pfm`).
 //!
-//! PNG (8-bit sRGB) by default: LDR-FLIP (`quality::flip`, checked against NVIDIA's
+//! PNG (8-bit sRGB) by default: LDR-FLIP (`truth::flip`, checked against NVIDIA's
 //! flip-evaluator by `tests/flip.rs`), and RMSE/PSNR exactly as `compare` computes them.
 //! With `--hdr`: linear PFM or OpenEXR, HDR-FLIP as NVIDIA defines it (checked against
 //! flip-evaluator's HDR mode by `tests/score.rs`), RMSE on linear values and PSNR against
 //! the reference's peak.
-use super::quality::flip;
 use super::AppError;
+use crate::truth::flip;
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 

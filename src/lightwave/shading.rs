@@ -241,8 +241,9 @@ impl GatherPass {
         Ok(GatherPass { gpu: gpu.clone(), pipeline, schedule, method })
     }
 
-    /// Records the gather of `vpl_count` VPLs, in ranges (see [`VplRange`]), and makes its
-    /// output visible to the raster's vertex stage.
+    /// Records the gather of `vpl_count` VPLs, the full gather in ranges of at most
+    /// `GATHER_CHUNK` (each adding to the last), and makes its output visible to the
+    /// raster's vertex stage.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,

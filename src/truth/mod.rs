@@ -23,7 +23,11 @@
 //! Its own correctness rests on closed-form cases (`tests.rs`): a plane under the
 //! spot, and a closed sphere with the spot at its centre, where every bounce's
 //! irradiance is known exactly.
+//!
+//! Beside it, [`flip`]: the LDR- and HDR-FLIP image difference (NVIDIA's perceptual
+//! metric), which scores a picture against the truth's.
 mod camera;
+pub mod flip;
 mod hdr;
 mod light;
 mod material;

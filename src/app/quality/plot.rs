@@ -1,7 +1,7 @@
 //! The cost-versus-error scatter plot of `lightwave compare`: two panels (image FLIP and
 //! per-vertex relative RMSE) against the cost per frame on a log axis. plotters draws
-//! the marks in pixel coordinates and the text in DejaVu Sans ([`crate::app::plot_text`]).
-use crate::app::plot_text;
+//! the marks in pixel coordinates and the text in DejaVu Sans ([`crate::chart::text`]).
+use crate::chart::text as plot_text;
 use image::{RgbImage, RgbaImage};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};

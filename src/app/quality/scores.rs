@@ -1,10 +1,10 @@
-//! How far each mode is from the truth: RMSE and PSNR of the 8-bit frames, FLIP ([`super::flip`]),
+//! How far each mode is from the truth: RMSE and PSNR of the 8-bit frames, FLIP ([`crate::truth::flip`]),
 //! and the relative RMSE of the per-vertex indirect irradiance.
-use super::flip;
 use super::measure::Measured;
 use super::truth::PathTruth;
 use crate::app::score::image_rmse;
 use crate::lightwave::settings::Mode;
+use crate::truth::flip;
 use glam::Vec3;
 use image::RgbaImage;
 

@@ -1,14 +1,16 @@
 //! Line charts as PNG: plotters draws the grid, the lines, the markers and the text (the
-//! title, the tick labels and the legend) in DejaVu Sans ([`crate::app::plot_text`]).
+//! title, the tick labels and the legend) in DejaVu Sans ([`text`]).
 //!
 //! Every chart is [`PLOT_WIDTH`]×[`PLOT_HEIGHT`] pixels: the title on top, the legend in
 //! one row at the bottom (outside the data, so it never hides a point). A log y axis plots
 //! log10(y) on a linear axis and labels the ticks with the original values.
-use crate::app::plot_text;
+pub mod text;
+
 use image::RgbaImage;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 use std::path::Path;
+use text as plot_text;
 
 pub const PLOT_WIDTH: u32 = 800;
 pub const PLOT_HEIGHT: u32 = 500;
