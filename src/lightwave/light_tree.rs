@@ -190,11 +190,10 @@ fn summarise(vpls: &[Vpl], indices: &[usize], cluster: usize) -> LightNode {
     }
 }
 
-/// The receivers that share one bound per node: the vertices one GPU invocation gathers
-/// (eight on a CPU device, one elsewhere). Bounding them together costs one bound per
-/// node instead of one per vertex, and on lavapipe a bound costs about three VPLs' work,
-/// so this is most of what the cut saves there; the vertices an invocation takes are
-/// neighbours, so their common bound is barely looser than each one's.
+/// The receivers that share the direction part of each node's bound
+/// ([`direction_bound`]): the vertices one GPU invocation gathers (eight neighbours on a
+/// CPU device, one elsewhere). It halves the cut's evaluations on lavapipe, though not
+/// its time, which follows the nodes visited (docs/performance.md).
 #[derive(Clone, Copy, Debug)]
 pub struct ReceiverBlock {
     /// The centre and half-size of the box of their positions.
