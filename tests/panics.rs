@@ -1,5 +1,6 @@
 //! A panic anywhere in `Renderer::new` or in a frame, between a fence's reset and its
-//! submission included, ends the process within a few seconds: one line on stderr that
+//! submission included, ends the process no later than the same render run to the end
+//! would (within a margin of seconds): one line on stderr that
 //! names it, exit code 101, every Vulkan object destroyed (the validation layer, which
 //! reports leaks at vkDestroyDevice, stays silent) and no picture half-written. The panics
 //! are injected through `lightwave::fault`'s test-only hook.
@@ -9,9 +10,11 @@ use lightwave::fault::{PANIC_AT_VAR, PANIC_POINTS};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// "A few seconds": a 32×18 frame takes well under one here, and teardown waits for
-/// nothing that was not submitted.
-const PROMPT: Duration = Duration::from_secs(5);
+/// "Promptly": a panicking run may take at most this much longer than the same render run
+/// to the end and its picture written. Startup under the validation layer alone takes about
+/// 4 s here, and more on a loaded machine, so a fixed bound would measure the machine; the
+/// margin still catches a teardown that waits on a fence nobody will signal, or sleeps.
+const PROMPT_MARGIN: Duration = Duration::from_secs(3);
 /// Past this the process is taken to hang, and killed so the test itself cannot (long
 /// enough for the warm-up render's cold compile on a busy machine).
 const HANG: Duration = Duration::from_secs(240);
@@ -56,6 +59,9 @@ fn a_panic_at_every_stage_exits_promptly_with_one_line_and_no_leak() {
     // On an empty Mesa shader cache lavapipe compiles inside the first frame, for far
     // longer than "a few seconds": one ordinary render first makes every run below warm.
     assert_eq!(render_with_panic_at("not a point", false).code, Some(0), "the warm-up render");
+    let ordinary = render_with_panic_at("not a point", false);
+    assert_eq!(ordinary.code, Some(0), "the ordinary render: {}", ordinary.stderr);
+    let prompt = ordinary.took + PROMPT_MARGIN;
     let mut failures = Vec::new();
     for point in PANIC_POINTS {
         let run = render_with_panic_at(point, false);
@@ -65,15 +71,16 @@ fn a_panic_at_every_stage_exits_promptly_with_one_line_and_no_leak() {
             && lines[0].contains(point)
             && lines[0].contains(".rs:");
         let ok = run.code == Some(101)
-            && run.took < PROMPT
+            && run.took < prompt
             && one_line
             && !run.stderr.contains("Validation Error")
             && !run.png_written;
         if !ok {
             failures.push(format!(
-                "'{point}': exit {:?} after {:.1} s, png written {}, stderr: {}",
+                "'{point}': exit {:?} after {:.1} s (the ordinary render took {:.1} s), png written {}, stderr: {}",
                 run.code,
                 run.took.as_secs_f64(),
+                ordinary.took.as_secs_f64(),
                 run.png_written,
                 run.stderr
             ));
