@@ -5,7 +5,7 @@
 //! on even ones) and ends with a repeat of the frame before it, so the per-frame
 //! `recomputed` record shows each case: light only (VPLs, maps, gather), object only
 //! (maps, gather), nothing (raster only).
-use super::render::{OutputFile, RenderArgs};
+use super::output::OutputFile;
 use super::AppError;
 use crate::gpu::{Gpu, GpuOptions};
 use crate::lightwave::renderer::Recomputed;
@@ -78,9 +78,17 @@ pub fn object_path(scene: &Scene, object: usize, step: usize, frames: usize) -> 
     Mat4::from_translation(centre + slide) * Mat4::from_quat(turn) * Mat4::from_translation(-centre)
 }
 
+/// An animated sequence, as `render --animate` asks for it.
+pub struct Sequence {
+    pub what: Animate,
+    pub frames: usize,
+    /// Where frame_000.png, frame_001.png, ... go (required).
+    pub out_dir: Option<PathBuf>,
+    pub json: bool,
+}
+
 pub fn run(
-    args: &RenderArgs,
-    what: Animate,
+    args: &Sequence,
     scene: Scene,
     settings: RenderSettings,
     options: &GpuOptions,
@@ -97,7 +105,7 @@ pub fn run(
     }
     let gpu = Gpu::new(options)?;
     let counts = gpu.validation();
-    let result = sequence(&gpu, scene, settings, what, frames, &dir);
+    let result = sequence(&gpu, scene, settings, args.what, frames, &dir);
     drop(gpu);
     let records = result?;
     super::emit(args.json, &records, |records| {
@@ -121,7 +129,7 @@ fn sequence(
 ) -> Result<Vec<AnimatedFrame>, AppError> {
     let rest_light = scene.light.position;
     let mover = moving_object(&scene);
-    let mut renderer = super::render::checked_renderer(gpu, scene, &settings)?;
+    let mut renderer = super::session::checked_renderer(gpu, scene, &settings)?;
     let mut records = Vec::with_capacity(frames);
     for f in 0..frames {
         let (light_step, object_step) = phases(what, f, frames);

@@ -1,5 +1,5 @@
 //! `lightwave bench`: the thesis's results tables re-measured on this device (`--table`),
-//! or the gather's throughput against the CPU reference (`--gather`, [`super::bench_gather`]).
+//! or the gather's throughput against the CPU reference (`--gather`, [`gather`]).
 //!
 //! A table runs each of the thesis's rows with the thesis's parameters ([`seed`]), measures it
 //! as `profile` does ([`super::profile::measure`]: dynamic frames, two in flight, per-pass
@@ -18,6 +18,7 @@
 //! This file holds the flags, the plan of a run and the files it writes; `sweep` what
 //! every table shares (the device, the scenes, the progress bar), `measured` a seed table
 //! run and written out, [`shape`] the ratios, [`plot`] the charts.
+pub mod gather;
 mod measured;
 use crate::chart as plot;
 pub mod seed;
@@ -30,10 +31,10 @@ pub use measured::{
 };
 pub use sweep::{estimate_ms, progress_bar, Bench, BenchOptions};
 
-use super::bench_gather::GatherBenchArgs;
 use super::profile::Motion;
 use super::AppError;
 use crate::gpu::Gpu;
+use gather::GatherBenchArgs;
 use indicatif::ProgressBar;
 use seed::SeedTable;
 use serde::Serialize;
@@ -202,7 +203,7 @@ impl BenchArgs {
 pub fn run(args: &BenchArgs) -> Result<(), AppError> {
     args.check_modes()?;
     if args.gather {
-        return super::bench_gather::run(&args.gather_args);
+        return gather::run(&args.gather_args);
     }
     let plan = args.plan()?;
     let g = &args.gather_args;

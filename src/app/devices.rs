@@ -1,8 +1,8 @@
 //! `lightwave devices`: every Vulkan device the loader offers, the one lightwave would open
 //! by default marked, as aligned text or as JSON (`--json`, documented in docs/devices.md).
 //! The Vulkan queries are `gpu::devices::survey`; this module only formats.
-use super::render::ValidationReport;
 use super::AppError;
+use super::ValidationReport;
 use crate::gpu::devices::{self, DeviceDescription, DeviceSurvey};
 use crate::gpu::HeapInfo;
 use serde::Serialize;

@@ -3,14 +3,14 @@
 //! and the thesis's memory analysis beside the driver's figures. With `--plan --budget`,
 //! lists the configurations that fit a budget instead (as a Markdown table).
 use super::flags::{FrameArgs, GpuArgs};
-use super::render::{load_scene_args, parse_budget, SceneArgs, ValidationReport};
+use super::session::{load_scene_args, parse_budget, SceneArgs};
 use super::table::{Align, Cell, Table};
 use super::AppError;
+use super::ValidationReport;
 use crate::gpu::bytes::{grouped, mib, MIB};
 use crate::gpu::context::HeapInfo;
 use crate::gpu::{Budget, Gpu, LedgerEntry, LedgerReport, MemoryKind};
 use crate::lightwave::budget::{self, Assessment, Candidate, Estimator};
-use crate::lightwave::renderer::Renderer;
 use crate::lightwave::settings::{Mode, RenderSettings};
 use crate::lightwave::shadows;
 use crate::scene::Scene;
@@ -210,7 +210,7 @@ fn measure(
     }
     let estimate = Estimator::new(gpu, &scene).estimate(settings)?;
     let vertices = scene.mesh.vertex_count();
-    let renderer = Renderer::new(gpu, scene, settings.clone())?;
+    let renderer = super::session::checked_renderer(gpu, scene, settings)?;
     let ledger = gpu.ledger();
     drop(renderer);
     let left = gpu.ledger().allocations.len();

@@ -1,5 +1,6 @@
 //! The command line: the `lightwave` subcommands ([`Command`]), one module each, and what
-//! they share: the flags ([`flags`]), the error type with its exit code ([`AppError`]),
+//! they share: the flags ([`flags`]), the scene and the budgeted renderer ([`session`]),
+//! pictures written whole ([`output`]), the error type with its exit code ([`AppError`]),
 //! the tables they write as Markdown and CSV ([`table`]). Charts and the picture grids'
 //! labels are drawn by [`crate::chart`].
 //!
@@ -7,15 +8,16 @@
 //! 2 as well), 1 anything else (no Vulkan device, a driver failure).
 pub mod animate;
 pub mod bench;
-pub mod bench_gather;
-pub mod compare;
 pub mod devices;
 pub mod flags;
+pub mod grid;
 pub mod memory;
+pub mod output;
 pub mod profile;
 pub mod quality;
 pub mod render;
 pub mod score;
+pub mod session;
 pub mod sizes;
 pub mod table;
 pub mod view;
@@ -148,6 +150,14 @@ pub fn emit<T: serde::Serialize>(json: bool, value: &T, human: impl FnOnce(&T)) 
         human(value);
     }
     Ok(())
+}
+
+/// What the validation layer reported over a command's devices, for the JSON reports.
+#[derive(serde::Serialize, Clone, Copy)]
+pub struct ValidationReport {
+    pub enabled: bool,
+    pub errors: u32,
+    pub warnings: u32,
 }
 
 /// A command fails when the validation layer reported errors, after printing its report.

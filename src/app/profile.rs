@@ -19,9 +19,11 @@
 //!
 //! FPS = 1000 / the median GPU frame time (the sum of the passes' timestamps). The CPU
 //! frame time is the wall clock of the measured loop over the frames (two in flight).
-use super::render::{load_scene_args, parse_budget, RenderArgs, ValidationReport};
+use super::render::RenderArgs;
+use super::session::{load_scene_args, parse_budget};
 use super::table::{Cell, Table};
 use super::AppError;
+use super::ValidationReport;
 use crate::gpu::Gpu;
 use crate::lightwave::renderer::{pass, FrameReport, Renderer};
 use crate::lightwave::settings::{Mode, RenderSettings};
@@ -526,7 +528,7 @@ fn profile_on(
     settings: &RenderSettings,
     run: &Run,
 ) -> Result<(Measured, usize), AppError> {
-    let mut renderer = super::render::checked_renderer(gpu, scene.clone(), settings)?;
+    let mut renderer = super::session::checked_renderer(gpu, scene.clone(), settings)?;
     let measured = measure(&mut renderer, run)?;
     let vpls = if settings.mode.has_indirect() { renderer.vpls().len() } else { 0 };
     Ok((measured, vpls))

@@ -36,7 +36,7 @@ pub use modes::{slug, variants};
 pub use scores::{relative_rmse, Yardstick};
 
 use super::flags::GpuArgs;
-use super::render::{load_scene_args, SceneArgs};
+use super::session::{load_scene_args, SceneArgs};
 use super::AppError;
 use crate::gpu::Gpu;
 use crate::lightwave::settings::{GatherMethod, RenderSettings, Wave, DEFAULT_CUT_ERROR};

@@ -1,12 +1,14 @@
 //! `lightwave render`: one headless frame to a PNG, with an optional JSON report.
+use super::animate::{Animate, Sequence};
 use super::flags::{FrameArgs, GpuArgs};
-use super::AppError;
+use super::output::OutputFile;
+use super::session::{checked_renderer, load_scene_args, parse_budget, SceneArgs};
+use super::{AppError, ValidationReport};
 use crate::gpu::{Gpu, GpuOptions, LedgerReport, MemoryKind, PassTiming};
-use crate::lightwave::renderer::{FrameReport, Renderer};
+use crate::lightwave::renderer::FrameReport;
 use crate::lightwave::settings::{Mode, RenderSettings, Wave};
 use crate::scene::{self, Scene};
 use serde::Serialize;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug, Clone)]
@@ -28,7 +30,7 @@ pub struct RenderArgs {
     /// Render a sequence instead of one frame: the light orbits, an object slides and
     /// turns, or both (alternating); the last frame repeats the one before it.
     #[arg(long, value_enum)]
-    pub animate: Option<super::animate::Animate>,
+    pub animate: Option<Animate>,
     /// Frames of an --animate sequence.
     #[arg(long, default_value_t = 8)]
     pub frames: usize,
@@ -46,66 +48,6 @@ impl RenderArgs {
     pub fn settings(&self) -> Result<RenderSettings, AppError> {
         self.frame.settings_for_one_mode(self.mode)
     }
-}
-
-/// The scene flags every command shares.
-#[derive(clap::Args, Debug, Clone)]
-pub struct SceneArgs {
-    /// A built-in scene (cornell: 6.5k vertices; cornell-dense: 65k) or a .gltf/.glb file.
-    #[arg(long, default_value = "cornell")]
-    pub scene: String,
-    /// glTF: subdivide triangles until no edge is longer than this (metres); default from
-    /// the scene's size.
-    #[arg(long)]
-    pub max_edge: Option<f32>,
-    /// glTF: keep the file's triangles as they are.
-    #[arg(long)]
-    pub no_refine: bool,
-}
-
-/// A loaded scene and, for glTF files, what loading did.
-pub struct LoadedScene {
-    pub scene: Scene,
-    pub gltf: Option<scene::gltf::LoadReport>,
-}
-
-/// A built-in scene or a glTF file (with default loading options), by name.
-pub fn load_scene(name: &str) -> Result<Scene, AppError> {
-    let args = SceneArgs { scene: name.to_owned(), max_edge: None, no_refine: false };
-    load_scene_args(&args).map(|loaded| loaded.scene)
-}
-
-/// A built-in scene by name, or a glTF file by path; unknown names list what exists.
-pub fn load_scene_args(args: &SceneArgs) -> Result<LoadedScene, AppError> {
-    let loaded = find_scene(args)?;
-    loaded.scene.check().map_err(|e| AppError::Input(e.to_string()))?;
-    // Warnings only for a scene that will render: a refusal stays one line.
-    for warning in loaded.gltf.iter().flat_map(|r| &r.warnings) {
-        log::warn!("{warning}");
-    }
-    Ok(loaded)
-}
-
-fn find_scene(args: &SceneArgs) -> Result<LoadedScene, AppError> {
-    let name = &args.scene;
-    if let Some(scene) = scene::builtin(name) {
-        return Ok(LoadedScene { scene, gltf: None });
-    }
-    let lower = name.to_ascii_lowercase();
-    if lower.ends_with(".gltf") || lower.ends_with(".glb") {
-        let options = scene::gltf::LoadOptions { max_edge: args.max_edge, no_refine: args.no_refine };
-        let (scene, report) = scene::gltf::load(Path::new(name), &options).map_err(AppError::Input)?;
-        return Ok(LoadedScene { scene, gltf: Some(report) });
-    }
-    Err(AppError::Input(format!(
-        "unknown --scene '{name}': use a built-in scene ({}) or a .gltf/.glb file",
-        scene::BUILTIN_SCENES.join(", ")
-    )))
-}
-
-/// Parses `--budget`, if given.
-pub fn parse_budget(budget: &Option<String>) -> Result<Option<u64>, AppError> {
-    budget.as_deref().map(super::sizes::parse_size).transpose().map_err(AppError::Input)
 }
 
 /// The JSON report of `render --json` (documented in docs/commands.md).
@@ -186,13 +128,6 @@ pub struct AllocationRow {
     pub bytes: u64,
 }
 
-#[derive(Serialize, Clone, Copy)]
-pub struct ValidationReport {
-    pub enabled: bool,
-    pub errors: u32,
-    pub warnings: u32,
-}
-
 impl RenderReport {
     pub fn new(
         scene: &str,
@@ -257,13 +192,19 @@ pub fn run(args: &RenderArgs) -> Result<(), AppError> {
     let scene = loaded.scene;
     let options = args.gpu.options(budget);
     if let Some(what) = args.animate {
-        return super::animate::run(args, what, scene, settings, &options);
+        let sequence = Sequence { what, frames: args.frames, out_dir: args.out_dir.clone(), json: args.json };
+        return super::animate::run(&sequence, scene, settings, &options);
     }
     let out = OutputFile::create(&args.out)?;
-    let all = if args.compare { super::compare::grid_settings(&settings) } else { vec![settings.clone()] };
+    let all = if args.compare { super::grid::grid_settings(&settings) } else { vec![settings.clone()] };
     // On an error `out` is dropped, which removes its temporary file.
     let (frames, (errors, warnings)) = render_frames(&options, &scene, &all)?;
-    let image = if args.compare { super::compare::grid_image(&frames) } else { frames[0].image.clone() };
+    let image = if args.compare {
+        let panels: Vec<_> = frames.iter().map(|f| (&f.settings, &f.image)).collect();
+        super::grid::grid_image(&panels)
+    } else {
+        frames[0].image.clone()
+    };
     out.write_png(&image)?;
     let validation = ValidationReport { enabled: args.gpu.validate, errors, warnings };
     if args.compare {
@@ -350,16 +291,6 @@ pub fn render_frames(
     Ok((frames?, (counts.errors(), counts.warnings())))
 }
 
-/// A renderer for `settings`, once the device can make its images and the whole
-/// configuration fits the ledger's budget (the device's limit, or `--budget` below it).
-/// Refused before anything large exists: the budget check asks the driver for the
-/// images' requirements without allocating them.
-pub fn checked_renderer(gpu: &Gpu, scene: Scene, settings: &RenderSettings) -> Result<Renderer, AppError> {
-    settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
-    crate::lightwave::budget::check_ledger(gpu, &scene, settings).map_err(AppError::Input)?;
-    Ok(Renderer::new(gpu, scene, settings.clone())?)
-}
-
 /// Renders the frame three times and reports the third. The first pays for what a driver
 /// does once (lavapipe compiles shader variants when a pipeline is first used, which a
 /// timestamp counts as GPU time: 45 s against 30 ms on an empty Mesa cache); after such
@@ -397,49 +328,4 @@ fn render_one(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) -> Result<Ren
         vpl_count: renderer.vpls().len(),
         device: gpu.name(),
     })
-}
-
-/// The output file. A temporary file beside it is created before any rendering, so an
-/// unwritable path fails at once; the picture is written there and renamed over the
-/// path only when complete. Whatever ends the command early (an error, a panic
-/// unwinding) drops this and removes the temporary file: nothing half-written is left,
-/// and a picture already at the path is untouched.
-pub struct OutputFile {
-    path: PathBuf,
-    temp: PathBuf,
-    file: Option<std::fs::File>,
-}
-
-impl OutputFile {
-    pub fn create(path: &Path) -> Result<OutputFile, AppError> {
-        if path.extension().and_then(|e| e.to_str()).map(|e| e.eq_ignore_ascii_case("png")) != Some(true) {
-            return Err(AppError::Input(format!("--out {} must end in .png", path.display())));
-        }
-        let mut name = path.file_name().unwrap_or_default().to_os_string();
-        name.push(format!(".partial-{}", std::process::id()));
-        let temp = path.with_file_name(name);
-        let file = std::fs::File::create(&temp).map_err(|e| {
-            AppError::Input(format!("cannot write --out {}: {e} (choose a writable path)", path.display()))
-        })?;
-        Ok(OutputFile { path: path.to_owned(), temp, file: Some(file) })
-    }
-
-    pub fn write_png(mut self, image: &image::RgbaImage) -> Result<(), AppError> {
-        let rgb = image::DynamicImage::ImageRgba8(image.clone()).to_rgb8();
-        let file = self.file.take().expect("written once");
-        let mut writer = std::io::BufWriter::new(file);
-        let result = rgb
-            .write_to(&mut writer, image::ImageFormat::Png)
-            .map_err(|e| e.to_string())
-            .and_then(|_| writer.flush().map_err(|e| e.to_string()))
-            .and_then(|_| std::fs::rename(&self.temp, &self.path).map_err(|e| e.to_string()));
-        result.map_err(|e| AppError::Runtime(format!("writing {}: {e}", self.path.display())))
-    }
-}
-
-impl Drop for OutputFile {
-    fn drop(&mut self) {
-        // After a successful rename there is no temporary file left, and this does nothing.
-        let _ = std::fs::remove_file(&self.temp);
-    }
 }

@@ -6,7 +6,6 @@ use super::shape;
 use crate::app::profile::{measure, Motion, Run, Summary};
 use crate::app::AppError;
 use crate::gpu::Gpu;
-use crate::lightwave::renderer::Renderer;
 use crate::lightwave::settings::RenderSettings;
 use crate::scene::Scene;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -83,7 +82,7 @@ impl Bench {
         }
         let scene = match name {
             shape::REFINED => shape::refined_cornell()?,
-            _ => crate::app::render::load_scene(name)?,
+            _ => crate::app::session::load_scene(name)?,
         };
         self.scenes.push((name.to_owned(), scene.clone()));
         Ok(scene)
@@ -100,7 +99,7 @@ impl Bench {
         settings.validate()?;
         settings.check_device_limit(self.gpu.limits().max_image_dimension2_d)?;
         self.progress.start(what);
-        let mut renderer = Renderer::new(&self.gpu, scene.clone(), settings.clone())?;
+        let mut renderer = crate::app::session::checked_renderer(&self.gpu, scene.clone(), settings)?;
         let summaries = motions
             .iter()
             .map(|&m| measure(&mut renderer, &self.options.run(m)).map(|r| r.summary()))

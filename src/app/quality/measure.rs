@@ -1,9 +1,9 @@
 //! Rendering every mode and timing it: the GPU modes by their GPU frame time, the
 //! reference by the CPU time of its ray casts (it has no GPU gather to time).
 use super::modes::{clustered, label};
+use crate::app::session::checked_renderer;
 use crate::app::AppError;
 use crate::gpu::Gpu;
-use crate::lightwave::renderer::Renderer;
 use crate::lightwave::settings::{Mode, RenderSettings};
 use crate::scene::Scene;
 use glam::Vec3;
@@ -28,7 +28,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Renders one mode: a first frame, then `frames` more with everything recomputed.
 fn measure(gpu: &Gpu, scene: &Scene, s: &RenderSettings, frames: u32) -> Result<Measured, AppError> {
     s.check_device_limit(gpu.limits().max_image_dimension2_d)?;
-    let mut renderer = Renderer::new(gpu, scene.clone(), s.clone())?;
+    let mut renderer = checked_renderer(gpu, scene.clone(), s)?;
     let first = renderer.render()?;
     let cost_ms = if s.mode == Mode::Reference {
         first.cpu_ms

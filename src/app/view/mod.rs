@@ -23,7 +23,7 @@ pub mod script;
 mod viewer;
 
 use super::flags::{FrameArgs, GpuArgs};
-use super::render::{load_scene_args, parse_budget, SceneArgs};
+use super::session::{load_scene_args, parse_budget, SceneArgs};
 use super::AppError;
 use crate::gpu::vk;
 use crate::lightwave::settings::{Mode, RenderSettings};

@@ -213,10 +213,7 @@ impl Viewer {
     /// The renderer for `settings`, if the settings, the device limits and the budget
     /// allow it; else the one-line reason.
     fn make_renderer(&self, scene: Scene, settings: &RenderSettings) -> Result<Renderer, String> {
-        settings.validate().map_err(|e| e.to_string())?;
-        settings.check_device_limit(self.gpu.limits().max_image_dimension2_d).map_err(|e| e.to_string())?;
-        crate::lightwave::budget::check_ledger(&self.gpu, &scene, settings)?;
-        Renderer::new(&self.gpu, scene, settings.clone()).map_err(|e| e.to_string())
+        crate::app::session::checked_renderer(&self.gpu, scene, settings).map_err(|e| e.message().to_owned())
     }
 
     /// Replaces the renderer by one for `wanted`; if that is refused (budget, limits,

@@ -1,5 +1,4 @@
 //! The thesis's "Image Comparison": the same view in the four modes, as a labelled 2×2 grid.
-use super::render::RenderedFrame;
 use crate::chart::text as plot_text;
 use crate::lightwave::settings::{Mode, RenderSettings};
 use image::RgbaImage;
@@ -29,18 +28,19 @@ pub fn label(settings: &RenderSettings) -> String {
     }
 }
 
-/// Lays the frames out two per row, each with its label in a band above it.
-pub fn grid_image(frames: &[RenderedFrame]) -> RgbaImage {
-    let (w, h) = (frames[0].image.width(), frames[0].image.height());
+/// Lays the panels (each frame's settings and picture) out two per row, each with its
+/// label in a band above it.
+pub fn grid_image(panels: &[(&RenderSettings, &RgbaImage)]) -> RgbaImage {
+    let (w, h) = (panels[0].1.width(), panels[0].1.height());
     let scale = (w / 320).max(1);
     let band = 15 * scale;
-    let rows = frames.len().div_ceil(2) as u32;
+    let rows = panels.len().div_ceil(2) as u32;
     let mut grid = RgbaImage::from_pixel(2 * w, rows * (h + band), plot_text::GRID_BACKGROUND);
-    for (i, frame) in frames.iter().enumerate() {
+    for (i, &(settings, image)) in panels.iter().enumerate() {
         let (x, y) = ((i as u32 % 2) * w, (i as u32 / 2) * (h + band));
-        let text = plot_text::label_band(w, band, &label(&frame.settings), 11.0 * scale as f64);
+        let text = plot_text::label_band(w, band, &label(settings), 11.0 * scale as f64);
         image::imageops::replace(&mut grid, &text, x as i64, y as i64);
-        image::imageops::replace(&mut grid, &frame.image, x as i64, (y + band) as i64);
+        image::imageops::replace(&mut grid, image, x as i64, (y + band) as i64);
     }
     grid
 }

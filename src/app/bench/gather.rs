@@ -26,10 +26,10 @@
 //! median with min and max, and the throughput vertices × VPLs / median. Before a scene's
 //! figures count, the GPU's irradiance is checked against the CPU's to 1e-3 relative
 //! ([`compare`]): a fast wrong kernel is not a result, so a mismatch fails the run.
-use super::flags::GpuArgs;
-use super::render::load_scene;
-use super::table::{Align, Cell, Table};
-use super::AppError;
+use crate::app::flags::GpuArgs;
+use crate::app::session::{checked_renderer, load_scene};
+use crate::app::table::{Align, Cell, Table};
+use crate::app::AppError;
 use crate::gpu::Gpu;
 use crate::lightwave::renderer::{pass, Renderer};
 use crate::lightwave::settings::{GatherMethod, Mode, NearField, RenderSettings, Wave};
@@ -437,7 +437,7 @@ struct CutRun {
 
 fn bench_cut(gpu: &Gpu, scene: Scene, settings: &RenderSettings, runs: u32) -> Result<CutRun, AppError> {
     let settings = RenderSettings { gather: GatherMethod::Cut, ..settings.clone() };
-    let mut renderer = Renderer::new(gpu, scene, settings)?;
+    let mut renderer = checked_renderer(gpu, scene, &settings)?;
     let samples = gpu_samples(&mut renderer, runs)?;
     let irradiance = renderer.read_irradiance()?;
     let evaluations =
@@ -467,7 +467,7 @@ fn bench_scene(
     settings: &RenderSettings,
     runs: u32,
 ) -> Result<SceneResult, AppError> {
-    let mut renderer = Renderer::new(gpu, scene.clone(), settings.clone())?;
+    let mut renderer = checked_renderer(gpu, scene.clone(), settings)?;
     let gpu_samples = gpu_samples(&mut renderer, runs)?;
     let gpu_irradiance = renderer.read_irradiance()?;
 

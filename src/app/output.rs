@@ -1,0 +1,49 @@
+//! Pictures the commands write: nothing half-written is ever left at a path.
+use super::AppError;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The output file. A temporary file beside it is created before any rendering, so an
+/// unwritable path fails at once; the picture is written there and renamed over the
+/// path only when complete. Whatever ends the command early (an error, a panic
+/// unwinding) drops this and removes the temporary file: nothing half-written is left,
+/// and a picture already at the path is untouched.
+pub struct OutputFile {
+    path: PathBuf,
+    temp: PathBuf,
+    file: Option<std::fs::File>,
+}
+
+impl OutputFile {
+    pub fn create(path: &Path) -> Result<OutputFile, AppError> {
+        if path.extension().and_then(|e| e.to_str()).map(|e| e.eq_ignore_ascii_case("png")) != Some(true) {
+            return Err(AppError::Input(format!("--out {} must end in .png", path.display())));
+        }
+        let mut name = path.file_name().unwrap_or_default().to_os_string();
+        name.push(format!(".partial-{}", std::process::id()));
+        let temp = path.with_file_name(name);
+        let file = std::fs::File::create(&temp).map_err(|e| {
+            AppError::Input(format!("cannot write --out {}: {e} (choose a writable path)", path.display()))
+        })?;
+        Ok(OutputFile { path: path.to_owned(), temp, file: Some(file) })
+    }
+
+    pub fn write_png(mut self, image: &image::RgbaImage) -> Result<(), AppError> {
+        let rgb = image::DynamicImage::ImageRgba8(image.clone()).to_rgb8();
+        let file = self.file.take().expect("written once");
+        let mut writer = std::io::BufWriter::new(file);
+        let result = rgb
+            .write_to(&mut writer, image::ImageFormat::Png)
+            .map_err(|e| e.to_string())
+            .and_then(|_| writer.flush().map_err(|e| e.to_string()))
+            .and_then(|_| std::fs::rename(&self.temp, &self.path).map_err(|e| e.to_string()));
+        result.map_err(|e| AppError::Runtime(format!("writing {}: {e}", self.path.display())))
+    }
+}
+
+impl Drop for OutputFile {
+    fn drop(&mut self) {
+        // After a successful rename there is no temporary file left, and this does nothing.
+        let _ = std::fs::remove_file(&self.temp);
+    }
+}
