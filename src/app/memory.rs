@@ -8,7 +8,7 @@ use super::table::{Align, Cell, Table};
 use super::AppError;
 use super::ValidationReport;
 use crate::gpu::bytes::{grouped, mib, MIB};
-use crate::gpu::context::HeapInfo;
+use crate::gpu::HeapInfo;
 use crate::gpu::{Budget, Gpu, LedgerEntry, LedgerReport, MemoryKind};
 use crate::lightwave::budget::{self, Assessment, Candidate, Estimator};
 use crate::lightwave::settings::{Mode, RenderSettings};

@@ -41,6 +41,11 @@ impl OutputFile {
     }
 }
 
+/// Writes `image` to `path` (a `.png`) as [`OutputFile`] does: whole, or not at all.
+pub fn write_png(image: &image::RgbaImage, path: &Path) -> Result<(), AppError> {
+    OutputFile::create(path)?.write_png(image)
+}
+
 impl Drop for OutputFile {
     fn drop(&mut self) {
         // After a successful rename there is no temporary file left, and this does nothing.

@@ -2,8 +2,8 @@
 //! instance, `vkEnumeratePhysicalDevices`, and per-device queries only. No logical device
 //! is created, so listing works even where a device could not be opened, and costs
 //! nothing on the devices themselves. `lightwave devices` formats what this returns.
-use super::context::{GpuOptions, HeapInfo, PartialInstance};
 use super::debug::ValidationCounts;
+use super::instance::{GpuOptions, PartialInstance};
 use super::GpuError;
 use ash::vk;
 use std::ffi::CStr;
@@ -15,6 +15,17 @@ pub const USED_EXTENSIONS: [(&CStr, &str); 2] = [
     (ash::ext::memory_budget::NAME, "the driver's budget and usage per heap"),
     (ash::khr::swapchain::NAME, "the viewer's window"),
 ];
+
+/// One memory heap of the device.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct HeapInfo {
+    pub index: u32,
+    pub size: u64,
+    pub device_local: bool,
+    /// From `VK_EXT_memory_budget`, where the device has it.
+    pub budget: Option<u64>,
+    pub usage: Option<u64>,
+}
 
 /// What the loader and its devices said.
 #[derive(Clone, Debug)]

@@ -15,9 +15,9 @@
 //!   and a ray to a VPL behind that wall would graze through it;
 //! - the receiver is in shadow if any triangle is hit strictly between the origin and
 //!   ε short of the VPL.
-use super::bvh::Bvh;
 use super::reference::{vpl_irradiance, Falloff};
 use super::vpl::Vpl;
+use crate::scene::bvh::Bvh;
 use crate::scene::Mesh;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;

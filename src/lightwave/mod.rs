@@ -17,7 +17,6 @@
 //! - [`renderer`]: one frame, the passes in order;
 //! - [`bvh`]: the bounding-volume hierarchy the reference's ray casts go through.
 pub mod budget;
-pub mod bvh;
 pub mod gather_simd;
 pub mod ground_truth;
 pub mod interface;

@@ -23,8 +23,8 @@
 //! Neighbouring rays land close together and leave in well-spread directions, which
 //! stratifies the bounces across the wave. A cosine-distributed continuation carries
 //! exactly Φ·ρ: the Lambertian BRDF's cos θ/π is the sampling density.
-use super::bvh::Bvh;
 use super::vpl::{ray_power, rays, Lobe, Vpl};
+use crate::scene::bvh::Bvh;
 use crate::scene::material::{barycentric, Materials};
 use crate::scene::{Mesh, Scene, SpotLight};
 use glam::{Vec2, Vec3};

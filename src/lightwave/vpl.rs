@@ -26,8 +26,8 @@ mod volume;
 pub use integrated::{
     in_between_vpls, integrated_shadow_vpls, integrated_shadow_vpls_among, INTEGRATED_SHELL,
 };
-pub use params::{validate_angle, WaveError, WaveParams, VALID_ANGLES};
-pub use rays::{ray_frame, ray_index, rays, rays_per_shell, vpl_count, vpl_index, Ray};
+pub use params::{rays_per_shell, validate_angle, vpl_count, WaveError, WaveParams, VALID_ANGLES};
+pub use rays::{ray_frame, ray_index, rays, vpl_index, Ray};
 pub use volume::{generate_wave, light_power, ray_power, shell_radius, shell_weight};
 
 use glam::Vec3;

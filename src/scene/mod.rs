@@ -6,6 +6,7 @@
 //!
 //! Conventions: right-handed, +Y up, metres. Angles are radians.
 
+pub mod bvh;
 pub mod cornell;
 pub mod export;
 pub mod gltf;

@@ -82,8 +82,6 @@ mod tests {
         let dir = Vec3::new(-2.0942696e-17, -0.9396926, -0.34202015);
         let hit = cast(&scene.mesh, scene.light.position, dir, 100.0).expect("the floor");
         assert!((hit.t - 1.9 / 0.9396926).abs() < 1e-4, "{hit:?}");
-        let bvh = crate::lightwave::bvh::Bvh::new(&scene.mesh);
-        assert_eq!(bvh.closest_hit(scene.light.position, dir, 0.0, f32::INFINITY).map(|h| h.t), Some(hit.t));
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! The scene as the truth sees it: world-space triangles in a BVH, materials, the spot,
 //! and what a ray hit (position, normals facing the ray, albedo).
 use super::material::Materials;
-use crate::lightwave::bvh::{Bvh, Hit};
+use crate::scene::bvh::{Bvh, Hit};
 use crate::scene::{Mesh, Scene, SpotLight};
 use glam::Vec3;
 

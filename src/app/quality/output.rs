@@ -6,6 +6,7 @@ use super::modes::{family, label, mode_name, slug, tag, visibility_name};
 use super::plot::{self, Point};
 use super::scores::Row;
 use super::Truth;
+use crate::app::output::write_png;
 use crate::app::table::{Align, Cell, Table};
 use crate::app::AppError;
 use crate::chart::text as plot_text;
@@ -112,12 +113,6 @@ fn heat_color(v: f32) -> Rgba<u8> {
 
 fn heat_map(map: &[f32], w: u32, h: u32) -> RgbaImage {
     RgbaImage::from_fn(w, h, |x, y| heat_color(map[(y * w + x) as usize]))
-}
-
-pub(super) fn write_png(img: &RgbaImage, path: &Path) -> Result<(), AppError> {
-    let rgb = image::DynamicImage::ImageRgba8(img.clone()).to_rgb8();
-    rgb.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| AppError::Runtime(format!("writing {}: {e}", path.display())))
 }
 
 fn write_text(text: &str, path: &Path) -> Result<(), AppError> {

@@ -73,7 +73,7 @@ impl PathTruth {
     /// Writes `truth.png` (sRGB) and `truth.pfm` (linear radiance); returns their paths.
     pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, AppError> {
         let (png, pfm) = (dir.join("truth.png"), dir.join("truth.pfm"));
-        super::output::write_png(&self.srgb, &png)?;
+        crate::app::output::write_png(&self.srgb, &png)?;
         self.image
             .write_pfm(&pfm)
             .map_err(|e| AppError::Runtime(format!("writing {}: {e}", pfm.display())))?;

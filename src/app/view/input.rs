@@ -1,13 +1,9 @@
-//! What keys, the mouse and script commands do to a running viewer.
-use super::controls::{self, HeldAxes};
-use super::panel::Params;
-use super::script::Command;
-use super::viewer::Viewer;
-use crate::app::AppError;
-use crate::lightwave::settings::{Wave, ALL_MODES};
-use crate::scene::Camera;
+//! What keys and the mouse mean: a pure mapping from window events to the viewer's
+//! [`Action`]s, with the state kept between events ([`InputState`]: held keys, modifiers,
+//! the cursor, the drag). Nothing here touches the viewer, so it is tested without a
+//! window or a GPU; the viewer applies the actions (`actions.rs`).
+use super::controls::HeldAxes;
 use glam::Vec3;
-use winit::dpi::PhysicalSize;
 use winit::event::MouseButton;
 use winit::keyboard::{KeyCode, ModifiersState};
 
@@ -24,6 +20,40 @@ pub enum Drag {
         index: usize,
         depth: f32,
     },
+}
+
+/// What an event asks the viewer to do.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Action {
+    Quit,
+    /// The 1–4 keys: the mode at this index of `ALL_MODES`.
+    Mode(usize),
+    /// V: the other wave.
+    ToggleWave,
+    /// Tab: the stats panel.
+    ToggleStats,
+    /// F1: the help panel.
+    ToggleHelp,
+    /// F12.
+    Screenshot,
+    /// O: the next object (none after the last).
+    SelectNext,
+    /// Backspace.
+    Deselect,
+    /// A plain left press outside the panels, at this window pixel: select the object
+    /// there and drag it ([`InputState::grab`]), or select nothing.
+    Pick {
+        x: f64,
+        y: f64,
+    },
+    /// The cursor moved by (dx, dy) window pixels during a drag.
+    Drag {
+        drag: Drag,
+        dx: f32,
+        dy: f32,
+    },
+    /// Scroll notches outside the panels: fly faster (up) or slower.
+    Scroll(f32),
 }
 
 /// The keys that move things while held (the rest act once, on press).
@@ -46,157 +76,104 @@ const HELD: [KeyCode; 16] = [
     KeyCode::KeyL,
 ];
 
-impl Viewer {
-    pub fn on_modifiers(&mut self, modifiers: ModifiersState) {
-        self.input.modifiers = modifiers;
+/// Mouse and keyboard state between events.
+#[derive(Default)]
+pub struct InputState {
+    modifiers: ModifiersState,
+    held: std::collections::HashSet<KeyCode>,
+    cursor: Option<(f64, f64)>,
+    drag: Option<Drag>,
+}
+
+impl InputState {
+    pub fn modifiers_changed(&mut self, modifiers: ModifiersState) {
+        self.modifiers = modifiers;
     }
 
     /// Forgets held keys and drags (the window lost focus: their releases go elsewhere).
-    pub fn on_focus_lost(&mut self) {
-        self.input.held.clear();
-        self.input.drag = None;
+    pub fn focus_lost(&mut self) {
+        self.held.clear();
+        self.drag = None;
     }
 
-    pub fn on_key(&mut self, key: KeyCode, pressed: bool, repeat: bool) -> Result<(), AppError> {
+    /// Where the cursor is in the window, once it has moved there.
+    pub fn cursor(&self) -> Option<(f64, f64)> {
+        self.cursor
+    }
+
+    /// Starts dragging what a [`Action::Pick`] found (`None`: nothing).
+    pub fn grab(&mut self, drag: Option<Drag>) {
+        self.drag = drag;
+    }
+
+    /// A key went down (`pressed`) or up. Held keys only change [`Self::held_axes`];
+    /// the others act once, on their first press (not on the keyboard's repeats).
+    pub fn key(&mut self, key: KeyCode, pressed: bool, repeat: bool) -> Option<Action> {
         if HELD.contains(&key) {
             if pressed {
-                self.input.held.insert(key);
+                self.held.insert(key);
             } else {
-                self.input.held.remove(&key);
+                self.held.remove(&key);
             }
-            return Ok(());
+            return None;
         }
         if !pressed || repeat {
-            return Ok(());
+            return None;
+        }
+        const MODE_KEYS: [KeyCode; 4] = [KeyCode::Digit1, KeyCode::Digit2, KeyCode::Digit3, KeyCode::Digit4];
+        if let Some(i) = MODE_KEYS.iter().position(|&k| k == key) {
+            return Some(Action::Mode(i));
         }
         match key {
-            KeyCode::Escape => self.quit = true,
-            KeyCode::Digit1 | KeyCode::Digit2 | KeyCode::Digit3 | KeyCode::Digit4 => {
-                let i = [KeyCode::Digit1, KeyCode::Digit2, KeyCode::Digit3, KeyCode::Digit4]
-                    .iter()
-                    .position(|&k| k == key)
-                    .expect("one of the four");
-                return self.apply_params(Params { mode: ALL_MODES[i], ..Params::of(&self.settings) });
-            }
-            KeyCode::KeyV => {
-                let wave = match self.settings.wave {
-                    Wave::Surface => Wave::Volume,
-                    Wave::Volume => Wave::Surface,
-                };
-                return self.apply_params(Params { wave, ..Params::of(&self.settings) });
-            }
-            KeyCode::Tab => self.toggle_panel(true, false),
-            KeyCode::F1 => self.toggle_panel(false, true),
-            KeyCode::F12 => self.shot_request = Some(self.next_shot_path()),
-            KeyCode::KeyO => self.select_next(),
-            KeyCode::Backspace => self.selected = None,
-            _ => {}
-        }
-        Ok(())
-    }
-
-    fn toggle_panel(&mut self, stats: bool, help: bool) {
-        let panel = &mut self.ui.panel;
-        panel.show_stats ^= stats;
-        panel.show_help ^= help;
-    }
-
-    /// `--screenshot` if given (F12 then overwrites it), else a new numbered file.
-    fn next_shot_path(&self) -> std::path::PathBuf {
-        if let (Some(path), None) = (&self.config.screenshot, self.config.frames) {
-            return path.clone();
-        }
-        (1..)
-            .map(|n| format!("lightwave-view-{n:03}.png").into())
-            .find(|p: &std::path::PathBuf| !p.exists())
-            .expect("a free name")
-    }
-
-    fn select_next(&mut self) {
-        let count = self.scene_mut().objects.len();
-        self.selected = match self.selected {
-            None if count > 0 => Some(0),
-            Some(i) if i + 1 < count => Some(i + 1),
+            KeyCode::Escape => Some(Action::Quit),
+            KeyCode::KeyV => Some(Action::ToggleWave),
+            KeyCode::Tab => Some(Action::ToggleStats),
+            KeyCode::F1 => Some(Action::ToggleHelp),
+            KeyCode::F12 => Some(Action::Screenshot),
+            KeyCode::KeyO => Some(Action::SelectNext),
+            KeyCode::Backspace => Some(Action::Deselect),
             _ => None,
-        };
-    }
-
-    pub fn on_cursor(&mut self, x: f64, y: f64) {
-        let previous = self.input.cursor.replace((x, y));
-        let (Some((px, py)), Some(drag)) = (previous, self.input.drag) else { return };
-        self.drag(drag, (x - px) as f32, (y - py) as f32);
-    }
-
-    fn drag(&mut self, drag: Drag, dx: f32, dy: f32) {
-        let height = self.window_size().1;
-        let camera = self.scene_mut().camera;
-        match drag {
-            Drag::Panel => {}
-            Drag::Look => {
-                self.fly.look(dx, dy);
-                self.fly_moved();
-            }
-            Drag::MoveLight => {
-                let light = &mut self.scene_mut().light;
-                let depth = controls::depth_of(&camera, light.position);
-                light.position += controls::drag_motion(&camera, height, depth, dx, dy);
-            }
-            Drag::AimLight => controls::aim_light_by_drag(&mut self.scene_mut().light, dx, dy),
-            Drag::MoveObject { index, depth } => {
-                let delta = controls::drag_motion(&camera, height, depth, dx, dy);
-                controls::move_object(self.scene_mut(), index, delta);
-            }
         }
     }
 
-    pub fn on_button(&mut self, button: MouseButton, pressed: bool) {
-        // egui has the same event (through `on_overlay_event`) and works its widgets.
-        let on_panel = self.input.cursor.is_some_and(|at| self.panel_wants_mouse(at));
+    /// The cursor moved to (x, y): during a drag, by how much.
+    pub fn cursor_moved(&mut self, x: f64, y: f64) -> Option<Action> {
+        let previous = self.cursor.replace((x, y));
+        let ((px, py), drag) = (previous?, self.drag?);
+        Some(Action::Drag { drag, dx: (x - px) as f32, dy: (y - py) as f32 })
+    }
+
+    /// A mouse button went down or up; `over_panel`: whether the panels want the mouse
+    /// where the cursor is (they then get the press, through egui). A left press
+    /// outside them moves the light with Shift, turns it with Ctrl, else picks; the
+    /// right button looks around.
+    pub fn button(&mut self, button: MouseButton, pressed: bool, over_panel: bool) -> Option<Action> {
         match (button, pressed) {
-            (MouseButton::Left, true) if on_panel => self.input.drag = Some(Drag::Panel),
-            (MouseButton::Left, true) => self.input.drag = self.left_drag(),
-            (MouseButton::Right, true) if !on_panel => self.input.drag = Some(Drag::Look),
-            (MouseButton::Left, false) => self.input.drag = None,
-            (MouseButton::Right, false) if self.input.drag == Some(Drag::Look) => self.input.drag = None,
+            (MouseButton::Left, true) if over_panel => self.drag = Some(Drag::Panel),
+            (MouseButton::Left, true) if self.modifiers.shift_key() => self.drag = Some(Drag::MoveLight),
+            (MouseButton::Left, true) if self.modifiers.control_key() => self.drag = Some(Drag::AimLight),
+            (MouseButton::Left, true) => {
+                self.drag = None;
+                let (x, y) = self.cursor?;
+                return Some(Action::Pick { x, y });
+            }
+            (MouseButton::Right, true) if !over_panel => self.drag = Some(Drag::Look),
+            (MouseButton::Left, false) => self.drag = None,
+            (MouseButton::Right, false) if self.drag == Some(Drag::Look) => self.drag = None,
             _ => {}
         }
+        None
     }
 
-    /// What a left press outside the panels starts: with Shift the light moves, with
-    /// Ctrl it turns; else the object under the mouse is selected and dragged.
-    fn left_drag(&mut self) -> Option<Drag> {
-        let modifiers = self.input.modifiers;
-        if modifiers.shift_key() {
-            return Some(Drag::MoveLight);
-        }
-        if modifiers.control_key() {
-            return Some(Drag::AimLight);
-        }
-        let (x, y) = self.input.cursor?;
-        // The picture fills the window even while it lags a resize (the blit stretches
-        // it), so the window's pixel is the picture's at the same fraction of the size.
-        let (w, h) = self.window_size();
-        let (rw, rh) = (self.settings.width, self.settings.height);
-        let (px, py) = ((x as f32 + 0.5) * rw as f32 / w as f32, (y as f32 + 0.5) * rh as f32 / h as f32);
-        let scene = self.scene();
-        let (origin, dir) = controls::pixel_ray(&scene.camera, rw, rh, px, py);
-        let hit = controls::pick(scene, origin, dir);
-        let drag =
-            hit.map(|(index, at)| Drag::MoveObject { index, depth: controls::depth_of(&scene.camera, at) });
-        self.selected = hit.map(|(index, _)| index);
-        drag
+    /// Scroll wheel notches (up is positive); the panels' own outside them.
+    pub fn scroll(&self, notches: f32, over_panel: bool) -> Option<Action> {
+        (!over_panel).then_some(Action::Scroll(notches))
     }
 
-    /// One scroll notch up flies faster (outside the panels).
-    pub fn on_scroll(&mut self, notches: f32) {
-        let over_panel = self.input.cursor.is_some_and(|at| self.panel_wants_mouse(at));
-        if !over_panel {
-            self.fly.scroll(notches);
-        }
-    }
-
-    fn held_axes(&self) -> HeldAxes {
-        let held = |k| if self.input.held.contains(&k) { 1.0 } else { 0.0 };
+    /// What the held keys move: the camera (WASD, Q/E), the light (arrows, Page Up/Down)
+    /// and its aim (IJKL), each axis +1, 0 or −1.
+    pub fn held_axes(&self) -> HeldAxes {
+        let held = |k| if self.held.contains(&k) { 1.0 } else { 0.0 };
         let axis = |plus, minus| held(plus) - held(minus);
         HeldAxes {
             fly: Vec3::new(
@@ -212,72 +189,63 @@ impl Viewer {
             aim: (axis(KeyCode::KeyL, KeyCode::KeyJ), axis(KeyCode::KeyK, KeyCode::KeyI)),
         }
     }
+}
 
-    /// Moves what held keys move, for `seconds` of holding.
-    pub(super) fn apply_held_keys(&mut self, seconds: f32) {
-        let axes = self.held_axes();
-        if !axes.any() || seconds <= 0.0 {
-            return;
-        }
-        if axes.fly != Vec3::ZERO {
-            self.fly.fly(axes.fly, seconds);
-            self.fly_moved();
-        }
-        let speed = self.fly.speed;
-        let light = &mut self.scene_mut().light;
-        light.position += axes.light * speed * seconds;
-        controls::aim_light_by_keys(light, axes.aim.0, axes.aim.1, seconds);
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_act_once_on_their_first_press_and_held_keys_only_move() {
+        let mut input = InputState::default();
+        assert_eq!(input.key(KeyCode::Digit3, true, false), Some(Action::Mode(2)));
+        assert_eq!(input.key(KeyCode::Digit3, true, true), None, "a repeat");
+        assert_eq!(input.key(KeyCode::Digit3, false, false), None, "a release");
+        assert_eq!(input.key(KeyCode::Escape, true, false), Some(Action::Quit));
+        assert_eq!(input.key(KeyCode::KeyW, true, false), None);
+        assert_eq!(input.key(KeyCode::ArrowLeft, true, false), None);
+        let axes = input.held_axes();
+        assert_eq!((axes.fly, axes.light), (Vec3::Z, -Vec3::X));
+        input.key(KeyCode::KeyW, false, false);
+        assert_eq!(input.held_axes().fly, Vec3::ZERO);
+        input.focus_lost();
+        assert!(!input.held_axes().any(), "focus lost forgets the arrow key");
     }
 
-    /// Puts the fly camera into the scene (the renderer reads it every frame).
-    fn fly_moved(&mut self) {
-        let fly = self.fly;
-        let camera: &mut Camera = &mut self.scene_mut().camera;
-        fly.apply(camera);
+    #[test]
+    fn a_drag_reports_the_cursor_motion_until_its_button_is_released() {
+        let mut input = InputState::default();
+        assert_eq!(input.cursor_moved(10.0, 10.0), None, "no drag yet");
+        assert_eq!(input.button(MouseButton::Right, true, false), None);
+        assert_eq!(input.cursor_moved(13.0, 8.0), Some(Action::Drag { drag: Drag::Look, dx: 3.0, dy: -2.0 }));
+        assert!(input.cursor_moved(14.0, 8.0).is_some(), "still looking");
+        input.button(MouseButton::Right, false, false);
+        assert_eq!(input.cursor_moved(20.0, 8.0), None);
     }
 
-    /// Runs the script's commands that are due before the next frame.
-    pub(super) fn run_script(&mut self) -> Result<(), AppError> {
-        for timed in self.script.due(self.frames) {
-            log::info!("script line {}: frame {}: {:?}", timed.line, self.frames, timed.command);
-            self.run_command(timed.command)?;
-        }
-        Ok(())
-    }
-
-    fn run_command(&mut self, command: Command) -> Result<(), AppError> {
-        let params = Params::of(&self.settings);
-        match command {
-            Command::LightMove(d) => self.scene_mut().light.position += d,
-            Command::LightPos(p) => self.scene_mut().light.position = p,
-            Command::LightDir(d) => self.scene_mut().light.direction = d,
-            Command::CameraMove(d) => {
-                self.fly.position += d;
-                self.fly_moved();
-            }
-            Command::ObjectMove(name, d) => {
-                let index = self.scene_mut().objects.iter().position(|o| o.name == name);
-                let index =
-                    index.ok_or_else(|| AppError::Input(format!("script: no object named '{name}'")))?;
-                controls::move_object(self.scene_mut(), index, d);
-            }
-            Command::Mode(mode) => return self.apply_params(Params { mode, ..params }),
-            Command::Wave(wave) => return self.apply_params(Params { wave, ..params }),
-            Command::Set(param, value) => return self.apply_params(params.with(param, value)),
-            Command::Resize(w, h) => {
-                self.immediate_resize = true;
-                if self.window.request_inner_size(PhysicalSize::new(w, h)).is_some() {
-                    self.resize_pending = true;
-                }
-            }
-            Command::Overlay(on) => self.ui.panel.show_stats = on,
-            Command::Help(on) => self.ui.panel.show_help = on,
-            Command::Screenshot(path) => self.shot_request = Some(path),
-            Command::Close => self.quit = true,
-            Command::FailAllocation(k) => {
-                self.gpu.fail_allocation(Some(k));
-            }
-        }
-        Ok(())
+    #[test]
+    fn a_left_press_picks_moves_the_light_or_goes_to_the_panels() {
+        let mut input = InputState::default();
+        assert_eq!(input.button(MouseButton::Left, true, false), None, "no cursor yet: nothing to pick");
+        input.cursor_moved(5.0, 6.0);
+        assert_eq!(input.button(MouseButton::Left, true, false), Some(Action::Pick { x: 5.0, y: 6.0 }));
+        input.grab(Some(Drag::MoveObject { index: 1, depth: 2.0 }));
+        let moved = input.cursor_moved(6.0, 6.0);
+        assert_eq!(
+            moved,
+            Some(Action::Drag { drag: Drag::MoveObject { index: 1, depth: 2.0 }, dx: 1.0, dy: 0.0 })
+        );
+        input.button(MouseButton::Left, false, false);
+        input.modifiers_changed(ModifiersState::SHIFT);
+        input.button(MouseButton::Left, true, false);
+        assert_eq!(
+            input.cursor_moved(6.0, 7.0),
+            Some(Action::Drag { drag: Drag::MoveLight, dx: 0.0, dy: 1.0 })
+        );
+        input.button(MouseButton::Left, false, false);
+        assert_eq!(input.button(MouseButton::Left, true, true), None, "on the panels");
+        assert_eq!(input.cursor_moved(6.0, 9.0), Some(Action::Drag { drag: Drag::Panel, dx: 0.0, dy: 2.0 }));
+        assert_eq!(input.scroll(1.0, true), None);
+        assert_eq!(input.scroll(1.0, false), Some(Action::Scroll(1.0)));
     }
 }

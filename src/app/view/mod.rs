@@ -11,6 +11,7 @@
 //!
 //! Everything the user can get wrong (flags, scene, script, paths, no display) is
 //! checked before any window or Vulkan object exists.
+mod actions;
 mod app;
 pub mod controls;
 mod graph;

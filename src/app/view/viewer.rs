@@ -8,6 +8,7 @@
 //! make its writes visible. Everything a frame in flight may use is destroyed only
 //! after the device is idle (resize, settings change, exit).
 use super::controls::FlyCamera;
+use super::input::InputState;
 use super::measures::{present_mode_name, Measures};
 use super::painter::{self, FontAtlas, OverlayPainter, ATLAS_SIDE};
 use super::panel::{self, Panel, Params, Stats};
@@ -74,15 +75,6 @@ impl OverlayState {
             stats_taken: None,
         }
     }
-}
-
-/// Mouse and keyboard state between events.
-#[derive(Default)]
-pub(super) struct InputState {
-    pub modifiers: winit::keyboard::ModifiersState,
-    pub held: std::collections::HashSet<winit::keyboard::KeyCode>,
-    pub cursor: Option<(f64, f64)>,
-    pub drag: Option<super::input::Drag>,
 }
 
 /// The window, the GPU objects and the viewer's state. Drop it through [`shutdown`]

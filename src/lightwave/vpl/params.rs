@@ -1,5 +1,4 @@
 //! The wave's parameters (a, K, the reach, λ, the power fraction) and why one is refused.
-use super::rays::vpl_count;
 use super::MAX_VPLS_PER_RAY;
 
 /// Every angle step that divides 90°, in the order the error message lists them.
@@ -68,6 +67,16 @@ pub enum WaveError {
     LambdaNegative(f32),
     #[error("--power-fraction {0} must be in (0, 1] (0.5 is the default)")]
     PowerFractionOutOfRange(f32),
+}
+
+/// Rays per shell: the pole plus (90/a) rings of (360/a) azimuths.
+pub fn rays_per_shell(angle_deg: u32) -> usize {
+    ((90 / angle_deg) * (360 / angle_deg) + 1) as usize
+}
+
+/// K · ((90/a)·(360/a) + 1): the thesis's "Total #VPL's".
+pub fn vpl_count(angle_deg: u32, vpls_per_ray: u32) -> usize {
+    vpls_per_ray as usize * rays_per_shell(angle_deg)
 }
 
 /// Checks the angle step alone (the ray functions need nothing else).

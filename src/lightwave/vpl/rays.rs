@@ -6,16 +6,6 @@ use crate::scene::SpotLight;
 use glam::Vec3;
 use std::f64::consts::PI;
 
-/// Rays per shell: the pole plus (90/a) rings of (360/a) azimuths.
-pub fn rays_per_shell(angle_deg: u32) -> usize {
-    ((90 / angle_deg) * (360 / angle_deg) + 1) as usize
-}
-
-/// K · ((90/a)·(360/a) + 1): the seed's "Total #VPL's".
-pub fn vpl_count(angle_deg: u32, vpls_per_ray: u32) -> usize {
-    vpls_per_ray as usize * rays_per_shell(angle_deg)
-}
-
 /// Index into [`rays`] of ring `ring` (θ = ring·a, 1-based) at azimuth step `step`
 /// (φ = step·a, 0-based); the pole is index 0.
 pub fn ray_index(angle_deg: u32, ring: u32, step: u32) -> usize {

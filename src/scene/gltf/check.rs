@@ -13,7 +13,8 @@ use json::validation::Checked;
 use serde_json::Value;
 
 use super::check_scene;
-use super::{Warnings, MAX_VERTICES};
+use super::container::data_uri_mime;
+use super::{label, Warnings, MAX_VERTICES};
 
 /// Every document-wide check, before the scene is walked. `value` is the same JSON as
 /// `root`, untyped: it still has what the typed structures drop (empty arrays, attribute
@@ -30,14 +31,6 @@ pub(super) fn document(value: &Value, root: &json::Root, warnings: &mut Warnings
     check_scene::lights(root, warnings);
     check_scene::materials(root, warnings);
     check_scene::textures(root, warnings)
-}
-
-/// `node 3 'name'` or `node 3`: how messages name an object of a kind.
-pub(super) fn label(kind: &str, index: usize, name: &Option<String>) -> String {
-    match name {
-        Some(name) => format!("{kind} {index} '{name}'"),
-        None => format!("{kind} {index}"),
-    }
 }
 
 /// What only the untyped JSON shows.
@@ -290,13 +283,6 @@ fn buffers_and_views(root: &json::Root, warnings: &mut Warnings) -> Result<(), S
         }
     }
     Ok(())
-}
-
-/// The media type of a `data:` URI (`""` when it names none).
-pub(super) fn data_uri_mime(uri: &str) -> Option<&str> {
-    let rest = uri.strip_prefix("data:")?;
-    let end = rest.find([';', ',']).unwrap_or(rest.len());
-    Some(&rest[..end])
 }
 
 pub(super) fn component_name(c: ComponentType) -> &'static str {

@@ -1,4 +1,5 @@
-//! The specification's rules on the scene (see [`super::check`]): the node graph is a
+//! The specification's rules on the scene (the document's other rules are in
+//! `check.rs`, which calls these): the node graph is a
 //! set of trees, transforms are rotations, scales and translations, and cameras,
 //! lights, materials, samplers and images hold values in their ranges. Each rule broken
 //! is warned about, naming the object and the property, and says what is done instead.
@@ -7,8 +8,8 @@ use gltf::json;
 use json::extensions::scene::khr_lights_punctual::Type as LightType;
 use json::validation::Checked;
 
-use super::check::{data_uri_mime, label};
-use super::Warnings;
+use super::container::data_uri_mime;
+use super::{label, Warnings};
 
 /// How far from 1 the length of a unit quaternion may be: the Khronos glTF-Validator's
 /// tolerance, so that what it accepts (exporters round to a few digits) is silent here.

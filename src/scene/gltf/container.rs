@@ -209,6 +209,13 @@ pub(super) fn load_buffers(
     Ok(buffers)
 }
 
+/// The media type of a `data:` URI (`""` when it names none).
+pub(super) fn data_uri_mime(uri: &str) -> Option<&str> {
+    let rest = uri.strip_prefix("data:")?;
+    let end = rest.find([';', ',']).unwrap_or(rest.len());
+    Some(&rest[..end])
+}
+
 /// A URI for messages: data URIs are shortened to their start.
 pub(super) fn short(uri: &str) -> String {
     if uri.starts_with("data:") && uri.len() > 40 {

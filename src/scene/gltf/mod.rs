@@ -266,6 +266,14 @@ fn finish(name: String, mut loader: Loader, options: &LoadOptions) -> Result<(Sc
 }
 
 // ---------------------------------------------------------------------------------------
+/// `node 3 'name'` or `node 3`: how messages name an object of a kind.
+pub(super) fn label(kind: &str, index: usize, name: &Option<String>) -> String {
+    match name {
+        Some(name) => format!("{kind} {index} '{name}'"),
+        None => format!("{kind} {index}"),
+    }
+}
+
 // Warnings: one line per kind, with a count when the kind happened more than once.
 
 #[derive(Default)]

@@ -5,7 +5,7 @@ use gltf::json;
 use json::validation::Checked;
 
 use super::accessor::{to_f32, Expect};
-use super::check::data_uri_mime;
+use super::container::data_uri_mime;
 use super::container::{read_uri, short};
 use super::nodes::{Loader, Primitive};
 use super::MAX_TEXTURE_SIDE;

@@ -1,14 +1,15 @@
-//! A bounding-volume hierarchy over a mesh's triangles, for the exact-visibility
-//! reference ([`super::ground_truth`]): millions of shadow rays per frame, where the
-//! brute-force [`crate::scene::raycast`] would test every triangle for every ray.
+//! A bounding-volume hierarchy over a mesh's triangles, for what casts rays by the
+//! million: the exact-visibility reference, the surface wave's trace and the path
+//! tracer, where the brute-force [`super::raycast`] (the oracle it is tested against)
+//! would test every triangle for every ray.
 //!
 //! Built top-down with the surface area heuristic (SAH) evaluated over a fixed number of
 //! centroid bins per axis, which is close to a full sweep in quality at a fraction of the
 //! cost. Nodes are stored depth-first in one array (a node's left child follows it; the
 //! right child's index is stored), and traversal is an explicit stack that visits the
 //! nearer child first and, for shadow rays, stops at the first hit.
-use crate::scene::raycast::EDGE_TOLERANCE;
-use crate::scene::Mesh;
+use super::raycast::EDGE_TOLERANCE;
+use super::Mesh;
 use glam::{Vec3, Vec3A};
 
 /// Centroid bins per axis for the SAH.
@@ -473,5 +474,19 @@ mod tests {
         let bvh = Bvh::new(&mesh);
         assert!(bvh.nodes.iter().all(|n| n.count as usize <= MAX_LEAF), "coincident centroids split in half");
         assert!(bvh.any_hit(Vec3::new(0.2, 0.2, 1.0), Vec3::NEG_Z, 0.0, 2.0));
+    }
+
+    #[test]
+    fn a_ray_through_the_edge_two_triangles_share_hits_what_brute_force_hits() {
+        // The wave's ray at θ = 20°, φ = 90° from the Cornell light runs in the plane
+        // x = 0, where the floor's cells meet (raycast's edge tolerance closes the crack).
+        let scene = crate::scene::builtin("cornell").unwrap();
+        let dir = Vec3::new(-2.0942696e-17, -0.9396926, -0.34202015);
+        let brute = raycast::cast(&scene.mesh, scene.light.position, dir, 100.0).expect("the floor");
+        let bvh = Bvh::new(&scene.mesh);
+        assert_eq!(
+            bvh.closest_hit(scene.light.position, dir, 0.0, f32::INFINITY).map(|h| h.t),
+            Some(brute.t)
+        );
     }
 }
