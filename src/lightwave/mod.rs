@@ -14,8 +14,9 @@
 //! - [`visibility`]: which VPLs cast indirect shadows, and the CPU reference of V_ind;
 //! - [`ground_truth`]: the exact-visibility reference every approximation is judged by;
 //! - [`scene_gpu`]: the scene's buffers and texture atlas on the GPU;
-//! - [`renderer`]: one frame, the passes in order;
-//! - [`bvh`]: the bounding-volume hierarchy the reference's ray casts go through.
+//! - [`renderer`]: one frame, the passes in order.
+//!
+//! The ray casts (the reference's, the surface wave's) go through [`crate::scene::bvh`].
 pub mod budget;
 pub mod gather_simd;
 pub mod ground_truth;
