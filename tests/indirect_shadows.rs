@@ -425,3 +425,80 @@ fn integrated_improves_with_steps_and_beats_accurate_with_ten_maps() {
     assert!(s10 <= 0.85 * s0, "S = 10 at least 15% below S = 0: {integrated:?}");
     assert!(s10 <= accurate, "S = 10 {s10} against accurate N = 10 {accurate}");
 }
+
+/// Per-vertex relative RMSE of `v_ind` (one V_ind per vertex) against `reference`, given
+/// the vertices' unshadowed VPL sum and their near field (which V_ind does not scale).
+fn error_of_v_ind(v_ind: &[f32], vpl_sum: &[Vec3], near: &[Vec3], reference: &[Vec3]) -> f64 {
+    let estimate: Vec<Vec3> = v_ind.iter().zip(vpl_sum).zip(near).map(|((v, s), f)| *s * *v + *f).collect();
+    let err: f64 = estimate.iter().zip(reference).map(|(a, b)| f64::from((*a - *b).length_squared())).sum();
+    let norm: f64 = reference.iter().map(|b| f64::from(b.length_squared())).sum();
+    (err / norm).sqrt()
+}
+
+#[test]
+fn exact_visibility_from_the_in_between_eyes_improves_with_steps() {
+    // What the stepping could reach with perfect tests: every in-between eye's
+    // visibility ray-cast (BVH), weighted as the estimator weighs it, scored against
+    // the exact-visibility reference. Steps must help that ideal on both waves; how far
+    // the maps' tests fall short of it is reported (docs/quality.md).
+    use lightwave::lightwave::reference::{gather_cpu_fast, vpl_irradiance};
+    use lightwave::lightwave::renderer::{in_between_eyes, shadow_casting_vpls};
+    use lightwave::lightwave::surface_wave::SurfaceScene;
+    use lightwave::scene::bvh::Bvh;
+    const LUMINANCE: Vec3 = Vec3::new(0.2126, 0.7152, 0.0722);
+    for wave in [Wave::Surface, Wave::Volume] {
+        let base = RenderSettings { width: 160, height: 90, sm_ratio: 1.0, wave, ..Default::default() };
+        let scene = builtin("cornell").unwrap();
+        let reference =
+            with_renderer(scene.clone(), RenderSettings { mode: Mode::Reference, ..base.clone() }, |r| {
+                r.render().unwrap();
+                r.read_irradiance().unwrap()
+            });
+        let unshadowed = RenderSettings { mode: Mode::IndirectNoShadows, ..base.clone() };
+        let errors: Vec<f64> = with_renderer(scene, unshadowed, |r| {
+            r.render().unwrap();
+            let with_near = r.read_irradiance().unwrap();
+            let (positions, normals) = (r.scene.world_positions(), r.scene.world_normals());
+            let vpl_sum = gather_cpu_fast(&positions, &normals, r.vpls(), r.falloff);
+            let near: Vec<Vec3> = with_near.iter().zip(&vpl_sum).map(|(a, b)| *a - *b).collect();
+            let (surfaces, bvh) = (SurfaceScene::new(&r.scene), Bvh::new(&r.scene.mesh));
+            let surfaces = (wave == Wave::Surface).then_some(&surfaces);
+            [0, 2, 6, 10]
+                .iter()
+                .map(|&steps| {
+                    let s = RenderSettings { mode: Mode::Integrated, steps, ..base.clone() };
+                    let chosen = shadow_casting_vpls(&s, r.vpls(), &r.scene.light);
+                    let eyes = in_between_eyes(&s, r.vpls(), &chosen, &r.scene.light, surfaces);
+                    let v_ind: Vec<f32> = positions
+                        .iter()
+                        .zip(&normals)
+                        .map(|(&x, &n)| {
+                            let (mut seen, mut total) = (0.0, 0.0);
+                            for eye in &eyes {
+                                let w = vpl_irradiance(eye, x, n, r.falloff).dot(LUMINANCE);
+                                if w > 0.0 {
+                                    total += w;
+                                    if !bvh.segment_occluded(x + n * 2e-3, eye.position(), 2e-3) {
+                                        seen += w;
+                                    }
+                                }
+                            }
+                            if total > 0.0 {
+                                seen / total
+                            } else {
+                                1.0
+                            }
+                        })
+                        .collect();
+                    error_of_v_ind(&v_ind, &vpl_sum, &near, &reference)
+                })
+                .collect()
+        });
+        println!("{wave:?} wave, exact visibility from the eyes, S = 0, 2, 6, 10: {errors:.3?}");
+        let (s0, s2, s10) = (errors[0], errors[1], errors[3]);
+        assert!(s2 < s0 && s10 < s0, "{wave:?}: steps help the exact eyes: {errors:?}");
+        if wave == Wave::Volume {
+            assert!(s10 <= 0.7 * s0, "volume: S = 10 at least 30% below S = 0: {errors:?}");
+        }
+    }
+}
