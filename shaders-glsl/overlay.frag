@@ -3,7 +3,9 @@
 // egui composes them; the pipeline blends premultiplied alpha. On an sRGB target the
 // hardware encodes what we output, so the gamma colour is decoded to linear first.
 
-layout(set = 0, binding = 1) uniform sampler2D atlas;
+#include "interface.glsl"
+
+layout(set = 0, binding = BINDING_OVERLAY_ATLAS) uniform sampler2D atlas;
 
 layout(push_constant) uniform Overlay {
     vec2 screen_points;

@@ -3,7 +3,9 @@
 // vertex offset included). egui's vertex is 20 bytes: a position in points, a texture
 // coordinate on egui's font atlas, and a premultiplied sRGB colour in four bytes.
 
-layout(set = 0, binding = 0) readonly buffer Vertices { float vertex_floats[]; };
+#include "interface.glsl"
+
+layout(set = 0, binding = BINDING_OVERLAY_VERTICES) readonly buffer Vertices { float vertex_floats[]; };
 
 layout(push_constant) uniform Overlay {
     // The target's size in egui's points (pixels over the window's scale factor).

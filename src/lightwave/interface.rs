@@ -42,6 +42,12 @@ pub mod shadow {
     pub const OBJECT_TRANSFORMS: u32 = 2;
 }
 
+/// The viewer overlay's set: egui's vertices and its font atlas.
+pub mod overlay {
+    pub const VERTICES: u32 = 0;
+    pub const ATLAS: u32 = 1;
+}
+
 /// What the raster shades (`FrameUniforms.mode`).
 pub const MODE_DIRECT: u32 = 0;
 pub const MODE_INDIRECT: u32 = 1;
@@ -94,6 +100,8 @@ pub const BINDINGS: &[(&str, u32)] = &[
     ("SHADOW_POSITIONS", shadow::POSITIONS),
     ("SHADOW_OBJECT_OF_VERTEX", shadow::OBJECT_OF_VERTEX),
     ("SHADOW_OBJECT_TRANSFORMS", shadow::OBJECT_TRANSFORMS),
+    ("OVERLAY_VERTICES", overlay::VERTICES),
+    ("OVERLAY_ATLAS", overlay::ATLAS),
 ];
 
 /// The named `uint` constants, as GLSL `const uint` (and `#define` for the array size,

@@ -23,6 +23,7 @@ use crate::gpu::{
     self, image::Sampler, shaders, vk, Buffer, BufferDesc, DescriptorSet, Gpu, GpuResult, GraphicsPipeline,
     Image, ImageDesc, MemoryKind, MemoryLocation, SetLayout,
 };
+use crate::lightwave::interface::overlay;
 use egui::epaint::{ClippedPrimitive, ImageDelta, Primitive, TextureId, Vertex};
 use egui::TexturesDelta;
 
@@ -151,8 +152,8 @@ impl OverlayPainter {
         )?;
         let sampler = Sampler::linear_clamp(gpu)?;
         let bindings = [
-            Binding::storage(0, vk::ShaderStageFlags::VERTEX),
-            Binding::sampled(1, vk::ShaderStageFlags::FRAGMENT, 1),
+            Binding::storage(overlay::VERTICES, vk::ShaderStageFlags::VERTEX),
+            Binding::sampled(overlay::ATLAS, vk::ShaderStageFlags::FRAGMENT, 1),
         ];
         let push = (vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT, 32);
         let layout = SetLayout::new(gpu, &bindings, Some(push))?;
@@ -166,7 +167,12 @@ impl OverlayPainter {
         let slots = (0..slots)
             .map(|_| {
                 let set = DescriptorSet::new(gpu, &layout)?;
-                set.write_images(1, &[atlas.view], sampler.handle, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL);
+                set.write_images(
+                    overlay::ATLAS,
+                    &[atlas.view],
+                    sampler.handle,
+                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                );
                 let (vertices, indices, staging) = (None, None, None);
                 Ok(Slot { set, vertices, indices, staging, draws: Vec::new(), upload: None, push: [0; 32] })
             })
@@ -204,7 +210,7 @@ impl OverlayPainter {
         }
         let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
         if grow(&self.gpu, &mut s.vertices, "overlay vertices", usage, vertices.len() as u64)? {
-            s.set.write_storage(0, s.vertices.as_ref().expect("just grown"));
+            s.set.write_storage(overlay::VERTICES, s.vertices.as_ref().expect("just grown"));
         }
         let usage = vk::BufferUsageFlags::INDEX_BUFFER;
         grow(&self.gpu, &mut s.indices, "overlay indices", usage, indices.len() as u64 * 4)?;
