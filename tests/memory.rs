@@ -143,6 +143,8 @@ fn the_estimate_equals_the_ledger() {
             let planned = names(estimate.allocations.iter().map(|a| (a.name.clone(), a.bytes)).collect());
             let real = names(ledger.allocations.iter().map(|a| (a.name.clone(), a.bytes)).collect());
             assert_eq!(planned, real, "{settings:?}");
+            let empty = lightwave::gpu::LedgerReport::default();
+            assert_eq!(estimate.differences(&empty, &ledger), Vec::<String>::new(), "{settings:?}");
             assert_eq!(estimate.bytes, ledger.total_bytes);
             assert_eq!(estimate.peak_bytes, ledger.peak_bytes, "{settings:?}");
             if scene.textures.len() == 2 {
@@ -151,6 +153,112 @@ fn the_estimate_equals_the_ledger() {
             drop(renderer);
         });
     }
+}
+
+/// Builds a renderer for `settings` beside whatever the ledger holds now, and checks
+/// that the estimate made just before named every allocation it added and every buffer
+/// it placed in an arena block, at its offset.
+fn assert_estimate_exact(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) {
+    let before = gpu.ledger();
+    let estimate = Estimator::beside(gpu, scene, before.clone()).estimate(settings).expect("estimate");
+    assert_eq!(gpu.ledger().total_bytes, before.total_bytes, "estimating allocates nothing");
+    let renderer = Renderer::new(gpu, scene.clone(), settings.clone()).expect("renderer");
+    let after = gpu.ledger();
+    assert_eq!(estimate.differences(&before, &after), Vec::<String>::new(), "{settings:?}");
+    assert_eq!(before.total_bytes + estimate.bytes, after.total_bytes, "{settings:?}");
+    assert!(!estimate.sub_allocations.is_empty(), "the small buffers are compared too");
+    drop(renderer);
+}
+
+#[test]
+fn the_estimate_is_exact_for_every_mode_both_visibilities_and_both_gathers() {
+    use lightwave::lightwave::settings::{GatherMethod, Visibility, Wave, ALL_MODES};
+    let small = RenderSettings { width: 160, height: 90, sm_ratio: 1.0, ..Default::default() };
+    let mut cases: Vec<RenderSettings> = Vec::new();
+    for mode in ALL_MODES.into_iter().chain([Mode::Reference]) {
+        for visibility in [Visibility::Global, Visibility::Clustered] {
+            if visibility == Visibility::Clustered && !matches!(mode, Mode::Accurate | Mode::Integrated) {
+                continue;
+            }
+            cases.push(RenderSettings { mode, visibility, ..small.clone() });
+        }
+    }
+    cases.push(RenderSettings { mode: Mode::Accurate, gather: GatherMethod::Cut, ..small.clone() });
+    cases.push(RenderSettings { mode: Mode::Integrated, wave: Wave::Volume, steps: 10, ..small.clone() });
+    let scenes = [cornell(), textured(&[(64, 32)])];
+    on_gpu(None, |gpu| {
+        for settings in &cases {
+            assert_estimate_exact(gpu, &scenes[0], settings);
+        }
+        assert_estimate_exact(gpu, &scenes[1], &small);
+    });
+}
+
+#[test]
+fn the_estimate_is_exact_for_every_configuration_the_planner_proposes() {
+    let _large = large();
+    let scene = cornell();
+    let base = RenderSettings::default();
+    on_gpu(None, |gpu| {
+        let mut est = Estimator::new(gpu, &scene);
+        let proposed = budget::plan(&mut est, &base, 512 << 20).expect("a plan");
+        assert!(proposed.len() >= 5, "{} configurations", proposed.len());
+        for candidate in proposed {
+            assert_estimate_exact(gpu, &scene, &candidate.settings(&base));
+        }
+    });
+}
+
+#[test]
+fn beside_the_viewers_overlay_the_estimate_is_exact_and_the_budget_counts_it() {
+    // The viewer rebuilds its renderer with the overlay alive: the overlay's font atlas
+    // (`OverlayPainter::new`) and the mesh buffers its first frames grow (128 KiB each,
+    // host-visible), which hold an arena block the renderer's buffers then share.
+    use lightwave::app::view::painter::OverlayPainter;
+    use lightwave::gpu::{vk, Buffer, BufferDesc, MemoryLocation};
+    let scene = cornell();
+    let settings = RenderSettings {
+        width: 320,
+        height: 180,
+        sm_ratio: 1.0,
+        mode: Mode::Integrated,
+        ..Default::default()
+    };
+    on_gpu(None, |gpu| {
+        let painter = OverlayPainter::new(gpu, vk::Format::B8G8R8A8_SRGB, 2).expect("overlay");
+        let mesh = |name, usage| BufferDesc {
+            name,
+            kind: MemoryKind::Overlay,
+            size: 128 << 10,
+            usage,
+            location: MemoryLocation::CpuToGpu,
+        };
+        let buffers: Vec<Buffer> = [
+            ("overlay vertices", vk::BufferUsageFlags::STORAGE_BUFFER),
+            ("overlay indices", vk::BufferUsageFlags::INDEX_BUFFER),
+        ]
+        .iter()
+        .map(|&(name, usage)| Buffer::new(gpu, &mesh(name, usage)).expect("overlay buffer"))
+        .collect();
+        let held = gpu.ledger();
+        assert!(
+            held.sub_allocations.iter().any(|s| s.kind == MemoryKind::Overlay),
+            "the overlay is sub-allocated"
+        );
+        let alone = Estimator::new(gpu, &scene).estimate(&settings).expect("estimate");
+        let beside = Estimator::beside(gpu, &scene, held.clone()).estimate(&settings).expect("estimate");
+        assert!(
+            beside.arena_blocks < alone.arena_blocks,
+            "the overlay's block takes the renderer's first buffers"
+        );
+        assert_estimate_exact(gpu, &scene, &settings);
+        // What the budget check asks for beside the overlay is exactly what is then held.
+        let budget = Budget::flag(held.total_bytes + beside.peak_bytes);
+        assert!(matches!(budget::assess(gpu, &scene, &settings, budget), Ok(Assessment::Fits { .. })));
+        let one_byte_less = Budget::flag(budget.bytes - 1);
+        assert!(matches!(budget::assess(gpu, &scene, &settings, one_byte_less), Ok(Assessment::Refused(_))));
+        drop((buffers, painter));
+    });
 }
 
 #[test]
@@ -257,6 +365,7 @@ fn the_json_report_carries_the_seed_beside_the_driver() {
     let total: u64 = r["allocations"].as_array().unwrap().iter().map(|a| a["bytes"].as_u64().unwrap()).sum();
     assert_eq!(r["total_bytes"].as_u64(), Some(total));
     assert_eq!(r["estimate_minus_ledger_bytes"].as_i64(), Some(0));
+    assert_eq!(r["estimate_exact"], true, "{}", r["estimate_differences"]);
     assert_eq!(r["shadow_maps"]["count"].as_u64(), Some(21));
     assert_eq!(r["left_in_ledger_at_exit"].as_u64(), Some(0), "every allocation freed at exit");
     assert_eq!(r["validation"]["errors"].as_u64(), Some(0));

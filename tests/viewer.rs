@@ -398,18 +398,21 @@ fn renderer_allocations(settings: RenderSettings) -> u64 {
 #[test]
 fn a_live_change_that_runs_out_of_memory_keeps_the_current_settings() {
     // Every allocation of the rebuild to accurate fails in turn (the k-th from the
-    // command on), then one more, which lands in the overlay's rebuild. Each failed
-    // rebuild must put back the integrated renderer it replaced; the frames go on.
+    // command on). Each failed rebuild must put back the integrated renderer it
+    // replaced; the frames go on, and the overlay, which stays alive through rebuilds,
+    // with them. Then a resize whose first allocation, the overlay's, fails: the
+    // overlay is left out and the picture goes on.
     let accurate =
         RenderSettings { width: 320, height: 180, sm_ratio: 1.0, mode: Mode::Accurate, ..Default::default() };
     let n = renderer_allocations(accurate);
     assert!(n >= 5, "{n} allocations: too few to test");
     let mut text = String::from("at 0 mode integrated\n");
-    for k in 1..=n + 1 {
+    for k in 1..=n {
         // In one frame: the failing rebuild, then back to integrated if it did succeed.
         text += &format!("at {k} fail-allocation {k}\nat {k} mode accurate\nat {k} mode integrated\n");
     }
-    let frames = n + 3;
+    text += &format!("at {} fail-allocation 1\nat {} resize 336 192\n", n + 1, n + 1);
+    let frames = n + 6;
     let path = script("oom.txt", &text);
     let frames_arg = frames.to_string();
     let run = view(&[&SMALL[..], &["--frames", &frames_arg, "--validate", "--script", &s(&path)]].concat());
@@ -427,7 +430,7 @@ fn a_live_change_that_runs_out_of_memory_keeps_the_current_settings() {
     );
     assert!(
         run.stderr.contains("no overlay"),
-        "the (n+1)-th fails the overlay, which is left out:\n{}",
+        "the resize's first allocation fails the overlay, which is left out:\n{}",
         run.stderr
     );
 }

@@ -73,6 +73,11 @@ pub struct MemoryReport {
     pub estimate_bytes: u64,
     pub estimate_peak_bytes: u64,
     pub estimate_minus_ledger_bytes: i64,
+    /// Whether the estimate names every allocation and every buffer inside an arena
+    /// block exactly as the ledger then held them (offsets included).
+    pub estimate_exact: bool,
+    /// Where it did not (empty when exact).
+    pub estimate_differences: Vec<String>,
     pub shadow_maps: ShadowMapFigures,
     /// The thesis's memory analysis beside the analytic and driver figures at 3840×2160.
     #[serde(rename = "thesis")]
@@ -208,10 +213,12 @@ fn measure(
         }
         return Err(AppError::Input(refusal.message()));
     }
-    let estimate = Estimator::new(gpu, &scene).estimate(settings)?;
+    let before = gpu.ledger();
+    let estimate = Estimator::beside(gpu, &scene, before.clone()).estimate(settings)?;
     let vertices = scene.mesh.vertex_count();
     let renderer = super::session::checked_renderer(gpu, scene, settings)?;
     let ledger = gpu.ledger();
+    let estimate_differences = estimate.differences(&before, &ledger);
     drop(renderer);
     let left = gpu.ledger().allocations.len();
     let total = ledger.total_bytes;
@@ -241,6 +248,8 @@ fn measure(
         estimate_bytes: estimate.bytes,
         estimate_peak_bytes: estimate.peak_bytes,
         estimate_minus_ledger_bytes: estimate.bytes as i64 - total as i64,
+        estimate_exact: estimate_differences.is_empty(),
+        estimate_differences,
         shadow_maps: shadow_map_figures(&ledger, settings),
         seed: seed_rows(gpu, &ledger, settings)?,
         left_in_ledger_at_exit: left,
@@ -460,9 +469,13 @@ fn print_subtotals(r: &MemoryReport) {
         grouped(m.measured_bytes), mib(m.measured_bytes), grouped(m.analytic_bytes), mib(m.analytic_bytes),
         m.difference_bytes, m.count, m.padding_per_map_bytes
     );
-    let agreement = match r.estimate_minus_ledger_bytes {
-        0 => "equal to the ledger".to_owned(),
-        d => format!("{d:+} B against the ledger"),
+    let agreement = match (r.estimate_minus_ledger_bytes, r.estimate_exact) {
+        (0, true) => "equal to the ledger, allocation by allocation and offset by offset".to_owned(),
+        (0, false) => format!(
+            "equal to the ledger in total, but not in its parts: {}",
+            r.estimate_differences.join("; ")
+        ),
+        (d, _) => format!("{d:+} B against the ledger"),
     };
     println!("  estimate before allocating: {} B, {agreement}", grouped(r.estimate_bytes));
     println!(

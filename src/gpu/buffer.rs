@@ -4,13 +4,30 @@ use super::memory::{AllocationRequest, DedicatedTo, MemoryKind, MemoryLocation};
 use super::{memory::Allocation, Gpu, GpuError, GpuResult};
 use ash::vk;
 
+/// The name of the staging buffer [`Buffer::with_data`] copies through.
+pub const STAGING_UPLOAD: &str = "staging upload";
+
 /// What to make.
+#[derive(Clone, Copy, Debug)]
 pub struct BufferDesc<'a> {
     pub name: &'a str,
     pub kind: MemoryKind,
     pub size: u64,
     pub usage: vk::BufferUsageFlags,
     pub location: MemoryLocation,
+}
+
+impl<'a> BufferDesc<'a> {
+    /// A host-visible buffer of `size` bytes that an upload copies from.
+    pub fn upload_staging(name: &'a str, size: u64) -> Self {
+        BufferDesc {
+            name,
+            kind: MemoryKind::Staging,
+            size,
+            usage: vk::BufferUsageFlags::TRANSFER_SRC,
+            location: MemoryLocation::CpuToGpu,
+        }
+    }
 }
 
 pub struct Buffer {
@@ -21,14 +38,21 @@ pub struct Buffer {
 }
 
 impl Buffer {
+    /// Asks the driver for the memory requirements of the buffer `desc` describes,
+    /// without allocating (the buffer is created unbound and destroyed at once), so the
+    /// memory estimate places it exactly as the ledger will.
+    pub fn query_requirements(gpu: &Gpu, desc: &BufferDesc) -> GpuResult<vk::MemoryRequirements> {
+        let device = gpu.device();
+        let handle = create_buffer(device, desc)?;
+        // SAFETY: `handle` is live, unbound, and destroyed right after the query.
+        let requirements = unsafe { device.get_buffer_memory_requirements(handle) };
+        unsafe { device.destroy_buffer(handle, None) };
+        Ok(requirements)
+    }
+
     pub fn new(gpu: &Gpu, desc: &BufferDesc) -> GpuResult<Buffer> {
         let device = gpu.device();
-        // GpuOnly buffers may be filled through a staging copy, so they are transfer dsts.
-        let usage = desc.usage | vk::BufferUsageFlags::TRANSFER_DST;
-        let info = vk::BufferCreateInfo::default().size(desc.size.max(4)).usage(usage);
-        // SAFETY: valid device and create info.
-        let handle =
-            unsafe { device.create_buffer(&info, None) }.map_err(|e| GpuError::vk("vkCreateBuffer", e))?;
+        let handle = create_buffer(device, desc)?;
         // SAFETY: `handle` is a live buffer.
         let requirements = unsafe { device.get_buffer_memory_requirements(handle) };
         let request = AllocationRequest {
@@ -63,16 +87,7 @@ impl Buffer {
         if buffer.is_mapped() {
             buffer.write(0, data);
         } else {
-            let staging = Buffer::new(
-                gpu,
-                &BufferDesc {
-                    name: "staging upload",
-                    kind: MemoryKind::Staging,
-                    size: data.len() as u64,
-                    usage: vk::BufferUsageFlags::TRANSFER_SRC,
-                    location: MemoryLocation::CpuToGpu,
-                },
-            )?;
+            let staging = Buffer::new(gpu, &BufferDesc::upload_staging(STAGING_UPLOAD, data.len() as u64))?;
             staging.write(0, data);
             super::commands::one_shot(gpu, |cmd| {
                 let region = vk::BufferCopy::default().size(data.len() as u64);
@@ -117,6 +132,15 @@ impl Buffer {
     pub fn descriptor(&self) -> vk::DescriptorBufferInfo {
         vk::DescriptorBufferInfo::default().buffer(self.handle).offset(0).range(vk::WHOLE_SIZE)
     }
+}
+
+/// An unbound buffer for `desc`: at least 4 bytes (a buffer cannot be empty), and a
+/// transfer destination, as GpuOnly buffers may be filled through a staging copy.
+fn create_buffer(device: &ash::Device, desc: &BufferDesc) -> GpuResult<vk::Buffer> {
+    let usage = desc.usage | vk::BufferUsageFlags::TRANSFER_DST;
+    let info = vk::BufferCreateInfo::default().size(desc.size.max(4)).usage(usage);
+    // SAFETY: valid device and create info.
+    unsafe { device.create_buffer(&info, None) }.map_err(|e| GpuError::vk("vkCreateBuffer", e))
 }
 
 impl Drop for Buffer {

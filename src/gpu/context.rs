@@ -133,6 +133,11 @@ impl Gpu {
     pub fn memory_type_for(&self, type_bits: u32, location: super::MemoryLocation) -> Option<u32> {
         self.0.memory.borrow().memory_type(type_bits, location)
     }
+    /// Whether the ledger maps memory of this type (host-visible), so buffers in it are
+    /// written directly rather than through a staging copy.
+    pub fn is_host_visible(&self, memory_type: u32) -> bool {
+        self.0.memory.borrow().is_host_visible(memory_type)
+    }
 
     /// Whether the device is lavapipe, where pipelines are settled after their first draw
     /// so the driver stops recompiling their shaders at every bind (see `gpu::inlining`).

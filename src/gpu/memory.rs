@@ -235,7 +235,7 @@ impl MemoryManager {
             .map(|(i, _)| i as u32)
     }
 
-    fn is_host_visible(&self, memory_type: u32) -> bool {
+    pub fn is_host_visible(&self, memory_type: u32) -> bool {
         self.properties.memory_types[memory_type as usize]
             .property_flags
             .contains(vk::MemoryPropertyFlags::HOST_VISIBLE)
@@ -503,6 +503,26 @@ impl RangeAllocator {
         RangeAllocator { free: vec![(0, size)] }
     }
 
+    /// A range of `size` with `used` (offset, length) ranges taken, the rest free: what
+    /// a live block's allocator holds, rebuilt from its sub-allocations (release merges
+    /// every freed range with its neighbours, so the free list is exactly the gaps).
+    pub fn with_used(size: u64, used: &[(u64, u64)]) -> Self {
+        let mut used = used.to_vec();
+        used.sort_unstable();
+        let mut free = Vec::new();
+        let mut at = 0;
+        for (offset, len) in used {
+            if offset > at {
+                free.push((at, offset - at));
+            }
+            at = at.max(offset + len);
+        }
+        if at < size {
+            free.push((at, size - at));
+        }
+        RangeAllocator { free }
+    }
+
     pub fn allocate(&mut self, size: u64, align: u64) -> Option<u64> {
         for i in 0..self.free.len() {
             let (start, len) = self.free[i];
@@ -558,6 +578,19 @@ mod tests {
         r.release(a, 100);
         r.release(b, 100);
         assert_eq!(r.free, vec![(0, 1024)], "everything merges back into one range");
+    }
+
+    #[test]
+    fn a_range_rebuilt_from_its_used_parts_allocates_as_the_original_does() {
+        let mut original = RangeAllocator::new(1024);
+        let a = original.allocate(100, 16).unwrap();
+        let b = original.allocate(200, 64).unwrap();
+        let c = original.allocate(50, 16).unwrap();
+        original.release(b, 200);
+        let mut rebuilt = RangeAllocator::with_used(1024, &[(c, 50), (a, 100)]);
+        assert_eq!(rebuilt.free, original.free);
+        assert_eq!(rebuilt.allocate(300, 256), original.allocate(300, 256));
+        assert_eq!(rebuilt.free_bytes(), original.free_bytes());
     }
 
     #[test]

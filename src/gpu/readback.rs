@@ -3,16 +3,12 @@
 use super::{commands, Buffer, BufferDesc, Gpu, GpuResult, Image, ImageBarrier, MemoryKind, MemoryLocation};
 use ash::vk;
 
+/// The name of the staging buffer [`upload_image`] copies through.
+pub const IMAGE_UPLOAD: &str = "image upload";
+
 /// A host-visible buffer holding `data`, to copy from.
 fn upload_staging(gpu: &Gpu, name: &str, data: &[u8]) -> GpuResult<Buffer> {
-    let desc = BufferDesc {
-        name,
-        kind: MemoryKind::Staging,
-        size: data.len() as u64,
-        usage: vk::BufferUsageFlags::TRANSFER_SRC,
-        location: MemoryLocation::CpuToGpu,
-    };
-    let host = Buffer::new(gpu, &desc)?;
+    let host = Buffer::new(gpu, &BufferDesc::upload_staging(name, data.len() as u64))?;
     host.write(0, data);
     Ok(host)
 }
@@ -90,7 +86,7 @@ pub fn read_depth_image(gpu: &Gpu, image: &Image) -> GpuResult<Vec<f32>> {
 /// Fills a freshly created image (UNDEFINED) with tightly packed texels and leaves it in
 /// SHADER_READ_ONLY_OPTIMAL for fragment shaders.
 pub fn upload_image(gpu: &Gpu, image: &Image, texels: &[u8]) -> GpuResult<()> {
-    let host = upload_staging(gpu, "image upload", texels)?;
+    let host = upload_staging(gpu, IMAGE_UPLOAD, texels)?;
     commands::one_shot(gpu, |cmd| {
         let nothing_read_it = vk::PipelineStageFlags2::NONE;
         commands::upload_texture(gpu, cmd, &host, image, vk::ImageLayout::UNDEFINED, nothing_read_it);

@@ -26,7 +26,8 @@ mod steps;
 pub use assess::{assess, check, check_ledger, Assessment, Refusal, Suggestion};
 pub use plan::{plan, Candidate, PLAN_MAP_COUNTS, PLAN_STEPS};
 
-use crate::gpu::{vk, Gpu, GpuResult, Image, ImageDesc, MemoryKind, MemoryLocation};
+use crate::gpu::buffer::STAGING_UPLOAD;
+use crate::gpu::{vk, Buffer, BufferDesc, Gpu, GpuResult, Image, ImageDesc, LedgerReport, MemoryKind};
 use crate::lightwave::settings::RenderSettings;
 use crate::scene::Scene;
 use replay::{buffer_memory_type, Replay};
@@ -35,7 +36,7 @@ use std::collections::HashMap;
 use steps::{renderer_steps, Step};
 
 /// One `vkAllocateMemory` the renderer will make, as the ledger will record it.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PlannedAllocation {
     pub name: String,
     pub kind: MemoryKind,
@@ -44,30 +45,113 @@ pub struct PlannedAllocation {
     pub alignment: u64,
 }
 
+/// One buffer placed in an arena block, as the ledger will record it: the block by its
+/// ledger name, the offset and size the driver's requirements give.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+pub struct PlannedSub {
+    pub name: String,
+    pub kind: MemoryKind,
+    pub block: String,
+    pub offset: u64,
+    pub bytes: u64,
+}
+
 /// What a configuration needs.
 #[derive(Clone, Debug, Serialize)]
 pub struct Estimate {
-    /// What is allocated once `Renderer::new` returns.
+    /// What `Renderer::new` adds to the ledger and leaves there.
     pub allocations: Vec<PlannedAllocation>,
+    /// The buffers it places in arena blocks, new or already there.
+    pub sub_allocations: Vec<PlannedSub>,
     /// 16 MiB arena blocks among `allocations`.
     pub arena_blocks: u32,
-    /// The sum of `allocations`: the ledger's total after `Renderer::new`.
+    /// The sum of `allocations`: what the ledger's total grows by.
     pub bytes: u64,
-    /// The highest total while `Renderer::new` runs (transient staging buffers included);
-    /// this is what must fit the budget.
+    /// The most the ledger's total rises above where it started while `Renderer::new`
+    /// runs (transient staging buffers included); this, beside what the ledger already
+    /// holds, is what must fit the budget.
     pub peak_bytes: u64,
 }
 
-/// Estimates configurations, asking the driver once per distinct image.
+impl Estimate {
+    /// Where the ledger, from `before` to `after` a renderer was built, differs from this
+    /// estimate of it: each allocation added (in order, with its name, kind, detail,
+    /// size and alignment) and each buffer placed in an arena block (its block, offset
+    /// and size). Empty when the estimate is exact.
+    pub fn differences(&self, before: &LedgerReport, after: &LedgerReport) -> Vec<String> {
+        let existed = |id: u64| before.allocations.iter().any(|a| a.id == id);
+        let added: Vec<PlannedAllocation> = after
+            .allocations
+            .iter()
+            .filter(|a| !existed(a.id))
+            .map(|a| PlannedAllocation {
+                name: a.name.clone(),
+                kind: a.kind,
+                detail: a.detail.clone(),
+                bytes: a.bytes,
+                alignment: a.alignment,
+            })
+            .collect();
+        let block_name = |id: u64| after.allocations.iter().find(|a| a.id == id).map(|a| a.name.clone());
+        let was_there = |s: &crate::gpu::memory::SubAllocation| {
+            before
+                .sub_allocations
+                .iter()
+                .any(|b| (b.block_id, b.offset, &b.name) == (s.block_id, s.offset, &s.name))
+        };
+        let mut placed: Vec<PlannedSub> = after
+            .sub_allocations
+            .iter()
+            .filter(|s| !was_there(s))
+            .map(|s| PlannedSub {
+                name: s.name.clone(),
+                kind: s.kind,
+                block: block_name(s.block_id).unwrap_or_default(),
+                offset: s.offset,
+                bytes: s.bytes,
+            })
+            .collect();
+        let mut planned = self.sub_allocations.clone();
+        placed.sort();
+        planned.sort();
+        let mut out = Vec::new();
+        if added != self.allocations {
+            out.push(format!("allocations: estimated {:?}, allocated {:?}", self.allocations, added));
+        }
+        if placed != planned {
+            let only = |a: &[PlannedSub], b: &[PlannedSub]| {
+                a.iter().filter(|x| !b.contains(x)).cloned().collect::<Vec<_>>()
+            };
+            out.push(format!(
+                "sub-allocations: only estimated {:?}, only allocated {:?}",
+                only(&planned, &placed),
+                only(&placed, &planned)
+            ));
+        }
+        out
+    }
+}
+
+/// Estimates configurations, asking the driver once per distinct image or buffer.
 pub struct Estimator<'a> {
     gpu: &'a Gpu,
     scene: &'a Scene,
+    /// What the ledger holds beside the renderer to come.
+    ledger: LedgerReport,
     images: HashMap<(u32, u32, i32, u32), vk::MemoryRequirements>,
+    buffers: HashMap<(u64, u32), vk::MemoryRequirements>,
 }
 
 impl<'a> Estimator<'a> {
+    /// Estimates for an empty ledger.
     pub fn new(gpu: &'a Gpu, scene: &'a Scene) -> Self {
-        Estimator { gpu, scene, images: HashMap::new() }
+        Self::beside(gpu, scene, LedgerReport::default())
+    }
+
+    /// Estimates of what a renderer adds to a ledger that holds what `ledger` reports
+    /// (`gpu.ledger()`: what is alive now, such as the viewer's overlay).
+    pub fn beside(gpu: &'a Gpu, scene: &'a Scene, ledger: LedgerReport) -> Self {
+        Estimator { gpu, scene, ledger, images: HashMap::new(), buffers: HashMap::new() }
     }
 
     /// The driver's requirements for an image, without allocating it.
@@ -81,29 +165,38 @@ impl<'a> Estimator<'a> {
         Ok(r)
     }
 
-    /// Everything `Renderer::new` allocates for `settings`, replayed through the
-    /// ledger's rules with the driver's image requirements.
+    /// The driver's requirements for a buffer, without allocating it.
+    fn buffer_requirements(&mut self, desc: &BufferDesc) -> GpuResult<vk::MemoryRequirements> {
+        let key = (desc.size, desc.usage.as_raw());
+        if let Some(r) = self.buffers.get(&key) {
+            return Ok(*r);
+        }
+        let r = Buffer::query_requirements(self.gpu, desc)?;
+        self.buffers.insert(key, r);
+        Ok(r)
+    }
+
+    /// Everything `Renderer::new` would add for `settings` to the ledger, replayed
+    /// through the ledger's rules with the driver's requirements: small buffers go
+    /// where they will, into the blocks already there.
     pub fn estimate(&mut self, settings: &RenderSettings) -> GpuResult<Estimate> {
-        let device_type = buffer_memory_type(self.gpu, MemoryLocation::GpuOnly);
-        let host_type = buffer_memory_type(self.gpu, MemoryLocation::CpuToGpu);
-        // CpuToGpu memory is host-visible by definition; device memory of another type is
-        // taken as not mappable, so `with_data` stages through it.
-        let staged_uploads = device_type != host_type;
-        let mut replay = Replay::new();
+        let mut replay = Replay::beside(&self.ledger);
         for step in renderer_steps(self.gpu, self.scene, settings) {
             match step {
-                Step::Buffer { name, kind, size, location } => {
-                    replay.buffer(name, kind, size, buffer_memory_type(self.gpu, location));
+                Step::Buffer(desc) => {
+                    self.place_buffer(&mut replay, &desc)?;
                 }
-                Step::Uploaded { name, size } => {
-                    replay.buffer(name, MemoryKind::SceneBuffer, size, device_type);
-                    if staged_uploads {
-                        let staging = replay.buffer("staging upload", MemoryKind::Staging, size, host_type);
+                Step::Uploaded(desc) => {
+                    self.place_buffer(&mut replay, &desc)?;
+                    if !self.host_visible(&desc)? {
+                        // `Buffer::with_data` copies through a staging buffer, freed after.
+                        let staging = BufferDesc::upload_staging(STAGING_UPLOAD, desc.size);
+                        let staging = self.place_buffer(&mut replay, &staging)?;
                         replay.free(staging);
                     }
                 }
-                Step::Staging { name, size } => {
-                    let staging = replay.buffer(name, MemoryKind::Staging, size, host_type);
+                Step::Staging(desc) => {
+                    let staging = self.place_buffer(&mut replay, &desc)?;
                     replay.free(staging);
                 }
                 Step::Image { name, desc } => {
@@ -119,9 +212,30 @@ impl<'a> Estimator<'a> {
                 }
             }
         }
-        let allocations: Vec<PlannedAllocation> = replay.live.into_iter().map(|(_, a)| a).collect();
-        let arena_blocks = allocations.iter().filter(|a| a.kind == MemoryKind::Arena).count() as u32;
-        let bytes = allocations.iter().map(|a| a.bytes).sum();
-        Ok(Estimate { allocations, arena_blocks, bytes, peak_bytes: replay.peak })
+        let added = replay.added();
+        let arena_blocks = added.allocations.iter().filter(|a| a.kind == MemoryKind::Arena).count() as u32;
+        let bytes = added.allocations.iter().map(|a| a.bytes).sum();
+        Ok(Estimate {
+            allocations: added.allocations,
+            sub_allocations: added.sub_allocations,
+            arena_blocks,
+            bytes,
+            peak_bytes: added.peak_above_start,
+        })
+    }
+
+    fn place_buffer(&mut self, replay: &mut Replay, desc: &BufferDesc) -> GpuResult<replay::Placed> {
+        let r = self.buffer_requirements(desc)?;
+        let memory_type = buffer_memory_type(self.gpu, r.memory_type_bits, desc.location);
+        let detail = format!("buffer, {} B", desc.size);
+        Ok(replay.buffer((desc.name, desc.kind, detail), r, memory_type))
+    }
+
+    /// Whether the memory the ledger gives this buffer can be mapped (else an upload
+    /// into it is staged).
+    fn host_visible(&mut self, desc: &BufferDesc) -> GpuResult<bool> {
+        let r = self.buffer_requirements(desc)?;
+        let memory_type = buffer_memory_type(self.gpu, r.memory_type_bits, desc.location);
+        Ok(self.gpu.is_host_visible(memory_type))
     }
 }

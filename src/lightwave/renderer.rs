@@ -29,8 +29,8 @@ use glam::{Mat4, Vec3};
 use std::time::Instant;
 
 mod resources;
-pub(crate) use resources::{cluster_capacity, light_tree_capacity, step_eye_capacity};
 use resources::{FrameSlot, SlotContext, Submitted, Targets};
+pub(crate) use resources::{SlotPlan, TargetPlan};
 
 /// Frames the CPU may record ahead of the GPU.
 pub const FRAMES_IN_FLIGHT: usize = 2;

@@ -21,43 +21,49 @@ pub struct SceneBuffers {
     pub object_count: u32,
 }
 
+/// The scene's buffers, in the order [`SceneBuffers::upload`] creates them: the one
+/// description the upload and the memory estimate both use.
+pub fn scene_buffer_plan(scene: &Scene) -> [BufferDesc<'static>; 6] {
+    let vertices = scene.mesh.vertex_count() as u64;
+    let ssbo = vk::BufferUsageFlags::STORAGE_BUFFER;
+    let buffer = |name, size, usage| BufferDesc {
+        name,
+        kind: MemoryKind::SceneBuffer,
+        size,
+        usage,
+        location: MemoryLocation::GpuOnly,
+    };
+    [
+        buffer("scene positions", vertices * 16, ssbo),
+        buffer("scene normals", vertices * 16, ssbo),
+        buffer("scene albedo", vertices * 16, ssbo),
+        buffer("scene texcoords", vertices * 16, ssbo),
+        buffer("scene object ids", vertices * 4, ssbo),
+        buffer("scene indices", scene.mesh.indices.len() as u64 * 4, vk::BufferUsageFlags::INDEX_BUFFER),
+    ]
+}
+
 impl SceneBuffers {
     pub fn upload(gpu: &Gpu, scene: &Scene) -> GpuResult<SceneBuffers> {
         let mesh = &scene.mesh;
         let vec4s = |v: &[Vec3]| -> Vec<[f32; 4]> { v.iter().map(|p| p.extend(0.0).to_array()).collect() };
-        let ssbo = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let upload = |name: &str, data: &[u8], usage| scene_buffer(gpu, name, data, usage);
+        let [positions, normals, albedo, texcoords_desc, ids, indices] = scene_buffer_plan(scene);
+        let upload = |desc: BufferDesc, data: &[u8]| {
+            debug_assert_eq!(desc.size, data.len() as u64, "{}: the plan's size", desc.name);
+            Buffer::with_data(gpu, &desc, data)
+        };
         Ok(SceneBuffers {
-            positions: upload("scene positions", bytemuck::cast_slice(&vec4s(&mesh.positions)), ssbo)?,
-            normals: upload("scene normals", bytemuck::cast_slice(&vec4s(&mesh.normals)), ssbo)?,
-            albedo: upload("scene albedo", bytemuck::cast_slice(&vec4s(&mesh.albedo)), ssbo)?,
-            texcoords: upload("scene texcoords", bytemuck::cast_slice(&texcoords(scene)), ssbo)?,
-            object_of_vertex: upload(
-                "scene object ids",
-                bytemuck::cast_slice(&object_of_vertex(scene)),
-                ssbo,
-            )?,
-            indices: upload(
-                "scene indices",
-                bytemuck::cast_slice(&mesh.indices),
-                vk::BufferUsageFlags::INDEX_BUFFER,
-            )?,
+            positions: upload(positions, bytemuck::cast_slice(&vec4s(&mesh.positions)))?,
+            normals: upload(normals, bytemuck::cast_slice(&vec4s(&mesh.normals)))?,
+            albedo: upload(albedo, bytemuck::cast_slice(&vec4s(&mesh.albedo)))?,
+            texcoords: upload(texcoords_desc, bytemuck::cast_slice(&texcoords(scene)))?,
+            object_of_vertex: upload(ids, bytemuck::cast_slice(&object_of_vertex(scene)))?,
+            indices: upload(indices, bytemuck::cast_slice(&mesh.indices))?,
             index_count: mesh.indices.len() as u32,
             vertex_count: mesh.vertex_count() as u32,
             object_count: scene.objects.len().max(1) as u32,
         })
     }
-}
-
-fn scene_buffer(gpu: &Gpu, name: &str, data: &[u8], usage: vk::BufferUsageFlags) -> GpuResult<Buffer> {
-    let desc = BufferDesc {
-        name,
-        kind: MemoryKind::SceneBuffer,
-        size: data.len() as u64,
-        usage,
-        location: MemoryLocation::GpuOnly,
-    };
-    Buffer::with_data(gpu, &desc, data)
 }
 
 fn texcoords(scene: &Scene) -> Vec<[f32; 4]> {
@@ -138,35 +144,60 @@ pub struct TextureAtlas {
     pub image: Image,
 }
 
+/// The texture atlas as [`TextureAtlas::upload`] creates it: the packing, the image, the
+/// size of the staging copy its texels go through, and the rectangles' buffer.
+pub struct AtlasPlan {
+    pub layout: AtlasLayout,
+    pub image: ImageDesc<'static>,
+    pub upload_bytes: u64,
+    pub rects: BufferDesc<'static>,
+}
+
+impl AtlasPlan {
+    /// `max`: the largest side an image may have on the device (at most 8192).
+    pub fn new(textures: &[Texture], max: u32) -> AtlasPlan {
+        let layout = pack_atlas(textures, max);
+        let image = ImageDesc {
+            name: "texture atlas",
+            kind: MemoryKind::SceneBuffer,
+            width: layout.width.min(max),
+            height: layout.height.min(max),
+            format: vk::Format::R8G8B8A8_SRGB,
+            usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+        };
+        let rects = BufferDesc {
+            name: "texture rectangles",
+            kind: MemoryKind::SceneBuffer,
+            // One more than the textures: a storage buffer needs at least one element.
+            size: (textures.len() as u64 + 1) * 16,
+            usage: vk::BufferUsageFlags::STORAGE_BUFFER,
+            location: MemoryLocation::GpuOnly,
+        };
+        let upload_bytes = layout.width as u64 * layout.height as u64 * 4;
+        AtlasPlan { layout, image, upload_bytes, rects }
+    }
+
+    /// The device's limit on an image's side, as the atlas uses it.
+    pub fn max_side(gpu: &Gpu) -> u32 {
+        gpu.limits().max_image_dimension2_d.min(8192)
+    }
+}
+
 impl TextureAtlas {
     pub fn upload(gpu: &Gpu, textures: &[Texture]) -> GpuResult<TextureAtlas> {
-        let max = gpu.limits().max_image_dimension2_d.min(8192);
-        let layout = pack_atlas(textures, max);
-        let image = Image::new(
-            gpu,
-            &ImageDesc {
-                name: "texture atlas",
-                kind: MemoryKind::SceneBuffer,
-                width: layout.width.min(max),
-                height: layout.height.min(max),
-                format: vk::Format::R8G8B8A8_SRGB,
-                usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
-            },
-        )?;
-        readback::upload_image(gpu, &image, &atlas_texels(textures, &layout))?;
+        let plan = AtlasPlan::new(textures, AtlasPlan::max_side(gpu));
+        let layout = &plan.layout;
+        let image = Image::new(gpu, &plan.image)?;
+        readback::upload_image(gpu, &image, &atlas_texels(textures, layout))?;
         let (aw, ah) = (layout.width as f32, layout.height as f32);
         let mut rects: Vec<[f32; 4]> = textures
             .iter()
             .zip(&layout.offsets)
             .map(|(t, &(x, y))| [x as f32 / aw, y as f32 / ah, t.width as f32 / aw, t.height as f32 / ah])
             .collect();
-        rects.push([0.0; 4]); // never empty: a storage buffer needs at least one element
-        let rects = scene_buffer(
-            gpu,
-            "texture rectangles",
-            bytemuck::cast_slice(&rects),
-            vk::BufferUsageFlags::STORAGE_BUFFER,
-        )?;
+        rects.push([0.0; 4]);
+        debug_assert_eq!(plan.rects.size, rects.len() as u64 * 16);
+        let rects = Buffer::with_data(gpu, &plan.rects, bytemuck::cast_slice(&rects))?;
         Ok(TextureAtlas { rects, sampler: Sampler::linear_clamp(gpu)?, image })
     }
 }

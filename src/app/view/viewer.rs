@@ -211,14 +211,12 @@ impl Viewer {
     /// Replaces the renderer by one for `wanted`; if that is refused (budget, limits,
     /// memory), puts back one with the current settings and shows why in the panel.
     /// Rebuilds always render at the swapchain's size (when there is one). The overlay
-    /// goes too and comes back after: the budget then judges the renderer on an empty
-    /// ledger, as `render` does (else the overlay's small buffers would hold an arena
-    /// block that the estimate counts again).
+    /// stays alive: the budget's estimate starts from what the ledger holds, so it
+    /// counts the overlay's memory and places the renderer's small buffers in the
+    /// overlay's arena block where they fit, as the ledger then does.
     pub(super) fn rebuild_renderer(&mut self, wanted: RenderSettings) -> Result<(), AppError> {
         self.gpu.wait_idle()?;
-        self.overlay = None;
-        self.replace_renderer(wanted)?;
-        self.restore_overlay()
+        self.replace_renderer(wanted)
     }
 
     fn replace_renderer(&mut self, wanted: RenderSettings) -> Result<(), AppError> {
@@ -278,10 +276,10 @@ impl Viewer {
         self.swapchain =
             Swapchain::new(&self.gpu, &self.surface, wanted, &self.config.present_modes, old.as_ref())?;
         drop(old);
-        match self.renderer {
-            None => self.rebuild_renderer(self.settings.clone()),
-            Some(_) => self.restore_overlay(),
+        if self.renderer.is_none() {
+            self.rebuild_renderer(self.settings.clone())?;
         }
+        self.restore_overlay()
     }
 
     /// The overlay for the current swapchain; one the budget refuses, or that the device

@@ -43,8 +43,9 @@ pub enum Assessment {
 /// method), or else the best configuration of the plan.
 pub fn assess(gpu: &Gpu, scene: &Scene, settings: &RenderSettings, limit: Budget) -> GpuResult<Assessment> {
     let budget = limit.bytes;
-    let mut est = Estimator::new(gpu, scene);
-    let in_use = gpu.ledger().total_bytes;
+    let ledger = gpu.ledger();
+    let in_use = ledger.total_bytes;
+    let mut est = Estimator::beside(gpu, scene, ledger);
     let estimate = est.estimate(settings)?;
     let need = estimate.peak_bytes;
     let asked = Candidate::new(settings, &estimate);

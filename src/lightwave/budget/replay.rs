@@ -1,24 +1,27 @@
-//! The ledger's placement rules without the driver, so the estimate places small buffers
-//! in arena blocks exactly as `gpu::memory` will and finds the same total and peak.
-use super::PlannedAllocation;
+//! The ledger's placement rules without the driver, so the estimate places every buffer
+//! exactly as `gpu::memory` will: the same blocks, the same offsets, the same total and
+//! peak. It can start from what a ledger already holds ([`Replay::beside`]), so an
+//! estimate made while other resources are alive (the viewer's overlay) still says
+//! exactly what the new ones add.
+use super::{PlannedAllocation, PlannedSub};
 use crate::gpu::memory::{RangeAllocator, ARENA_BLOCK_BYTES, DEDICATED_THRESHOLD};
-use crate::gpu::{Gpu, MemoryKind, MemoryLocation};
+use crate::gpu::{vk, Gpu, LedgerReport, MemoryKind, MemoryLocation};
 
-/// The memory type the ledger would give a buffer in `location`, assuming the buffer
-/// accepts every type (true of lavapipe's single type and of common desktop drivers).
-pub(super) fn buffer_memory_type(gpu: &Gpu, location: MemoryLocation) -> u32 {
-    gpu.memory_type_for(u32::MAX, location).unwrap_or(0)
+/// The memory type the ledger would give a buffer in `location` with these requirements.
+pub(super) fn buffer_memory_type(gpu: &Gpu, type_bits: u32, location: MemoryLocation) -> u32 {
+    gpu.memory_type_for(type_bits, location).unwrap_or(0)
 }
 
 /// Where a replayed allocation went, to free it again.
 #[derive(Clone, Copy)]
 pub(super) enum Placed {
     Dedicated(u64),
-    Sub { block: u64, offset: u64, size: u64 },
+    Sub { id: u64, block: u64, offset: u64, size: u64 },
 }
 
 struct ReplayBlock {
     id: u64,
+    name: String,
     memory_type: u32,
     range: RangeAllocator,
     live: usize,
@@ -28,21 +31,78 @@ struct ReplayBlock {
 /// large buffers, first-fit 16 MiB blocks (one list per memory type) for the rest, a
 /// block freed with its last buffer; the running total and its peak.
 pub(super) struct Replay {
-    pub(super) live: Vec<(u64, PlannedAllocation)>,
+    live: Vec<(u64, PlannedAllocation)>,
+    subs: Vec<(u64, PlannedSub)>,
     blocks: Vec<ReplayBlock>,
     next_id: u64,
-    pub(super) peak: u64,
+    /// Ids below this were in the ledger before the replay began.
+    first_new: u64,
+    in_use: u64,
+    peak: u64,
 }
 
-/// Buffer requirements are modelled, not queried (the GPU layer has no query for
-/// buffers): size = the buffer's size, at least 4 B as `Buffer::new` creates it (lavapipe's
-/// own figure); alignment 256 B, the largest a buffer offset limit may be, so the replay
-/// never packs tighter than the driver.
-const BUFFER_ALIGNMENT: u64 = 256;
+/// What the replayed steps added to the ledger, and the highest they took it above
+/// where it started.
+pub(super) struct Added {
+    pub allocations: Vec<PlannedAllocation>,
+    pub sub_allocations: Vec<PlannedSub>,
+    pub peak_above_start: u64,
+}
 
 impl Replay {
-    pub(super) fn new() -> Self {
-        Replay { live: Vec::new(), blocks: Vec::new(), next_id: 1, peak: 0 }
+    /// A replay that starts where `ledger` stands: its allocations live, its arena
+    /// blocks holding its sub-allocations where they are.
+    pub(super) fn beside(ledger: &LedgerReport) -> Self {
+        let mut replay = Replay {
+            live: Vec::new(),
+            subs: Vec::new(),
+            blocks: Vec::new(),
+            next_id: 1,
+            first_new: 0,
+            in_use: ledger.total_bytes,
+            peak: ledger.total_bytes,
+        };
+        for entry in &ledger.allocations {
+            let id = replay.take_id();
+            let planned = PlannedAllocation {
+                name: entry.name.clone(),
+                kind: entry.kind,
+                detail: entry.detail.clone(),
+                bytes: entry.bytes,
+                alignment: entry.alignment,
+            };
+            replay.live.push((id, planned));
+            if entry.kind != MemoryKind::Arena {
+                continue;
+            }
+            let inside: Vec<_> = ledger.sub_allocations.iter().filter(|s| s.block_id == entry.id).collect();
+            let used: Vec<(u64, u64)> = inside.iter().map(|s| (s.offset, s.bytes)).collect();
+            for s in &inside {
+                let sub = PlannedSub {
+                    name: s.name.clone(),
+                    kind: s.kind,
+                    block: entry.name.clone(),
+                    offset: s.offset,
+                    bytes: s.bytes,
+                };
+                let sub_id = replay.take_id();
+                replay.subs.push((sub_id, sub));
+            }
+            replay.blocks.push(ReplayBlock {
+                id,
+                name: entry.name.clone(),
+                memory_type: entry.memory_type,
+                range: RangeAllocator::with_used(entry.bytes, &used),
+                live: inside.len(),
+            });
+        }
+        replay.first_new = replay.next_id;
+        replay
+    }
+
+    fn take_id(&mut self) -> u64 {
+        self.next_id += 1;
+        self.next_id - 1
     }
 
     fn total(&self) -> u64 {
@@ -50,44 +110,54 @@ impl Replay {
     }
 
     pub(super) fn dedicated(&mut self, entry: PlannedAllocation) -> Placed {
-        let id = self.next_id;
-        self.next_id += 1;
+        let id = self.take_id();
         self.live.push((id, entry));
         self.peak = self.peak.max(self.total());
         Placed::Dedicated(id)
     }
 
-    pub(super) fn buffer(&mut self, name: &str, kind: MemoryKind, size: u64, memory_type: u32) -> Placed {
-        let size = size.max(4);
+    /// A buffer with the driver's `requirements`, placed as `MemoryManager::allocate`
+    /// places it: dedicated from the threshold on, else first-fit in a block of its type
+    /// at the driver's alignment (at least 16 B), a new block where none has room.
+    pub(super) fn buffer(
+        &mut self,
+        (name, kind, detail): (&str, MemoryKind, String),
+        requirements: vk::MemoryRequirements,
+        memory_type: u32,
+    ) -> Placed {
+        let (size, align) = (requirements.size, requirements.alignment.max(16));
         if size >= DEDICATED_THRESHOLD {
-            let detail = format!("buffer, {size} B");
+            let alignment = requirements.alignment;
             return self.dedicated(PlannedAllocation {
                 name: name.into(),
                 kind,
                 detail,
                 bytes: size,
-                alignment: BUFFER_ALIGNMENT,
+                alignment,
             });
         }
         let fits = self
             .blocks
             .iter_mut()
             .filter(|b| b.memory_type == memory_type)
-            .find_map(|b| b.range.allocate(size, BUFFER_ALIGNMENT).map(|offset| (b, offset)));
+            .find_map(|b| b.range.allocate(size, align).map(|offset| (b.id, offset)));
         let (block, offset) = match fits {
-            Some((b, offset)) => (b.id, offset),
-            None => self.new_block(memory_type, size),
+            Some(hit) => hit,
+            None => self.new_block(memory_type, size, align),
         };
         let b = self.blocks.iter_mut().find(|b| b.id == block).expect("block exists");
         b.live += 1;
-        Placed::Sub { block, offset, size }
+        let sub = PlannedSub { name: name.into(), kind, block: b.name.clone(), offset, bytes: size };
+        let id = self.take_id();
+        self.subs.push((id, sub));
+        Placed::Sub { id, block, offset, size }
     }
 
-    /// A fresh block with the first buffer placed at 0, named as the ledger names it.
-    fn new_block(&mut self, memory_type: u32, size: u64) -> (u64, u64) {
+    /// A fresh block with the first buffer placed in it, named as the ledger names it.
+    fn new_block(&mut self, memory_type: u32, size: u64, align: u64) -> (u64, u64) {
         let name = format!("buffer arena {} (type {memory_type})", self.blocks.len());
         let entry = PlannedAllocation {
-            name,
+            name: name.clone(),
             kind: MemoryKind::Arena,
             detail: "sub-allocated small buffers".into(),
             bytes: ARENA_BLOCK_BYTES,
@@ -95,15 +165,16 @@ impl Replay {
         };
         let Placed::Dedicated(id) = self.dedicated(entry) else { unreachable!() };
         let mut range = RangeAllocator::new(ARENA_BLOCK_BYTES);
-        let offset = range.allocate(size, BUFFER_ALIGNMENT).expect("a small buffer fits an empty block");
-        self.blocks.push(ReplayBlock { id, memory_type, range, live: 0 });
+        let offset = range.allocate(size, align).expect("a small buffer fits an empty block");
+        self.blocks.push(ReplayBlock { id, name, memory_type, range, live: 0 });
         (id, offset)
     }
 
     pub(super) fn free(&mut self, placed: Placed) {
         let id = match placed {
             Placed::Dedicated(id) => id,
-            Placed::Sub { block, offset, size } => {
+            Placed::Sub { id, block, offset, size } => {
+                self.subs.retain(|(i, _)| *i != id);
                 let b = self.blocks.iter_mut().find(|b| b.id == block).expect("block exists");
                 b.range.release(offset, size);
                 b.live -= 1;
@@ -115,5 +186,20 @@ impl Replay {
             }
         };
         self.live.retain(|(i, _)| *i != id);
+    }
+
+    /// What the steps replayed since [`Replay::beside`] left allocated, in order.
+    pub(super) fn added(self) -> Added {
+        let first_new = self.first_new;
+        Added {
+            allocations: self.live.into_iter().filter(|(id, _)| *id >= first_new).map(|(_, a)| a).collect(),
+            sub_allocations: self
+                .subs
+                .into_iter()
+                .filter(|(id, _)| *id >= first_new)
+                .map(|(_, s)| s)
+                .collect(),
+            peak_above_start: self.peak - self.in_use,
+        }
     }
 }

@@ -1,7 +1,8 @@
 //! What a renderer allocates: the shared targets (colour, depth, the shadow maps, the
 //! per-vertex results) and each frame slot's own buffers and descriptor sets. Kept apart
-//! from the frame logic in `renderer.rs`, which only reads and writes them;
-//! `budget.rs` replays these allocations, in this order, to estimate a configuration.
+//! from the frame logic in `renderer.rs`, which only reads and writes them. Their
+//! descriptions ([`TargetPlan`], [`SlotPlan`]) are what `budget` replays to estimate a
+//! configuration, so the estimate and the allocations share every name and size.
 use super::super::light_tree::LightNode;
 use super::super::near_field::{self, NearSample};
 use super::super::scene_gpu::{SceneBuffers, TextureAtlas};
@@ -11,6 +12,7 @@ use super::super::shadows::{self, IndirectShadowMaps, ShadowPass};
 use super::super::visibility::Clusters;
 use super::super::vpl::Vpl;
 use super::{pass, Recomputed};
+use crate::gpu::image::texel_bytes;
 use crate::gpu::{
     vk, Buffer, BufferDesc, DescriptorSet, Frame, Gpu, GpuResult, Image, ImageDesc, MemoryKind,
     MemoryLocation, SetLayout, Timestamps,
@@ -61,67 +63,72 @@ pub(super) struct Targets {
     pub(super) irradiance: Buffer,
 }
 
-fn buffer(
-    gpu: &Gpu,
-    name: &str,
-    kind: MemoryKind,
-    size: u64,
-    usage: vk::BufferUsageFlags,
-    location: MemoryLocation,
-) -> GpuResult<Buffer> {
-    Buffer::new(gpu, &BufferDesc { name, kind, size, usage, location })
+/// The shared targets' colour and depth images and their buffers, as `Targets::new`
+/// creates them (the shadow maps come from `shadows::shadow_map_desc`). The memory
+/// estimate replays the same descriptions, so the two cannot disagree on a size.
+pub(crate) struct TargetPlan {
+    pub(crate) colour: ImageDesc<'static>,
+    pub(crate) readback: BufferDesc<'static>,
+    pub(crate) camera_depth: ImageDesc<'static>,
+    pub(crate) visibility: BufferDesc<'static>,
+    pub(crate) irradiance: BufferDesc<'static>,
+}
+
+impl TargetPlan {
+    pub(crate) fn new(settings: &RenderSettings, vertex_count: u32) -> TargetPlan {
+        let (width, height) = (settings.width, settings.height);
+        let image = |name, format, usage| ImageDesc {
+            name,
+            kind: MemoryKind::RenderTarget,
+            width,
+            height,
+            format,
+            usage,
+        };
+        let per_vertex = |name| BufferDesc {
+            name,
+            kind: MemoryKind::PerVertexBuffer,
+            size: vertex_count as u64 * 16,
+            usage: vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC,
+            location: MemoryLocation::GpuOnly,
+        };
+        TargetPlan {
+            colour: image(
+                "colour target",
+                COLOR_FORMAT,
+                vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
+            ),
+            readback: BufferDesc {
+                name: "colour readback",
+                kind: MemoryKind::Staging,
+                size: width as u64 * height as u64 * texel_bytes(COLOR_FORMAT),
+                usage: vk::BufferUsageFlags::TRANSFER_DST,
+                location: MemoryLocation::GpuToCpu,
+            },
+            camera_depth: image("camera depth", DEPTH_FORMAT, vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT),
+            visibility: per_vertex("per-vertex visibility"),
+            irradiance: per_vertex("per-vertex irradiance"),
+        }
+    }
 }
 
 impl Targets {
+    /// Creates, in this order: the colour target, its readback, the camera depth, the
+    /// direct and the indirect shadow maps, the per-vertex buffers (`budget`'s steps
+    /// replay the same order).
     pub(super) fn new(gpu: &Gpu, settings: &RenderSettings, vertex_count: u32) -> GpuResult<Targets> {
-        let per_vertex = vertex_count as u64 * 16;
-        let readable = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC;
+        let plan = TargetPlan::new(settings, vertex_count);
         let (sm_w, sm_h) = settings.shadow_map_size();
-        let (w, h) = (settings.width, settings.height);
-        let target = |name, format, usage| {
-            Image::new(
-                gpu,
-                &ImageDesc { name, kind: MemoryKind::RenderTarget, width: w, height: h, format, usage },
-            )
-        };
-        let color = target(
-            "colour target",
-            COLOR_FORMAT,
-            vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
-        )?;
+        let color = Image::new(gpu, &plan.colour)?;
+        debug_assert_eq!(color.packed_bytes(), plan.readback.size);
         Ok(Targets {
-            readback: buffer(
-                gpu,
-                "colour readback",
-                MemoryKind::Staging,
-                color.packed_bytes(),
-                vk::BufferUsageFlags::TRANSFER_DST,
-                MemoryLocation::GpuToCpu,
-            )?,
-            camera_depth: target(
-                "camera depth",
-                DEPTH_FORMAT,
-                vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
-            )?,
+            readback: Buffer::new(gpu, &plan.readback)?,
+            camera_depth: Image::new(gpu, &plan.camera_depth)?,
             color,
             direct_map: shadows::new_shadow_map(gpu, "direct shadow map", sm_w, sm_h)?,
             indirect: IndirectShadowMaps::new(gpu, settings.indirect_map_count(), sm_w, sm_h)?,
-            visibility: buffer(
-                gpu,
-                "per-vertex visibility",
-                MemoryKind::PerVertexBuffer,
-                per_vertex,
-                readable,
-                MemoryLocation::GpuOnly,
-            )?,
-            irradiance: buffer(
-                gpu,
-                "per-vertex irradiance",
-                MemoryKind::PerVertexBuffer,
-                per_vertex,
-                readable,
-                MemoryLocation::GpuOnly,
-            )?,
+            visibility: Buffer::new(gpu, &plan.visibility)?,
+            irradiance: Buffer::new(gpu, &plan.irradiance)?,
         })
     }
 }
@@ -165,83 +172,98 @@ pub(crate) fn cluster_capacity(settings: &RenderSettings) -> u64 {
     }
 }
 
+/// A frame slot's own buffers, as `FrameSlot::new` creates them: the one description the
+/// slot and the memory estimate both use.
+pub(crate) struct SlotPlan {
+    uniforms: BufferDesc<'static>,
+    vpls: BufferDesc<'static>,
+    indirect_info: BufferDesc<'static>,
+    clusters: BufferDesc<'static>,
+    transforms: BufferDesc<'static>,
+    near_ranges: BufferDesc<'static>,
+    near_samples: BufferDesc<'static>,
+    step_eyes: BufferDesc<'static>,
+    light_tree: BufferDesc<'static>,
+}
+
+impl SlotPlan {
+    /// For a scene of (vertices, objects) and a wave of `vpl_count` VPLs. Every buffer is
+    /// host-visible: the CPU rewrites them between frames.
+    pub(crate) fn new(
+        settings: &RenderSettings,
+        (vertices, objects): (u32, u32),
+        vpl_count: usize,
+    ) -> SlotPlan {
+        let ssbo = |name, kind, size| BufferDesc {
+            name,
+            kind,
+            size,
+            usage: vk::BufferUsageFlags::STORAGE_BUFFER,
+            location: MemoryLocation::CpuToGpu,
+        };
+        let vertices = vertices as usize;
+        let maps = settings.indirect_map_count().max(1) as u64;
+        let vpl_bytes = size_of::<Vpl>() as u64;
+        SlotPlan {
+            uniforms: BufferDesc {
+                usage: vk::BufferUsageFlags::UNIFORM_BUFFER,
+                ..ssbo("frame uniforms", MemoryKind::Uniform, size_of::<FrameUniforms>() as u64)
+            },
+            vpls: ssbo("VPLs", MemoryKind::VplBuffer, vpl_count as u64 * vpl_bytes),
+            indirect_info: ssbo(
+                "indirect shadow-map projections",
+                MemoryKind::Uniform,
+                maps * size_of::<shadows::IndirectMapInfo>() as u64,
+            ),
+            clusters: ssbo("visibility clusters", MemoryKind::VplBuffer, cluster_capacity(settings) * 16),
+            transforms: ssbo("object transforms", MemoryKind::SceneBuffer, objects as u64 * 64),
+            near_ranges: ssbo(
+                "near-field ranges",
+                MemoryKind::PerVertexBuffer,
+                near_field::range_capacity(settings, vertices) * 8,
+            ),
+            near_samples: ssbo(
+                "near-field samples",
+                MemoryKind::PerVertexBuffer,
+                near_field::sample_capacity(settings, vertices) * size_of::<NearSample>() as u64,
+            ),
+            step_eyes: ssbo(
+                "in-between VPLs",
+                MemoryKind::VplBuffer,
+                step_eye_capacity(settings) * vpl_bytes,
+            ),
+            light_tree: ssbo(
+                "light tree",
+                MemoryKind::VplBuffer,
+                light_tree_capacity(settings, vpl_count) * size_of::<LightNode>() as u64,
+            ),
+        }
+    }
+
+    /// In the order they are allocated.
+    pub(crate) fn in_order(&self) -> [&BufferDesc<'static>; 9] {
+        [
+            &self.uniforms,
+            &self.vpls,
+            &self.indirect_info,
+            &self.clusters,
+            &self.transforms,
+            &self.near_ranges,
+            &self.near_samples,
+            &self.step_eyes,
+            &self.light_tree,
+        ]
+    }
+}
+
 impl FrameSlot {
     pub(super) fn new(gpu: &Gpu, c: &SlotContext, vpl_count: usize) -> GpuResult<FrameSlot> {
-        let host = MemoryLocation::CpuToGpu;
-        let ssbo = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let uniforms = buffer(
-            gpu,
-            "frame uniforms",
-            MemoryKind::Uniform,
-            std::mem::size_of::<FrameUniforms>() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            host,
-        )?;
-        let vpls = buffer(
-            gpu,
-            "VPLs",
-            MemoryKind::VplBuffer,
-            (vpl_count * std::mem::size_of::<Vpl>()) as u64,
-            ssbo,
-            host,
-        )?;
-        let indirect_info = buffer(
-            gpu,
-            "indirect shadow-map projections",
-            MemoryKind::Uniform,
-            c.targets.indirect.info_bytes(),
-            ssbo,
-            host,
-        )?;
-        let clusters = buffer(
-            gpu,
-            "visibility clusters",
-            MemoryKind::VplBuffer,
-            cluster_capacity(c.settings) * 16,
-            ssbo,
-            host,
-        )?;
-        let transforms = buffer(
-            gpu,
-            "object transforms",
-            MemoryKind::SceneBuffer,
-            c.buffers.object_count as u64 * 64,
-            ssbo,
-            host,
-        )?;
-        let vertices = c.buffers.vertex_count as usize;
-        let near_ranges = buffer(
-            gpu,
-            "near-field ranges",
-            MemoryKind::PerVertexBuffer,
-            near_field::range_capacity(c.settings, vertices) * 8,
-            ssbo,
-            host,
-        )?;
-        let near_samples = buffer(
-            gpu,
-            "near-field samples",
-            MemoryKind::PerVertexBuffer,
-            near_field::sample_capacity(c.settings, vertices) * std::mem::size_of::<NearSample>() as u64,
-            ssbo,
-            host,
-        )?;
-        let step_eyes = buffer(
-            gpu,
-            "in-between VPLs",
-            MemoryKind::VplBuffer,
-            step_eye_capacity(c.settings) * std::mem::size_of::<Vpl>() as u64,
-            ssbo,
-            host,
-        )?;
-        let light_tree = buffer(
-            gpu,
-            "light tree",
-            MemoryKind::VplBuffer,
-            light_tree_capacity(c.settings, vpl_count) * std::mem::size_of::<LightNode>() as u64,
-            ssbo,
-            host,
-        )?;
+        let vertices = c.buffers.vertex_count;
+        let plan = SlotPlan::new(c.settings, (vertices, c.buffers.object_count), vpl_count);
+        let created =
+            plan.in_order().into_iter().map(|desc| Buffer::new(gpu, desc)).collect::<GpuResult<Vec<_>>>()?;
+        let [uniforms, vpls, indirect_info, clusters, transforms, near_ranges, near_samples, step_eyes, light_tree] =
+            <[Buffer; 9]>::try_from(created).ok().expect("one buffer per planned one");
         let t = c.targets;
         let inputs = FrameInputs {
             uniforms: &uniforms,
