@@ -1,18 +1,20 @@
 //! Memory budgets: what a configuration needs on the device, known *before* anything
 //! large is allocated, and which configurations fit a budget.
 //!
-//! The estimate asks the driver for every image's `VkMemoryRequirements`
-//! ([`Image::query_requirements`]: an unbound `VkImage`, no memory) and replays the
-//! ledger's arena placement for the small buffers, so it equals the ledger's total after
-//! `Renderer::new` for the same configuration (the `memory` tests check it).
+//! The estimate asks the driver for every image's and buffer's `VkMemoryRequirements`
+//! ([`Image::query_requirements`], [`Buffer::query_requirements`]: an unbound resource,
+//! no memory) and replays the ledger's placement, so it names every allocation
+//! `Renderer::new` makes for the same configuration and every buffer's place in the arena
+//! blocks, exactly ([`Estimate::differences`]; the `memory` tests check it). It starts
+//! from what the ledger already holds.
 //!
-//! Sizes are printed by [`crate::gpu::bytes`] (MiB = 1024², as the seed's "MB" is);
+//! Sizes are printed by [`crate::gpu::bytes`] (MiB = 1024², as the thesis's "MB" is);
 //! `--budget` is parsed by the command line (`app::sizes`), not here.
 //!
 //! It reads in five parts, four of them submodules:
 //!
-//! * `steps`: what `Renderer::new` allocates, in order, as a list of steps mirrored
-//!   from the renderer (the part to update when the renderer gains an allocation);
+//! * `steps`: what `Renderer::new` allocates, in order, from the same descriptions the
+//!   renderer creates its resources from;
 //! * `replay`: the ledger's placement rules without the driver, to replay those steps;
 //! * here: the [`Estimator`], which runs the replay with the driver's image requirements;
 //! * `plan`: configurations as [`Candidate`]s, and the search for those that fit;
