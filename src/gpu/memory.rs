@@ -7,10 +7,13 @@
 //! - **arena**: small buffers share 16 MiB blocks (one block list per memory type) and
 //!   are sub-allocated first-fit, because one allocation per small buffer wastes memory
 //!   and runs into `maxMemoryAllocationCount` on real drivers.
+//!   Where each one goes is [`super::placement`]'s, the code the memory estimate runs
+//!   without the driver.
 //!
 //! The ledger names every allocation and every sub-allocation, and refuses anything that
 //! would exceed the budget *before* calling the driver.
 use super::bytes::mib;
+use super::placement::ArenaPlacement;
 use super::GpuError;
 use ash::vk;
 use serde::Serialize;
@@ -160,13 +163,11 @@ pub enum DedicatedTo {
     Buffer(vk::Buffer),
 }
 
-struct Block {
+/// An arena block's memory; where its buffers go is the [`ArenaPlacement`]'s.
+struct BlockMemory {
     id: u64,
     memory: vk::DeviceMemory,
-    memory_type: u32,
     mapped: Option<*mut u8>,
-    free: RangeAllocator,
-    live: usize,
 }
 
 /// The allocator and its ledger. Lives inside the device handle.
@@ -181,7 +182,8 @@ pub struct MemoryManager {
     entries: Vec<LedgerEntry>,
     memories: Vec<(u64, vk::DeviceMemory)>,
     subs: Vec<(u64, SubAllocation)>,
-    blocks: Vec<Block>,
+    arena: ArenaPlacement,
+    blocks: Vec<BlockMemory>,
     next_id: u64,
     peak: u64,
 }
@@ -196,6 +198,7 @@ impl MemoryManager {
             entries: Vec::new(),
             memories: Vec::new(),
             subs: Vec::new(),
+            arena: ArenaPlacement::default(),
             blocks: Vec::new(),
             next_id: 1,
             peak: 0,
@@ -305,22 +308,16 @@ impl MemoryManager {
         req: &AllocationRequest,
         memory_type: u32,
     ) -> Result<Allocation, GpuError> {
-        let (size, align) = (req.requirements.size, req.requirements.alignment.max(16));
-        let found = self
-            .blocks
-            .iter_mut()
-            .filter(|b| b.memory_type == memory_type)
-            .find_map(|b| b.free.allocate(size, align).map(|offset| (b.id, offset)));
-        let (block_id, offset) = match found {
+        let (size, align) = (req.requirements.size, req.requirements.alignment);
+        let (block_id, offset) = match self.arena.place(memory_type, size, align) {
             Some(hit) => hit,
             None => {
                 let id = self.new_block(device, memory_type)?;
-                let block = self.blocks.last_mut().expect("block just pushed");
-                (id, block.free.allocate(size, align).expect("a fresh block fits a small buffer"))
+                (id, self.arena.place_in_new_block(id, memory_type, size, align))
             }
         };
-        let block = self.blocks.iter_mut().find(|b| b.id == block_id).expect("block exists");
-        block.live += 1;
+        let block = self.blocks.iter().find(|b| b.id == block_id).expect("block exists");
+        // SAFETY: the offset lies inside the block's mapping.
         let mapped = block.mapped.map(|p| unsafe { p.add(offset as usize) });
         let memory = block.memory;
         let sub = SubAllocation { name: req.name.to_owned(), kind: req.kind, block_id, offset, bytes: size };
@@ -329,7 +326,7 @@ impl MemoryManager {
     }
 
     fn new_block(&mut self, device: &ash::Device, memory_type: u32) -> Result<u64, GpuError> {
-        let name = format!("buffer arena {} (type {memory_type})", self.blocks.len());
+        let name = self.arena.next_block_name(memory_type);
         self.check_budget(&name, ARENA_BLOCK_BYTES)?;
         let memory = self.vk_allocate(device, ARENA_BLOCK_BYTES, memory_type, None)?;
         let id = self.next_id;
@@ -349,14 +346,7 @@ impl MemoryManager {
             },
             memory,
         );
-        self.blocks.push(Block {
-            id,
-            memory,
-            memory_type,
-            mapped,
-            free: RangeAllocator::new(ARENA_BLOCK_BYTES),
-            live: 0,
-        });
+        self.blocks.push(BlockMemory { id, memory, mapped });
         Ok(id)
     }
 
@@ -456,10 +446,7 @@ impl MemoryManager {
                 {
                     self.subs.remove(i);
                 }
-                let block = self.blocks.iter_mut().find(|b| b.id == block_id).expect("block exists");
-                block.free.release(allocation.offset, allocation.size);
-                block.live -= 1;
-                if block.live == 0 {
+                if self.arena.release(block_id, allocation.offset, allocation.size) {
                     self.blocks.retain(|b| b.id != block_id);
                     self.free_memory(device, block_id);
                 }
@@ -486,119 +473,8 @@ impl MemoryManager {
             unsafe { device.free_memory(memory, None) };
         }
         self.entries.clear();
+        self.arena.clear();
         self.blocks.clear();
         self.subs.clear();
-    }
-}
-
-/// First-fit allocator of byte ranges inside one block; free ranges are kept sorted and
-/// merged with their neighbours on release, so a block never fragments into slivers.
-#[derive(Debug, Clone)]
-pub struct RangeAllocator {
-    free: Vec<(u64, u64)>, // (offset, size), sorted by offset
-}
-
-impl RangeAllocator {
-    pub fn new(size: u64) -> Self {
-        RangeAllocator { free: vec![(0, size)] }
-    }
-
-    /// A range of `size` with `used` (offset, length) ranges taken, the rest free: what
-    /// a live block's allocator holds, rebuilt from its sub-allocations (release merges
-    /// every freed range with its neighbours, so the free list is exactly the gaps).
-    pub fn with_used(size: u64, used: &[(u64, u64)]) -> Self {
-        let mut used = used.to_vec();
-        used.sort_unstable();
-        let mut free = Vec::new();
-        let mut at = 0;
-        for (offset, len) in used {
-            if offset > at {
-                free.push((at, offset - at));
-            }
-            at = at.max(offset + len);
-        }
-        if at < size {
-            free.push((at, size - at));
-        }
-        RangeAllocator { free }
-    }
-
-    pub fn allocate(&mut self, size: u64, align: u64) -> Option<u64> {
-        for i in 0..self.free.len() {
-            let (start, len) = self.free[i];
-            let aligned = start.div_ceil(align) * align;
-            let end = aligned.checked_add(size)?;
-            if end > start + len {
-                continue;
-            }
-            self.free.remove(i);
-            // Keep the tail and the alignment gap in front as free ranges.
-            if end < start + len {
-                self.free.insert(i, (end, start + len - end));
-            }
-            if aligned > start {
-                self.free.insert(i, (start, aligned - start));
-            }
-            return Some(aligned);
-        }
-        None
-    }
-
-    pub fn release(&mut self, offset: u64, size: u64) {
-        let i = self.free.partition_point(|&(o, _)| o < offset);
-        self.free.insert(i, (offset, size));
-        // Merge with the next range, then with the previous one.
-        if i + 1 < self.free.len() && self.free[i].0 + self.free[i].1 == self.free[i + 1].0 {
-            self.free[i].1 += self.free[i + 1].1;
-            self.free.remove(i + 1);
-        }
-        if i > 0 && self.free[i - 1].0 + self.free[i - 1].1 == self.free[i].0 {
-            self.free[i - 1].1 += self.free[i].1;
-            self.free.remove(i);
-        }
-    }
-
-    /// Total free bytes.
-    pub fn free_bytes(&self) -> u64 {
-        self.free.iter().map(|r| r.1).sum()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn range_allocator_aligns_and_merges() {
-        let mut r = RangeAllocator::new(1024);
-        let a = r.allocate(100, 64).unwrap();
-        let b = r.allocate(100, 64).unwrap();
-        assert_eq!((a, b), (0, 128));
-        assert_eq!(r.free_bytes(), 1024 - 100 - 100);
-        r.release(a, 100);
-        r.release(b, 100);
-        assert_eq!(r.free, vec![(0, 1024)], "everything merges back into one range");
-    }
-
-    #[test]
-    fn a_range_rebuilt_from_its_used_parts_allocates_as_the_original_does() {
-        let mut original = RangeAllocator::new(1024);
-        let a = original.allocate(100, 16).unwrap();
-        let b = original.allocate(200, 64).unwrap();
-        let c = original.allocate(50, 16).unwrap();
-        original.release(b, 200);
-        let mut rebuilt = RangeAllocator::with_used(1024, &[(c, 50), (a, 100)]);
-        assert_eq!(rebuilt.free, original.free);
-        assert_eq!(rebuilt.allocate(300, 256), original.allocate(300, 256));
-        assert_eq!(rebuilt.free_bytes(), original.free_bytes());
-    }
-
-    #[test]
-    fn range_allocator_refuses_what_does_not_fit() {
-        let mut r = RangeAllocator::new(256);
-        assert_eq!(r.allocate(200, 16), Some(0));
-        assert_eq!(r.allocate(100, 16), None);
-        assert_eq!(r.allocate(56, 8), Some(200));
-        assert_eq!(r.free_bytes(), 0);
     }
 }

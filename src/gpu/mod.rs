@@ -21,6 +21,7 @@ pub mod instance;
 pub mod memory;
 pub mod pipeline;
 pub mod pipeline_cache;
+pub mod placement;
 pub mod readback;
 pub mod shaders;
 pub mod swapchain;

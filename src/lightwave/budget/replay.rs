@@ -1,10 +1,12 @@
-//! The ledger's placement rules without the driver, so the estimate places every buffer
-//! exactly as `gpu::memory` will: the same blocks, the same offsets, the same total and
-//! peak. It can start from what a ledger already holds ([`Replay::beside`]), so an
-//! estimate made while other resources are alive (the viewer's overlay) still says
+//! The ledger run dry: its own placement code ([`ArenaPlacement`]) with its blocks and
+//! dedicated allocations recorded instead of allocated, so the estimate places every
+//! buffer exactly as `gpu::memory` will: the same blocks, the same offsets, the same
+//! total and peak. It can start from what a ledger already holds ([`Replay::beside`]), so
+//! an estimate made while other resources are alive (the viewer's overlay) still says
 //! exactly what the new ones add.
 use super::{PlannedAllocation, PlannedSub};
-use crate::gpu::memory::{RangeAllocator, ARENA_BLOCK_BYTES, DEDICATED_THRESHOLD};
+use crate::gpu::memory::{ARENA_BLOCK_BYTES, DEDICATED_THRESHOLD};
+use crate::gpu::placement::ArenaPlacement;
 use crate::gpu::{vk, Gpu, LedgerReport, MemoryKind, MemoryLocation};
 
 /// The memory type the ledger would give a buffer in `location` with these requirements.
@@ -19,21 +21,13 @@ pub(super) enum Placed {
     Sub { id: u64, block: u64, offset: u64, size: u64 },
 }
 
-struct ReplayBlock {
-    id: u64,
-    name: String,
-    memory_type: u32,
-    range: RangeAllocator,
-    live: usize,
-}
-
 /// The ledger's bookkeeping without the driver: dedicated allocations for images and
 /// large buffers, first-fit 16 MiB blocks (one list per memory type) for the rest, a
 /// block freed with its last buffer; the running total and its peak.
 pub(super) struct Replay {
     live: Vec<(u64, PlannedAllocation)>,
     subs: Vec<(u64, PlannedSub)>,
-    blocks: Vec<ReplayBlock>,
+    arena: ArenaPlacement,
     next_id: u64,
     /// Ids below this were in the ledger before the replay began.
     first_new: u64,
@@ -56,7 +50,7 @@ impl Replay {
         let mut replay = Replay {
             live: Vec::new(),
             subs: Vec::new(),
-            blocks: Vec::new(),
+            arena: ArenaPlacement::default(),
             next_id: 1,
             first_new: 0,
             in_use: ledger.total_bytes,
@@ -88,13 +82,7 @@ impl Replay {
                 let sub_id = replay.take_id();
                 replay.subs.push((sub_id, sub));
             }
-            replay.blocks.push(ReplayBlock {
-                id,
-                name: entry.name.clone(),
-                memory_type: entry.memory_type,
-                range: RangeAllocator::with_used(entry.bytes, &used),
-                live: inside.len(),
-            });
+            replay.arena.adopt(id, entry.memory_type, &used);
         }
         replay.first_new = replay.next_id;
         replay
@@ -125,49 +113,42 @@ impl Replay {
         requirements: vk::MemoryRequirements,
         memory_type: u32,
     ) -> Placed {
-        let (size, align) = (requirements.size, requirements.alignment.max(16));
+        let (size, align) = (requirements.size, requirements.alignment);
         if size >= DEDICATED_THRESHOLD {
-            let alignment = requirements.alignment;
-            return self.dedicated(PlannedAllocation {
-                name: name.into(),
-                kind,
-                detail,
-                bytes: size,
-                alignment,
-            });
+            let entry = PlannedAllocation { name: name.into(), kind, detail, bytes: size, alignment: align };
+            return self.dedicated(entry);
         }
-        let fits = self
-            .blocks
-            .iter_mut()
-            .filter(|b| b.memory_type == memory_type)
-            .find_map(|b| b.range.allocate(size, align).map(|offset| (b.id, offset)));
-        let (block, offset) = match fits {
+        let (block, offset) = match self.arena.place(memory_type, size, align) {
             Some(hit) => hit,
-            None => self.new_block(memory_type, size, align),
+            None => {
+                let id = self.new_block(memory_type);
+                (id, self.arena.place_in_new_block(id, memory_type, size, align))
+            }
         };
-        let b = self.blocks.iter_mut().find(|b| b.id == block).expect("block exists");
-        b.live += 1;
-        let sub = PlannedSub { name: name.into(), kind, block: b.name.clone(), offset, bytes: size };
+        let block_name = self.live.iter().find(|(id, _)| *id == block).map(|(_, a)| a.name.clone());
+        let sub = PlannedSub {
+            name: name.into(),
+            kind,
+            block: block_name.unwrap_or_default(),
+            offset,
+            bytes: size,
+        };
         let id = self.take_id();
         self.subs.push((id, sub));
         Placed::Sub { id, block, offset, size }
     }
 
-    /// A fresh block with the first buffer placed in it, named as the ledger names it.
-    fn new_block(&mut self, memory_type: u32, size: u64, align: u64) -> (u64, u64) {
-        let name = format!("buffer arena {} (type {memory_type})", self.blocks.len());
+    /// A new block, recorded as the ledger records it (named by the placement).
+    fn new_block(&mut self, memory_type: u32) -> u64 {
         let entry = PlannedAllocation {
-            name: name.clone(),
+            name: self.arena.next_block_name(memory_type),
             kind: MemoryKind::Arena,
             detail: "sub-allocated small buffers".into(),
             bytes: ARENA_BLOCK_BYTES,
             alignment: 256,
         };
         let Placed::Dedicated(id) = self.dedicated(entry) else { unreachable!() };
-        let mut range = RangeAllocator::new(ARENA_BLOCK_BYTES);
-        let offset = range.allocate(size, align).expect("a small buffer fits an empty block");
-        self.blocks.push(ReplayBlock { id, name, memory_type, range, live: 0 });
-        (id, offset)
+        id
     }
 
     pub(super) fn free(&mut self, placed: Placed) {
@@ -175,13 +156,9 @@ impl Replay {
             Placed::Dedicated(id) => id,
             Placed::Sub { id, block, offset, size } => {
                 self.subs.retain(|(i, _)| *i != id);
-                let b = self.blocks.iter_mut().find(|b| b.id == block).expect("block exists");
-                b.range.release(offset, size);
-                b.live -= 1;
-                if b.live > 0 {
+                if !self.arena.release(block, offset, size) {
                     return;
                 }
-                self.blocks.retain(|b| b.id != block);
                 block
             }
         };
