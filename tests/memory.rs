@@ -268,7 +268,8 @@ fn a_256mib_budget_refuses_accurate_and_every_suggestion_fits() {
     let asked = RenderSettings { mode: Mode::Accurate, ..Default::default() };
     on_gpu(Some(MIB_256), |gpu| {
         let message = budget::check(gpu, &scene, &asked, Budget::flag(MIB_256))
-            .expect_err("accurate at ratio 3 is 687 MiB");
+            .expect_err("accurate at ratio 3 is 687 MiB")
+            .to_string();
         assert_eq!(gpu.ledger().total_bytes, 0, "refused before allocating anything");
         for part in
             ["21 shadow maps of 3840x2160", "687.48 MiB", "over the --budget of 256.00 MiB", "closest"]

@@ -106,6 +106,17 @@ impl From<crate::gpu::GpuError> for AppError {
     }
 }
 
+impl From<crate::lightwave::budget::BudgetError> for AppError {
+    fn from(e: crate::lightwave::budget::BudgetError) -> Self {
+        use crate::lightwave::budget::BudgetError as B;
+        match e {
+            // Not fitting is the input's to change (exit 2); a driver failing is not (1).
+            B::Refused(_) => AppError::Input(e.to_string()),
+            B::Estimating { .. } => AppError::Runtime(e.to_string()),
+        }
+    }
+}
+
 impl From<crate::lightwave::settings::SettingsError> for AppError {
     fn from(e: crate::lightwave::settings::SettingsError) -> Self {
         AppError::Input(e.to_string())

@@ -76,6 +76,6 @@ pub fn parse_budget(budget: &Option<String>) -> Result<Option<u64>, AppError> {
 pub fn checked_renderer(gpu: &Gpu, scene: Scene, settings: &RenderSettings) -> Result<Renderer, AppError> {
     settings.validate()?;
     settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
-    crate::lightwave::budget::check_ledger(gpu, &scene, settings).map_err(AppError::Input)?;
+    crate::lightwave::budget::check_ledger(gpu, &scene, settings)?;
     Ok(Renderer::new(gpu, scene, settings.clone())?)
 }

@@ -25,7 +25,7 @@ mod plan;
 mod replay;
 mod steps;
 
-pub use assess::{assess, check, check_ledger, Assessment, Refusal, Suggestion};
+pub use assess::{assess, check, check_ledger, Assessment, BudgetError, Refusal, Suggestion};
 pub use plan::{plan, Candidate, PLAN_MAP_COUNTS, PLAN_STEPS};
 
 use crate::gpu::buffer::STAGING_UPLOAD;

@@ -3,7 +3,7 @@
 use super::plan::{fitting, flags, largest_ratio_that_fits, most_maps_that_fit, plan, Candidate, PLAN_STEPS};
 use super::Estimator;
 use crate::gpu::bytes::{grouped, mib};
-use crate::gpu::{Budget, Gpu, GpuResult};
+use crate::gpu::{Budget, Gpu, GpuError, GpuResult};
 use crate::lightwave::settings::{Mode, RenderSettings, INTEGRATED_MAPS};
 use crate::scene::Scene;
 use serde::Serialize;
@@ -143,18 +143,30 @@ impl Refusal {
     }
 }
 
+/// Why [`check`] refused a configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum BudgetError {
+    /// It does not fit: the refusal names the sizes and what fits instead (the input's
+    /// to change).
+    #[error("{}", .0.message())]
+    Refused(Box<Refusal>),
+    /// The driver failed while the estimate asked for its requirements.
+    #[error("estimating the memory of {configuration}: {source}")]
+    Estimating { configuration: String, source: GpuError },
+}
+
 /// Refuses a configuration that does not fit `budget` (with the ledger's current use),
-/// before anything large is allocated. The error is [`Refusal::message`].
-pub fn check(gpu: &Gpu, scene: &Scene, settings: &RenderSettings, budget: Budget) -> Result<(), String> {
+/// before anything large is allocated.
+pub fn check(gpu: &Gpu, scene: &Scene, settings: &RenderSettings, budget: Budget) -> Result<(), BudgetError> {
     match assess(gpu, scene, settings, budget) {
         Ok(Assessment::Fits { .. }) => Ok(()),
-        Ok(Assessment::Refused(r)) => Err(r.message()),
-        Err(e) => Err(format!("estimating the memory of {}: {e}", flags(settings))),
+        Ok(Assessment::Refused(r)) => Err(BudgetError::Refused(Box::new(r))),
+        Err(source) => Err(BudgetError::Estimating { configuration: flags(settings), source }),
     }
 }
 
 /// [`check`] against the ledger's own budget: the device's limit, or `--budget` below it.
-pub fn check_ledger(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) -> Result<(), String> {
+pub fn check_ledger(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) -> Result<(), BudgetError> {
     match gpu.ledger().budget {
         Some(budget) => check(gpu, scene, settings, budget),
         None => Ok(()),
