@@ -92,7 +92,7 @@ fn every_corpus_file_is_refused_warned_about_or_loaded_as_recorded() {
                 *tally.entry("refused").or_default() += 1;
                 if c.expect != "refuse" {
                     failures.push(fail(format!("refused, but it should {}: {e}", c.expect)));
-                } else if !one_line(&e, &path) || !e.contains(&c.keyword) {
+                } else if !one_line(&e.message, &path) || !e.message.contains(&c.keyword) {
                     failures.push(fail(format!("the refusal should be one line with '{}': {e}", c.keyword)));
                 }
             }
@@ -218,7 +218,7 @@ fn fuzz_regressions_load_or_fail_in_one_line() {
         let shown = input.file_name().unwrap().to_string_lossy();
         match result {
             Err(_) => panic!("{shown}: the loader panicked"),
-            Ok(Err(e)) => assert!(one_line(&e, Path::new(name)), "{shown}: {e}"),
+            Ok(Err(e)) => assert!(one_line(&e.message, Path::new(name)), "{shown}: {e}"),
             Ok(Ok((_, report))) => {
                 assert!(
                     report.warnings.iter().all(|w| one_line(w, Path::new(name))),

@@ -39,7 +39,7 @@ fuzz_target!(|data: &[u8]| {
     // which libFuzzer's 1 s timeout would call a hang), and a 16 KB file can ask for that.
     let options = LoadOptions { no_refine: true, ..Default::default() };
     match load_from_memory(NAME, main, &files, &options) {
-        Err(e) => assert!(one_line(&e), "not one line naming the file: {e:?}"),
+        Err(e) => assert!(one_line(&e.message), "not one line naming the file: {e:?}"),
         Ok((mut scene, report)) => {
             for w in &report.warnings {
                 assert!(one_line(w), "a warning that is not one line naming the file: {w:?}");

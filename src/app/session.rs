@@ -54,7 +54,8 @@ fn find_scene(args: &SceneArgs) -> Result<LoadedScene, AppError> {
     let lower = name.to_ascii_lowercase();
     if lower.ends_with(".gltf") || lower.ends_with(".glb") {
         let options = scene::gltf::LoadOptions { max_edge: args.max_edge, no_refine: args.no_refine };
-        let (scene, report) = scene::gltf::load(Path::new(name), &options).map_err(AppError::Input)?;
+        let (scene, report) =
+            scene::gltf::load(Path::new(name), &options).map_err(|e| AppError::Input(e.to_string()))?;
         return Ok(LoadedScene { scene, gltf: Some(report) });
     }
     Err(AppError::Input(format!(

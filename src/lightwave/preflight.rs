@@ -221,7 +221,7 @@ pub fn load_input(data: &[u8]) -> Result<(Scene, RenderSettings), PreflightError
     let (main, files) = split_input(data);
     let options = crate::scene::gltf::LoadOptions::default();
     let (scene, _) = crate::scene::gltf::load_from_memory("fuzz.gltf", main, &files, &options)
-        .map_err(PreflightError::Refused)?;
+        .map_err(|e| PreflightError::Refused(e.to_string()))?;
     Ok((scene, settings_for_input(data)))
 }
 

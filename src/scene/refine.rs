@@ -35,6 +35,24 @@ pub const DEFAULT_EDGE_DIVISOR: f32 = 16.0;
 /// a scene that has not converged by then has something degenerate in it (we stop).
 const MAX_PASSES: usize = 64;
 
+/// Why a mesh was not refined.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RefineError {
+    #[error("the maximum edge length must be a positive number of metres, not {0}")]
+    MaxEdge(f32),
+    #[error("the mesh's attribute arrays differ in length")]
+    Attributes,
+    #[error("object '{0}' does not own a contiguous range of the mesh")]
+    NotContiguous(String),
+    #[error("some triangles belong to no object")]
+    Orphans,
+    /// The mesh would pass [`MAX_TRIANGLES`] at this edge length.
+    #[error(
+        "refining to edges of at most {0} m would make more than {MAX_TRIANGLES} triangles; pass a larger --max-edge (or --no-refine)"
+    )]
+    TooManyTriangles(f32),
+}
+
 /// The default `max_edge` for a scene with these bounds, or `None` when the bounds are a
 /// point (nothing to measure against).
 pub fn default_max_edge(bounds: &Aabb) -> Option<f32> {
@@ -58,9 +76,9 @@ pub fn refine(
     mesh: &Mesh,
     objects: &[Object],
     max_edge: f32,
-) -> Result<(Mesh, Vec<Object>, RefineStats), String> {
+) -> Result<(Mesh, Vec<Object>, RefineStats), RefineError> {
     if !(max_edge.is_finite() && max_edge > 0.0) {
-        return Err(format!("the maximum edge length must be a positive number of metres, not {max_edge}"));
+        return Err(RefineError::MaxEdge(max_edge));
     }
     check_objects(mesh, objects)?;
     let mut out = Mesh { indices: Vec::with_capacity(mesh.indices.len()), ..Mesh::default() };
@@ -73,7 +91,7 @@ pub fn refine(
 }
 
 /// The objects must tile the triangles in order and reference only their own vertices.
-fn check_objects(mesh: &Mesh, objects: &[Object]) -> Result<(), String> {
+fn check_objects(mesh: &Mesh, objects: &[Object]) -> Result<(), RefineError> {
     let n = mesh.vertex_count();
     let optional = |len: usize| len == 0 || len == n;
     if mesh.normals.len() != n
@@ -81,7 +99,7 @@ fn check_objects(mesh: &Mesh, objects: &[Object]) -> Result<(), String> {
         || !optional(mesh.uvs.len())
         || !optional(mesh.texture.len())
     {
-        return Err("the mesh's attribute arrays differ in length".into());
+        return Err(RefineError::Attributes);
     }
     let mut next = 0;
     for o in objects {
@@ -91,12 +109,12 @@ fn check_objects(mesh: &Mesh, objects: &[Object]) -> Result<(), String> {
                 && mesh.triangle(t).iter().all(|&i| vertices.contains(&(i as usize)))
         });
         if o.first_triangle != next || vertices.end > mesh.vertex_count() || !inside {
-            return Err(format!("object '{}' does not own a contiguous range of the mesh", o.name));
+            return Err(RefineError::NotContiguous(o.name.clone()));
         }
         next += o.triangle_count;
     }
     if next != mesh.triangle_count() {
-        return Err("some triangles belong to no object".into());
+        return Err(RefineError::Orphans);
     }
     Ok(())
 }
@@ -109,7 +127,7 @@ fn refine_object(
     max_edge: f32,
     out: &mut Mesh,
     stats: &mut RefineStats,
-) -> Result<Object, String> {
+) -> Result<Object, RefineError> {
     let first_vertex = out.vertex_count();
     let first_triangle = out.triangle_count();
     copy_vertices(src, object.first_vertex..object.first_vertex + object.vertex_count, out);
@@ -128,7 +146,7 @@ fn refine_object(
         }
         let pieces = triangles.len() + splits;
         if first_triangle + pieces > MAX_TRIANGLES {
-            return Err(too_many(max_edge));
+            return Err(RefineError::TooManyTriangles(max_edge));
         }
         triangles = split_pass(&triangles, pieces, limit, out, &mut stats.split_edges);
         stats.passes = stats.passes.max(pass);
@@ -142,13 +160,6 @@ fn refine_object(
         vertex_count: out.vertex_count() - first_vertex,
         transform: object.transform,
     })
-}
-
-fn too_many(max_edge: f32) -> String {
-    format!(
-        "refining to edges of at most {max_edge} m would make more than {MAX_TRIANGLES} triangles; \
-         pass a larger --max-edge (or --no-refine)"
-    )
 }
 
 fn copy_vertices(src: &Mesh, range: std::ops::Range<usize>, out: &mut Mesh) {
@@ -340,7 +351,8 @@ mod tests {
     fn a_tiny_target_is_refused_before_it_allocates() {
         let (mesh, objects) = quad(100.0);
         let err = refine(&mesh, &objects, 1e-4).unwrap_err();
-        assert!(err.contains("--max-edge"), "{err}");
+        assert_eq!(err, RefineError::TooManyTriangles(1e-4));
+        assert!(err.to_string().contains("--max-edge"), "{err}");
         assert!(refine(&mesh, &objects, 0.0).is_err());
         assert!(refine(&mesh, &objects, f32::NAN).is_err());
     }

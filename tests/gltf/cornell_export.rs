@@ -73,9 +73,12 @@ fn load_from_memory_reads_what_load_reads_from_the_disk() {
 
     let e =
         load_from_memory("mem/cornell.gltf", &gltf, &HashMap::new(), &LoadOptions::default()).unwrap_err();
+    assert_eq!(e.kind, GltfErrorKind::Read, "the .bin is not among the files given: {e}");
+    let e = e.to_string();
     assert!(e.starts_with("mem/cornell.gltf: ") && e.contains("cornell.bin") && !e.contains('\n'), "{e}");
     let e = load_from_memory("x.glb", b"glTF\x02\0\0\0", &files, &LoadOptions::default()).unwrap_err();
-    assert!(e.starts_with("x.glb: truncated .glb"), "{e}");
+    assert_eq!(e.kind, GltfErrorKind::Invalid, "{e}");
+    assert!(e.to_string().starts_with("x.glb: truncated .glb"), "{e}");
 }
 
 #[test]

@@ -1,9 +1,11 @@
 //! World-space limits (issue 18): what f32 can still resolve.
 use super::*;
 
-/// The error of a file that must be refused: one line, starting with its path.
+/// The error of a file that must be refused for a limit: one line, starting with its path.
 fn refusal(path: &Path) -> String {
     let e = load(path, &no_refine()).err().unwrap_or_else(|| panic!("{} should be refused", path.display()));
+    assert_eq!(e.kind, GltfErrorKind::Limit, "{e}");
+    let e = e.to_string();
     assert!(e.starts_with(&*path.to_string_lossy()) && !e.contains('\n'), "{e}");
     e
 }

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use glam::{Quat, Vec2, Vec3, Vec4Swizzles};
-use lightwave::scene::gltf::{load, load_from_memory, LoadOptions, LoadReport};
+use lightwave::scene::gltf::{load, load_from_memory, GltfErrorKind, LoadOptions, LoadReport};
 use lightwave::scene::{self, export, Scene, NO_TEXTURE};
 use serde_json::{json, Value};
 

@@ -101,7 +101,9 @@ fn a_tiny_max_edge_is_refused_not_allocated() {
     let (doc, rest) = floor_doc(50.0);
     let path = doc.write_gltf(&dir, "big-floor", rest);
     let err = load(&path, &LoadOptions { max_edge: Some(1e-4), no_refine: false }).unwrap_err();
-    assert!(err.contains("--max-edge") && err.contains("big-floor.gltf"), "{err}");
+    assert_eq!(err.kind, GltfErrorKind::Limit, "{err}");
+    assert!(err.message.contains("--max-edge") && err.message.contains("big-floor.gltf"), "{err}");
     let err = load(&path, &LoadOptions { max_edge: Some(-1.0), no_refine: false }).unwrap_err();
-    assert!(err.contains("--max-edge"), "{err}");
+    assert_eq!(err.kind, GltfErrorKind::Options, "{err}");
+    assert!(err.message.contains("--max-edge"), "{err}");
 }

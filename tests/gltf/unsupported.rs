@@ -35,5 +35,9 @@ fn a_required_unsupported_extension_is_an_error() {
     let (doc, mut rest) = floor_doc(1.0);
     rest["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
     let err = load(&doc.write_gltf(&dir, "draco", rest), &no_refine()).unwrap_err();
-    assert!(err.contains("draco.gltf") && err.contains("KHR_draco_mesh_compression"), "{err}");
+    assert_eq!(err.kind, GltfErrorKind::Unsupported, "{err}");
+    assert!(
+        err.message.contains("draco.gltf") && err.message.contains("KHR_draco_mesh_compression"),
+        "{err}"
+    );
 }

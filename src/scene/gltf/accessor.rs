@@ -8,6 +8,7 @@ use json::accessor::{ComponentType, Type as AccessorType};
 use json::validation::Checked;
 
 use super::container::Files;
+use super::{GltfErrorKind, Refused};
 use super::{Warnings, MAX_IMPLIED_ELEMENTS};
 
 /// The parsed document, its buffers' bytes, and where its other files come from.
@@ -61,23 +62,26 @@ impl Dense<'_> {
 }
 
 impl Source<'_> {
-    pub(super) fn accessor(&self, index: usize) -> Result<&json::Accessor, String> {
+    pub(super) fn accessor(&self, index: usize) -> Result<&json::Accessor, Refused> {
         let n = self.root.accessors.len();
         self.root
             .accessors
             .get(index)
-            .ok_or_else(|| format!("accessor {index} does not exist ({n} accessors)"))
+            .ok_or_else(|| format!("accessor {index} does not exist ({n} accessors)").into())
     }
 
     /// The element count of an accessor, checked against `expect` before anything is read.
-    pub(super) fn count(&self, index: usize, what: &str, expect: Expect) -> Result<usize, String> {
+    pub(super) fn count(&self, index: usize, what: &str, expect: Expect) -> Result<usize, Refused> {
         let count = self.accessor(index)?.count.0;
         match expect {
             Expect::Exactly(n) if count != n as u64 => {
-                Err(format!("accessor {index} ({what}) has {count} elements but POSITION has {n}"))
+                Err(format!("accessor {index} ({what}) has {count} elements but POSITION has {n}").into())
             }
-            Expect::AtMost(limit, unit) if count > limit as u64 => Err(format!(
-                "accessor {index} ({what}) has {count} elements: more than this loader accepts ({unit})"
+            Expect::AtMost(limit, unit) if count > limit as u64 => Err(Refused::new(
+                GltfErrorKind::Limit,
+                format!(
+                    "accessor {index} ({what}) has {count} elements: more than this loader accepts ({unit})"
+                ),
             )),
             _ => Ok(count as usize),
         }
@@ -93,30 +97,31 @@ impl Source<'_> {
         dims: &[usize],
         expect: Expect,
         conv: fn(f64) -> T,
-    ) -> Result<(Vec<T>, usize), String> {
+    ) -> Result<(Vec<T>, usize), Refused> {
         let count = self.count(index, what, expect)?;
         let acc = self.accessor(index)?;
         let describe = || format!("accessor {index} ({what})");
         let (Checked::Valid(ty), Checked::Valid(component)) = (acc.type_, acc.component_type) else {
-            return Err(format!("{} has an unknown type or component type", describe()));
+            return Err(format!("{} has an unknown type or component type", describe()).into());
         };
         let d = ty.multiplicity();
         if !dims.contains(&d) || matches!(ty, AccessorType::Mat2 | AccessorType::Mat3 | AccessorType::Mat4) {
-            return Err(format!("{} has {d} components per element, expected {dims:?}", describe()));
+            return Err(format!("{} has {d} components per element, expected {dims:?}", describe()).into());
         }
         let layout = Layout { count, dims: d, component: component.0, normalized: acc.normalized };
         let dense = match acc.buffer_view {
             Some(view) => Some(
                 self.dense(view.value(), acc.byte_offset.map_or(0, |o| o.0), layout)
-                    .map_err(|e| format!("{}: {e}", describe()))?,
+                    .map_err(|e| e.within(&describe()))?,
             ),
             None if count > MAX_IMPLIED_ELEMENTS => {
                 let sparse = acc.sparse.as_ref().map_or(0, |s| s.count.0);
-                return Err(format!(
+                let message = format!(
                     "{} has no bufferView, so its {count} elements are zeros but for {sparse} sparse ones: \
                      more than the {MAX_IMPLIED_ELEMENTS} the loader builds from nothing (MAX_IMPLIED_ELEMENTS)",
                     describe()
-                ));
+                );
+                return Err(Refused::new(GltfErrorKind::Limit, message));
             }
             None => None, // All zeros (then, usually, sparse).
         };
@@ -126,7 +131,7 @@ impl Source<'_> {
         }
         if let Some(sparse) = &acc.sparse {
             self.apply_sparse(sparse, layout, &mut out, conv)
-                .map_err(|e| format!("{} (sparse): {e}", describe()))?;
+                .map_err(|e| e.within(&format!("{} (sparse)", describe())))?;
             if sparse_unordered(self, sparse) {
                 self.notes.borrow_mut().add("sparse order", || {
                     format!("{}: its sparse indices are not strictly increasing (glTF requires it): applied in order", describe())
@@ -177,10 +182,10 @@ impl Source<'_> {
         layout: Layout,
         out: &mut [T],
         conv: fn(f64) -> T,
-    ) -> Result<(), String> {
+    ) -> Result<(), Refused> {
         let n = sparse.count.0;
         if n > layout.count as u64 {
-            return Err(format!("{n} sparse elements in an accessor of {}", layout.count));
+            return Err(format!("{n} sparse elements in an accessor of {}", layout.count).into());
         }
         let Checked::Valid(index_type) = sparse.indices.component_type else {
             return Err("unknown sparse index component type".into());
@@ -194,7 +199,7 @@ impl Source<'_> {
         let mut targets = vec![0usize; n];
         indices.for_each(|i, v| targets[i] = v as usize);
         if let Some(&bad) = targets.iter().find(|&&t| t >= layout.count) {
-            return Err(format!("sparse index {bad} is past the accessor's {} elements", layout.count));
+            return Err(format!("sparse index {bad} is past the accessor's {} elements", layout.count).into());
         }
         let d = layout.dims;
         values.for_each(|i, v| out[targets[i / d] * d + i % d] = conv(v));
@@ -202,7 +207,7 @@ impl Source<'_> {
     }
 
     /// Checks that the elements lie inside the view (and the view inside its buffer).
-    fn dense(&self, view_index: usize, offset: u64, layout: Layout) -> Result<Dense<'_>, String> {
+    fn dense(&self, view_index: usize, offset: u64, layout: Layout) -> Result<Dense<'_>, Refused> {
         let bytes = self.view_bytes(view_index)?;
         let view = &self.root.buffer_views[view_index];
         let element = (layout.component.size() * layout.dims) as u64;
@@ -210,7 +215,8 @@ impl Source<'_> {
         if stride < element {
             return Err(format!(
                 "bufferView {view_index} has a byteStride of {stride}, less than the {element}-byte element"
-            ));
+            )
+            .into());
         }
         if layout.count > 0 {
             let needed =
@@ -222,14 +228,15 @@ impl Source<'_> {
                     layout.count,
                     needed.map_or("too many".into(), |n| n.to_string()),
                     bytes.len()
-                ));
+                )
+                .into());
             }
         }
         Ok(Dense { bytes, offset: offset as usize, stride: stride as usize, layout })
     }
 
     /// The bytes of a buffer view, checked against its buffer.
-    pub(super) fn view_bytes(&self, view_index: usize) -> Result<&[u8], String> {
+    pub(super) fn view_bytes(&self, view_index: usize) -> Result<&[u8], Refused> {
         let views = self.root.buffer_views.len();
         let view = self
             .root

@@ -15,11 +15,12 @@ use serde_json::Value;
 use super::check_scene;
 use super::container::data_uri_mime;
 use super::{label, Warnings, MAX_VERTICES};
+use super::{GltfErrorKind, Refused};
 
 /// Every document-wide check, before the scene is walked. `value` is the same JSON as
 /// `root`, untyped: it still has what the typed structures drop (empty arrays, attribute
 /// names that glTF does not define).
-pub(super) fn document(value: &Value, root: &json::Root, warnings: &mut Warnings) -> Result<(), String> {
+pub(super) fn document(value: &Value, root: &json::Root, warnings: &mut Warnings) -> Result<(), Refused> {
     untyped(value, warnings);
     extensions(root, warnings);
     references(root)?;
@@ -116,12 +117,12 @@ fn version_key(v: &str) -> (u64, u64) {
 
 /// Every index in the document refers to something that exists: a dangling one means a
 /// corrupt file, so it is refused even where the scene does not use it.
-fn references(root: &json::Root) -> Result<(), String> {
-    let check = |kind: &str, index: usize, len: usize, from: &dyn Fn() -> String| {
+fn references(root: &json::Root) -> Result<(), Refused> {
+    let check = |kind: &str, index: usize, len: usize, from: &dyn Fn() -> String| -> Result<(), Refused> {
         if index < len {
             Ok(())
         } else {
-            Err(format!("{kind} {index} does not exist ({len} in the file; referenced by {})", from()))
+            Err(format!("{kind} {index} does not exist ({len} in the file; referenced by {})", from()).into())
         }
     };
     let (nodes, meshes, accessors) = (root.nodes.len(), root.meshes.len(), root.accessors.len());
@@ -237,7 +238,7 @@ fn references(root: &json::Root) -> Result<(), String> {
 
 /// Buffers' declared lengths and data URIs' media types; views inside their buffers,
 /// with strides glTF allows.
-fn buffers_and_views(root: &json::Root, warnings: &mut Warnings) -> Result<(), String> {
+fn buffers_and_views(root: &json::Root, warnings: &mut Warnings) -> Result<(), Refused> {
     for (b, buffer) in root.buffers.iter().enumerate() {
         if buffer.byte_length.0 == 0 {
             warnings
@@ -265,7 +266,8 @@ fn buffers_and_views(root: &json::Root, warnings: &mut Warnings) -> Result<(), S
                 start.saturating_add(view.byte_length.0),
                 view.buffer.value(),
                 buffer.byte_length.0
-            ));
+            )
+            .into());
         }
         let Some(stride) = view.byte_stride.map(|s| s.0) else { continue };
         if !(4..=252).contains(&stride) || !stride.is_multiple_of(4) {
@@ -297,10 +299,10 @@ pub(super) fn component_name(c: ComponentType) -> &'static str {
 }
 
 /// Counts, normalisation and alignment of every accessor.
-fn accessors(root: &json::Root, warnings: &mut Warnings) -> Result<(), String> {
+fn accessors(root: &json::Root, warnings: &mut Warnings) -> Result<(), Refused> {
     for (a, acc) in root.accessors.iter().enumerate() {
         if acc.count.0 == 0 {
-            return Err(format!("accessor {a} has count 0 (glTF requires at least 1)"));
+            return Err(format!("accessor {a} has count 0 (glTF requires at least 1)").into());
         }
         let Checked::Valid(component) = acc.component_type else { continue };
         let c = component.0;
@@ -332,7 +334,7 @@ fn accessors(root: &json::Root, warnings: &mut Warnings) -> Result<(), String> {
 
 /// Meshes: at least one primitive each; attribute formats, counts and sets as glTF
 /// defines them; index and vertex views laid out as it requires.
-fn meshes(root: &json::Root, warnings: &mut Warnings) -> Result<(), String> {
+fn meshes(root: &json::Root, warnings: &mut Warnings) -> Result<(), Refused> {
     let quantized = root.extensions_used.iter().any(|e| e == "KHR_mesh_quantization");
     for (m, mesh) in root.meshes.iter().enumerate() {
         if mesh.primitives.is_empty() {
@@ -415,7 +417,7 @@ fn attributes(
     what: &str,
     quantized: bool,
     warnings: &mut Warnings,
-) -> Result<(), String> {
+) -> Result<(), Refused> {
     let position = primitive.attributes.get(&Checked::Valid(Semantic::Positions)).map(|a| a.value());
     if let Some((a, Checked::Valid(ty))) = position.map(|a| (a, root.accessors[a].type_)) {
         // Refused here, before its count is compared with the others'.
@@ -423,16 +425,18 @@ fn attributes(
             return Err(format!(
                 "accessor {a} (POSITION of {what}) has {} components per element ({ty:?}), expected 3",
                 ty.multiplicity()
-            ));
+            )
+            .into());
         }
     }
     let vertices = position.map(|a| root.accessors[a].count.0);
     if let Some((a, n)) = position.zip(vertices).filter(|&(_, n)| n > MAX_VERTICES as u64) {
         // The same words as when it is read: the size is the news, not the mismatch.
-        return Err(format!(
+        let message = format!(
             "accessor {a} (POSITION of {what}) has {n} elements: more than this loader accepts ({MAX_VERTICES} \
              vertices in all)"
-        ));
+        );
+        return Err(Refused::new(GltfErrorKind::Limit, message));
     }
     let mut shared_views = Vec::new();
     for (semantic, index) in &primitive.attributes {
@@ -443,7 +447,8 @@ fn attributes(
             return Err(format!(
                 "accessor {a} ({name} of {what}) has {} elements but POSITION has {n}",
                 acc.count.0
-            ));
+            )
+            .into());
         }
         if let (Checked::Valid(ty), Checked::Valid(c)) = (acc.type_, acc.component_type) {
             if !format_allowed(semantic, ty, c.0, acc.normalized, quantized) {

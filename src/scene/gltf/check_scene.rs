@@ -9,6 +9,7 @@ use json::extensions::scene::khr_lights_punctual::Type as LightType;
 use json::validation::Checked;
 
 use super::container::data_uri_mime;
+use super::Refused;
 use super::{label, Warnings};
 
 /// How far from 1 the length of a unit quaternion may be: the Khronos glTF-Validator's
@@ -303,7 +304,7 @@ pub(super) fn materials(root: &json::Root, warnings: &mut Warnings) {
 
 /// Samplers with known filters and wrap modes; images with one source and a known type.
 /// A dangling index was refused earlier; an image with no source at all is refused here.
-pub(super) fn textures(root: &json::Root, warnings: &mut Warnings) -> Result<(), String> {
+pub(super) fn textures(root: &json::Root, warnings: &mut Warnings) -> Result<(), Refused> {
     for (s, sampler) in root.samplers.iter().enumerate() {
         let fields = [
             ("magFilter", sampler.mag_filter.is_some_and(|f| f == Checked::Invalid)),
@@ -324,7 +325,7 @@ pub(super) fn textures(root: &json::Root, warnings: &mut Warnings) -> Result<(),
         let who = label("image", i, &image.name);
         match (&image.uri, image.buffer_view) {
             (None, None) => {
-                return Err(format!("{who} has neither a uri nor a bufferView (glTF requires one)"))
+                return Err(format!("{who} has neither a uri nor a bufferView (glTF requires one)").into())
             }
             (Some(_), Some(_)) => warnings.add("image both", || {
                 format!("{who} has both a uri and a bufferView (glTF allows one): the bufferView is used")

@@ -6,7 +6,13 @@ use std::path::{Path, PathBuf};
 
 use gltf::json;
 
+use super::{GltfErrorKind, Refused};
 use super::{Warnings, MAX_FILE_BYTES, SUPPORTED_EXTENSIONS};
+
+/// A refusal for what this loader does not implement.
+fn unsupported(message: String) -> Refused {
+    Refused::new(GltfErrorKind::Unsupported, message)
+}
 
 /// Where the files that relative URIs name come from.
 pub(super) enum Files<'f> {
@@ -18,12 +24,16 @@ pub(super) enum Files<'f> {
 
 impl Files<'_> {
     /// The bytes of the file a relative (or `file:`) URI names, `what` being it in messages.
-    fn read(&self, relative: &str, what: &str) -> Result<Vec<u8>, String> {
+    fn read(&self, relative: &str, what: &str) -> Result<Vec<u8>, Refused> {
         match self {
             Files::Disk(dir) => read_file(&dir.join(relative), what),
             Files::Memory(files) => {
                 let bytes = files.get(relative).ok_or_else(|| {
-                    format!("cannot read {what} ({relative}): no such file among the {} given", files.len())
+                    let message = format!(
+                        "cannot read {what} ({relative}): no such file among the {} given",
+                        files.len()
+                    );
+                    Refused::new(GltfErrorKind::Read, message)
                 })?;
                 check_size(bytes.len() as u64, what, relative)?;
                 Ok(bytes.clone())
@@ -33,18 +43,21 @@ impl Files<'_> {
 }
 
 /// Refuses a file (or buffer) larger than [`MAX_FILE_BYTES`] before it is read.
-pub(super) fn check_size(len: u64, what: &str, path: &str) -> Result<(), String> {
+pub(super) fn check_size(len: u64, what: &str, path: &str) -> Result<(), Refused> {
     if len > MAX_FILE_BYTES {
-        return Err(format!("{what} ({path}) has {len} bytes, more than the {MAX_FILE_BYTES} accepted"));
+        let message = format!("{what} ({path}) has {len} bytes, more than the {MAX_FILE_BYTES} accepted");
+        return Err(Refused::new(GltfErrorKind::Limit, message));
     }
     Ok(())
 }
 
-pub(super) fn read_file(path: &Path, what: &str) -> Result<Vec<u8>, String> {
-    let meta =
-        std::fs::metadata(path).map_err(|e| format!("cannot read {what} ({}): {e}", path.display()))?;
+pub(super) fn read_file(path: &Path, what: &str) -> Result<Vec<u8>, Refused> {
+    let cannot = |e: std::io::Error| {
+        Refused::new(GltfErrorKind::Read, format!("cannot read {what} ({}): {e}", path.display()))
+    };
+    let meta = std::fs::metadata(path).map_err(cannot)?;
     check_size(meta.len(), what, &path.display().to_string())?;
-    std::fs::read(path).map_err(|e| format!("cannot read {what} ({}): {e}", path.display()))
+    std::fs::read(path).map_err(cannot)
 }
 
 fn le_u32(bytes: &[u8], at: usize) -> Option<u32> {
@@ -56,7 +69,7 @@ fn le_u32(bytes: &[u8], at: usize) -> Option<u32> {
 pub(super) fn split_container<'b>(
     bytes: &'b [u8],
     warnings: &mut Warnings,
-) -> Result<(&'b [u8], Option<Vec<u8>>), String> {
+) -> Result<(&'b [u8], Option<Vec<u8>>), Refused> {
     if bytes.starts_with(b"glTF") {
         return split_glb(bytes, warnings).map(|(json, bin)| (json, bin.map(<[u8]>::to_vec)));
     }
@@ -71,7 +84,7 @@ pub(super) fn split_container<'b>(
     match text.iter().find(|b| !b.is_ascii_whitespace()) {
         Some(b'{') => Ok((text, None)),
         None => Err("not a glTF file: it is empty".into()),
-        Some(_) => Err(format!("not a glTF file: {}", sniff(bytes))),
+        Some(_) => Err(format!("not a glTF file: {}", sniff(bytes)).into()),
     }
 }
 
@@ -91,17 +104,17 @@ fn sniff(bytes: &[u8]) -> &'static str {
 pub(super) fn split_glb<'b>(
     bytes: &'b [u8],
     warnings: &mut Warnings,
-) -> Result<(&'b [u8], Option<&'b [u8]>), String> {
+) -> Result<(&'b [u8], Option<&'b [u8]>), Refused> {
     let truncated = |what: String| format!("truncated .glb: {what}, but the file has {} bytes", bytes.len());
     let (Some(version), Some(length)) = (le_u32(bytes, 4), le_u32(bytes, 8)) else {
-        return Err(truncated("the header needs 12 bytes".into()));
+        return Err(truncated("the header needs 12 bytes".into()).into());
     };
     if version != 2 {
-        return Err(format!("binary glTF version {version} is not supported (only 2)"));
+        return Err(unsupported(format!("binary glTF version {version} is not supported (only 2)")));
     }
     let length = length as usize;
     if length > bytes.len() {
-        return Err(truncated(format!("the header says {length} bytes")));
+        return Err(truncated(format!("the header says {length} bytes")).into());
     }
     if length < bytes.len() {
         warnings.add("glb extra", || {
@@ -144,13 +157,15 @@ pub(super) fn split_glb<'b>(
     Ok((json, bin))
 }
 
-pub(super) fn check_asset(root: &json::Root, warnings: &mut Warnings) -> Result<(), String> {
+pub(super) fn check_asset(root: &json::Root, warnings: &mut Warnings) -> Result<(), Refused> {
     let version = &root.asset.version;
     if !version.starts_with("2.") {
-        return Err(format!("glTF version {version} is not supported (only 2.x)"));
+        return Err(unsupported(format!("glTF version {version} is not supported (only 2.x)")));
     }
     if let Some(ext) = root.extensions_required.iter().find(|e| !SUPPORTED_EXTENSIONS.contains(&e.as_str())) {
-        return Err(format!("the file requires extension {ext}, which this loader does not support"));
+        return Err(unsupported(format!(
+            "the file requires extension {ext}, which this loader does not support"
+        )));
     }
     for ext in root.extensions_used.iter().filter(|e| !SUPPORTED_EXTENSIONS.contains(&e.as_str())) {
         warnings.add(&format!("extension {ext}"), || {
@@ -179,14 +194,14 @@ pub(super) fn load_buffers(
     root: &json::Root,
     files: &Files,
     mut bin: Option<Vec<u8>>,
-) -> Result<Vec<Vec<u8>>, String> {
+) -> Result<Vec<Vec<u8>>, Refused> {
     let mut buffers = Vec::with_capacity(root.buffers.len());
     for (i, buffer) in root.buffers.iter().enumerate() {
         let declared = buffer.byte_length.0;
         if declared > MAX_FILE_BYTES {
-            return Err(format!(
-                "buffer {i} declares {declared} bytes, more than the {MAX_FILE_BYTES} accepted"
-            ));
+            let message =
+                format!("buffer {i} declares {declared} bytes, more than the {MAX_FILE_BYTES} accepted");
+            return Err(Refused::new(GltfErrorKind::Limit, message));
         }
         let (data, origin) = match &buffer.uri {
             Some(uri) => (read_uri(uri, files, &format!("buffer {i}"))?, format!("'{}'", short(uri))),
@@ -195,14 +210,17 @@ pub(super) fn load_buffers(
                 (data, "the BIN chunk".to_owned())
             }
             None => {
-                return Err(format!("buffer {i} has no uri (only buffer 0 may use the .glb's BIN chunk)"))
+                return Err(
+                    format!("buffer {i} has no uri (only buffer 0 may use the .glb's BIN chunk)").into()
+                )
             }
         };
         if (data.len() as u64) < declared {
             return Err(format!(
                 "buffer {i} ({origin}) has {} bytes, fewer than its byteLength {declared}",
                 data.len()
-            ));
+            )
+            .into());
         }
         buffers.push(data);
     }
@@ -226,12 +244,13 @@ pub(super) fn short(uri: &str) -> String {
 }
 
 /// The bytes of a `data:…;base64,` URI or of a file relative to the glTF's folder.
-pub(super) fn read_uri(uri: &str, files: &Files, what: &str) -> Result<Vec<u8>, String> {
+pub(super) fn read_uri(uri: &str, files: &Files, what: &str) -> Result<Vec<u8>, Refused> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (_, payload) = rest
             .split_once(";base64,")
-            .ok_or_else(|| format!("{what}: only base64 data URIs are supported"))?;
-        return decode_base64(payload).ok_or_else(|| format!("{what}: the data URI is not valid base64"));
+            .ok_or_else(|| unsupported(format!("{what}: only base64 data URIs are supported")))?;
+        return decode_base64(payload)
+            .ok_or_else(|| format!("{what}: the data URI is not valid base64").into());
     }
     let scheme = uri.split_once(':').map(|(s, _)| s).filter(|s| s.len() > 1 && !s.contains('/'));
     let named = format!("{what} '{uri}'");
@@ -244,7 +263,9 @@ pub(super) fn read_uri(uri: &str, files: &Files, what: &str) -> Result<Vec<u8>, 
             ),
             Files::Memory(_) => files.read(&percent_decode(uri.trim_start_matches("file:")), &named),
         },
-        Some(s) => Err(format!("{what}: '{s}:' URIs are not supported (only files and data: URIs)")),
+        Some(s) => {
+            Err(unsupported(format!("{what}: '{s}:' URIs are not supported (only files and data: URIs)")))
+        }
         None => files.read(&percent_decode(uri), &named),
     }
 }

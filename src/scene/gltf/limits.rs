@@ -2,6 +2,7 @@
 
 use glam::Vec3;
 
+use super::{GltfErrorKind, Refused};
 use super::{MAX_DEPTH_RATIO, MAX_WORLD_EXTENT};
 use crate::scene::{Aabb, Mesh};
 
@@ -12,28 +13,30 @@ pub(super) fn within_limit(p: Vec3) -> bool {
 
 /// Refuses a vertex, light or camera placed past [`MAX_WORLD_EXTENT`]; `who` names the
 /// node and `what` the thing it places.
-pub(super) fn check_position(who: &str, what: &str, p: Vec3) -> Result<(), String> {
+pub(super) fn check_position(who: &str, what: &str, p: Vec3) -> Result<(), Refused> {
     if within_limit(p) {
         return Ok(());
     }
     let why = if p.is_finite() { "farther from the origin than" } else { "not finite, so outside" };
-    Err(format!(
+    let message = format!(
         "{who} puts {what} at {} m, {why} the {MAX_WORLD_EXTENT:e} m the loader accepts (MAX_WORLD_EXTENT: \
          f32 positions and depths cannot resolve a scene out there)",
         point(p)
-    ))
+    );
+    Err(Refused::new(GltfErrorKind::Limit, message))
 }
 
 /// Refuses bounds wider than [`MAX_WORLD_EXTENT`] corner to corner, and warns (the
 /// returned line) when the scene's size or offset is more than [`MAX_DEPTH_RATIO`] times
 /// its smallest triangle edge.
-pub(super) fn check_scene(mesh: &Mesh, bounds: &Aabb) -> Result<Option<String>, String> {
+pub(super) fn check_scene(mesh: &Mesh, bounds: &Aabb) -> Result<Option<String>, Refused> {
     let diagonal = bounds.diagonal();
     if diagonal.is_nan() || diagonal > MAX_WORLD_EXTENT {
-        return Err(format!(
+        let message = format!(
             "the scene's bounds are {diagonal:e} m corner to corner, more than the {MAX_WORLD_EXTENT:e} m the \
              loader accepts (MAX_WORLD_EXTENT: f32 depth cannot resolve such a scene)"
-        ));
+        );
+        return Err(Refused::new(GltfErrorKind::Limit, message));
     }
     let Some(feature) = smallest_edge(mesh) else { return Ok(None) };
     // Far from the origin, the positions themselves are what is coarse.

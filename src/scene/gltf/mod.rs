@@ -15,7 +15,9 @@
 //! What the renderer cannot show (points and lines, skins, morph targets, animations,
 //! directional lights, orthographic cameras, alpha modes, emission, other extensions) is
 //! skipped with one warning per kind, in [`LoadReport::warnings`]; what makes the file
-//! unreadable is one error line that names the file. Before the scene is walked, the
+//! unreadable is a [`GltfError`]: its kind (a bad option, a file that cannot be read, a
+//! breach of the specification, something unsupported, a limit passed) and one line that
+//! names the file. Before the scene is walked, the
 //! whole document is checked against the specification's rules (`check`,
 //! `check_scene`): nothing the Khronos glTF-Validator calls an error passes silently
 //! (tests/gltf-corpus/ holds a file for each kind; docs/gltf.md lists them).
@@ -135,7 +137,7 @@ pub struct LoadReport {
 /// Loads a `.gltf` or `.glb` file (told apart by content, not by name); relative URIs
 /// are read from the file's folder. Every error is one line that starts with the file's
 /// path, and so does every warning.
-pub fn load(path: &Path, options: &LoadOptions) -> Result<(Scene, LoadReport), String> {
+pub fn load(path: &Path, options: &LoadOptions) -> Result<(Scene, LoadReport), GltfError> {
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     with_prefix(&path.display().to_string(), |warnings| {
         check_options(options)?;
@@ -154,7 +156,7 @@ pub fn load_from_memory(
     bytes: &[u8],
     files: &HashMap<String, Vec<u8>>,
     options: &LoadOptions,
-) -> Result<(Scene, LoadReport), String> {
+) -> Result<(Scene, LoadReport), GltfError> {
     with_prefix(name, |warnings| {
         check_options(options)?;
         check_size(bytes.len() as u64, "the file", name)?;
@@ -165,12 +167,13 @@ pub fn load_from_memory(
 /// Runs a load and makes each error and warning one line that starts with `label`.
 fn with_prefix(
     label: &str,
-    run: impl FnOnce(&mut Warnings) -> Result<(Scene, LoadReport), String>,
-) -> Result<(Scene, LoadReport), String> {
+    run: impl FnOnce(&mut Warnings) -> Result<(Scene, LoadReport), Refused>,
+) -> Result<(Scene, LoadReport), GltfError> {
     let label = label.replace(['\n', '\r'], " ");
     let prefix = |e: String| format!("{label}: {}", e.replace(['\n', '\r'], " "));
     let mut warnings = Warnings::default();
-    let (scene, mut report) = run(&mut warnings).map_err(prefix)?;
+    let (scene, mut report) =
+        run(&mut warnings).map_err(|r| GltfError { kind: r.kind, message: prefix(r.message) })?;
     report.warnings = warnings.lines().into_iter().map(prefix).collect();
     Ok((scene, report))
 }
@@ -179,9 +182,12 @@ fn stem(path: &Path) -> String {
     path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
 }
 
-fn check_options(options: &LoadOptions) -> Result<(), String> {
+fn check_options(options: &LoadOptions) -> Result<(), Refused> {
     match options.max_edge.filter(|e| !(e.is_finite() && *e > 0.0)) {
-        Some(e) => Err(format!("--max-edge {e} must be a positive length in metres")),
+        Some(e) => Err(Refused::new(
+            GltfErrorKind::Options,
+            format!("--max-edge {e} must be a positive length in metres"),
+        )),
         None => Ok(()),
     }
 }
@@ -192,7 +198,7 @@ fn load_bytes(
     files: &Files,
     options: &LoadOptions,
     warnings: &mut Warnings,
-) -> Result<(Scene, LoadReport), String> {
+) -> Result<(Scene, LoadReport), Refused> {
     let (json_bytes, bin) = split_container(bytes, warnings)?;
     // Untyped first: its syntax errors say where they are, and the checks need what the
     // typed structures drop.
@@ -213,9 +219,9 @@ fn load_bytes(
 }
 
 /// Geometry, light and camera together, refined, with the report.
-fn finish(name: String, mut loader: Loader, options: &LoadOptions) -> Result<(Scene, LoadReport), String> {
+fn finish(name: String, mut loader: Loader, options: &LoadOptions) -> Result<(Scene, LoadReport), Refused> {
     if loader.mesh.triangle_count() == 0 {
-        return Err(loader.no_triangles_message());
+        return Err(loader.no_triangles_message().into());
     }
     if loader.mesh.texture.iter().all(|&t| t == NO_TEXTURE) {
         // Nothing samples them: the built-in scenes' shape (empty arrays).
@@ -235,10 +241,11 @@ fn finish(name: String, mut loader: Loader, options: &LoadOptions) -> Result<(Sc
     ] {
         let distance = p.distance(bounds.center());
         if distance > MAX_WORLD_EXTENT {
-            return Err(format!(
+            let message = format!(
                 "{what} is {distance:e} m from the scene's centre, more than the {MAX_WORLD_EXTENT:e} m the loader \
                  accepts (MAX_WORLD_EXTENT)"
-            ));
+            );
+            return Err(Refused::new(GltfErrorKind::Limit, message));
         }
     }
     let mut report = LoadReport {
@@ -271,6 +278,81 @@ pub(super) fn label(kind: &str, index: usize, name: &Option<String>) -> String {
     match name {
         Some(name) => format!("{kind} {index} '{name}'"),
         None => format!("{kind} {index}"),
+    }
+}
+
+/// Why a glTF file was refused: what kind of problem, and one line that says it,
+/// starting with the file's path.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{message}")]
+pub struct GltfError {
+    pub kind: GltfErrorKind,
+    pub message: String,
+}
+
+/// The kinds of refusal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GltfErrorKind {
+    /// A loading option (`--max-edge`) is out of range.
+    Options,
+    /// The file, or a file it names, cannot be read.
+    Read,
+    /// The file breaks the glTF specification, or is not glTF at all.
+    Invalid,
+    /// The file needs what this loader does not implement (a required extension, a
+    /// glTF version other than 2.x, URIs other than files and base64 data).
+    Unsupported,
+    /// The scene is beyond what is accepted: a file or buffer too large, too many
+    /// vertices or triangles, coordinates that f32 cannot resolve.
+    Limit,
+}
+
+/// A refusal on its way out, before the file's path is put in front. A plain message
+/// (`From<String>`) is a breach of the specification; the other kinds say so.
+#[derive(Debug)]
+pub(super) struct Refused {
+    kind: GltfErrorKind,
+    message: String,
+}
+
+impl Refused {
+    pub(super) fn new(kind: GltfErrorKind, message: impl Into<String>) -> Self {
+        Refused { kind, message: message.into() }
+    }
+}
+
+impl Refused {
+    /// The same refusal, said of `context` (what was being read when it happened).
+    pub(super) fn within(self, context: &str) -> Self {
+        Refused { kind: self.kind, message: format!("{context}: {}", self.message) }
+    }
+}
+
+impl std::fmt::Display for Refused {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl From<String> for Refused {
+    fn from(message: String) -> Self {
+        Refused::new(GltfErrorKind::Invalid, message)
+    }
+}
+
+impl From<&str> for Refused {
+    fn from(message: &str) -> Self {
+        Refused::new(GltfErrorKind::Invalid, message)
+    }
+}
+
+impl From<refine::RefineError> for Refused {
+    fn from(e: refine::RefineError) -> Self {
+        let kind = match e {
+            refine::RefineError::TooManyTriangles(_) => GltfErrorKind::Limit,
+            _ => GltfErrorKind::Invalid,
+        };
+        Refused::new(kind, e.to_string())
     }
 }
 
@@ -356,6 +438,6 @@ mod tests {
         assert!(split_glb(&glb, w).is_err());
         glb.truncate(8);
         glb.extend(1000u32.to_le_bytes());
-        assert!(split_glb(&glb, w).unwrap_err().contains("truncated"));
+        assert!(split_glb(&glb, w).unwrap_err().to_string().contains("truncated"));
     }
 }

@@ -11,6 +11,7 @@ use json::validation::Checked;
 
 use super::accessor::{to_f32, to_u32, vec3s, Expect, Source};
 use super::limits::{check_position, within_limit};
+use super::{GltfErrorKind, Refused};
 use super::{Warnings, MAX_TRIANGLES, MAX_VERTICES};
 use crate::scene::{Mesh, Object, Texture, NO_TEXTURE};
 
@@ -63,14 +64,14 @@ impl<'a> Loader<'a> {
     }
 
     /// The root nodes of the default scene, else of the first, else every parentless node.
-    fn root_nodes(&mut self) -> Result<Vec<usize>, String> {
+    fn root_nodes(&mut self) -> Result<Vec<usize>, Refused> {
         let root = self.root();
         let nodes = |s: &json::Scene| s.nodes.iter().map(|n| n.value()).collect();
         if let Some(index) = root.scene {
             let scene = root.scenes.get(index.value());
             return scene
                 .map(nodes)
-                .ok_or_else(|| format!("the default scene {} does not exist", index.value()));
+                .ok_or_else(|| format!("the default scene {} does not exist", index.value()).into());
         }
         if let Some(first) = root.scenes.first() {
             return Ok(nodes(first));
@@ -86,7 +87,7 @@ impl<'a> Loader<'a> {
     }
 
     /// Walks the node tree depth first, in file order, baking transforms.
-    pub(super) fn load_scene(&mut self) -> Result<(), String> {
+    pub(super) fn load_scene(&mut self) -> Result<(), Refused> {
         let roots = self.root_nodes()?;
         let count = self.root().nodes.len();
         let mut visited = vec![false; count];
@@ -103,7 +104,7 @@ impl<'a> Loader<'a> {
                 });
                 continue;
             }
-            let world = parent * local_transform(node).map_err(|e| format!("node {index}: {e}"))?;
+            let world = parent * local_transform(node).map_err(|e| e.within(&format!("node {index}")))?;
             self.visit_node(index, node, &world)?;
             for child in node.children.iter().flatten().rev() {
                 stack.push((child.value(), world));
@@ -112,7 +113,7 @@ impl<'a> Loader<'a> {
         Ok(())
     }
 
-    fn visit_node(&mut self, index: usize, node: &json::Node, world: &Mat4) -> Result<(), String> {
+    fn visit_node(&mut self, index: usize, node: &json::Node, world: &Mat4) -> Result<(), Refused> {
         let position = world.transform_point3(Vec3::ZERO);
         if node.skin.is_some() {
             self.warnings.add("skin", || {
@@ -141,7 +142,7 @@ impl<'a> Loader<'a> {
         node: &json::Node,
         mesh_index: usize,
         world: &Mat4,
-    ) -> Result<(), String> {
+    ) -> Result<(), Refused> {
         let mesh = self.root().meshes.get(mesh_index);
         let mesh =
             mesh.ok_or_else(|| format!("node {node_index} uses mesh {mesh_index}, which does not exist"))?;
@@ -167,7 +168,7 @@ impl<'a> Loader<'a> {
             }
             let who = node_label(node_index, node);
             let repaired = bake(&mut prim, world, &normal_matrix, det < 0.0)
-                .map_err(|e| format!("{what} (on {who}): {e}"))?;
+                .map_err(|e| e.within(&format!("{what} (on {who})")))?;
             if let Some((k, &p)) = prim.positions.iter().enumerate().find(|(_, p)| !within_limit(**p)) {
                 check_position(&who, &format!("vertex {k} of {what}"), p)?;
             }
@@ -201,7 +202,7 @@ impl<'a> Loader<'a> {
         &mut self,
         primitive: &json::mesh::Primitive,
         what: &str,
-    ) -> Result<Option<Primitive>, String> {
+    ) -> Result<Option<Primitive>, Refused> {
         let Some(mode) = self.triangle_mode(primitive.mode) else { return Ok(None) };
         let attribute = |s: Semantic| primitive.attributes.get(&Checked::Valid(s)).map(|i| i.value());
         let Some(position) = attribute(Semantic::Positions) else {
@@ -247,13 +248,15 @@ impl<'a> Loader<'a> {
         if t > MAX_TRIANGLES - self.mesh.triangle_count() {
             return Err(format!(
                 "{what} has {t} triangles: more than this loader accepts ({MAX_TRIANGLES} in all)"
-            ));
+            )
+            .into());
         }
         if prim.normals.is_none() && 3 * t > MAX_VERTICES - self.mesh.vertex_count() {
             return Err(format!(
                 "{what}: flat normals need {} vertices, more than {MAX_VERTICES} in all",
                 3 * t
-            ));
+            )
+            .into());
         }
         Ok(Some(prim))
     }
@@ -295,22 +298,23 @@ impl<'a> Loader<'a> {
         }
     }
 
-    fn vec3s(&self, index: usize, what: &str, expect: Expect) -> Result<Vec<Vec3>, String> {
+    fn vec3s(&self, index: usize, what: &str, expect: Expect) -> Result<Vec<Vec3>, Refused> {
         Ok(vec3s(&self.src.read(index, what, &[3], expect, to_f32)?.0))
     }
 
-    fn read_indices(&mut self, index: usize, n: usize, what: &str) -> Result<Vec<u32>, String> {
+    fn read_indices(&mut self, index: usize, n: usize, what: &str) -> Result<Vec<u32>, Refused> {
         let label = format!("indices of {what}");
         let acc = self.src.accessor(index)?;
         let mut restart = None;
         if let Checked::Valid(c) = acc.component_type {
             if matches!(c.0, ComponentType::I8 | ComponentType::I16 | ComponentType::F32) {
-                return Err(format!("accessor {index} ({label}) is not of an unsigned integer type"));
+                return Err(format!("accessor {index} ({label}) is not of an unsigned integer type").into());
             }
             if acc.normalized {
                 return Err(format!(
                     "accessor {index} ({label}) is normalized (glTF forbids it for indices)"
-                ));
+                )
+                .into());
             }
             restart = Some(match c.0 {
                 ComponentType::U8 => u8::MAX as u32,
@@ -321,7 +325,7 @@ impl<'a> Loader<'a> {
         let limit = Expect::AtMost(3 * MAX_TRIANGLES, "60000000 indices");
         let (indices, _) = self.src.read(index, &label, &[1], limit, to_u32)?;
         if let Some((k, &i)) = indices.iter().enumerate().find(|(_, &i)| i as usize >= n) {
-            return Err(format!("{label}: index {k} is {i}, but the primitive has only {n} vertices"));
+            return Err(format!("{label}: index {k} is {i}, but the primitive has only {n} vertices").into());
         }
         if let Some(k) = restart.and_then(|r| indices.iter().position(|&i| i == r)) {
             self.warnings.add("restart", || {
@@ -335,7 +339,7 @@ impl<'a> Loader<'a> {
     }
 
     /// COLOR_0 (RGB or RGBA; alpha ignored) or white.
-    fn vertex_colours(&mut self, colour: Option<usize>, n: usize, what: &str) -> Result<Vec<Vec3>, String> {
+    fn vertex_colours(&mut self, colour: Option<usize>, n: usize, what: &str) -> Result<Vec<Vec3>, Refused> {
         let Some(index) = colour else { return Ok(vec![Vec3::ONE; n]) };
         let label = format!("COLOR_0 of {what}");
         let (flat, dims) = self.src.read(index, &label, &[3, 4], Expect::Exactly(n), to_f32)?;
@@ -348,10 +352,11 @@ impl<'a> Loader<'a> {
     }
 
     /// Joins a baked primitive to the mesh.
-    fn append(&mut self, prim: Primitive) -> Result<(), String> {
+    fn append(&mut self, prim: Primitive) -> Result<(), Refused> {
         let n = prim.positions.len();
         if n > MAX_VERTICES - self.mesh.vertex_count() {
-            return Err(format!("more than {MAX_VERTICES} vertices (after unsharing for flat normals)"));
+            let message = format!("more than {MAX_VERTICES} vertices (after unsharing for flat normals)");
+            return Err(Refused::new(GltfErrorKind::Limit, message));
         }
         let base = self.mesh.vertex_count() as u32;
         self.mesh.positions.extend(prim.positions);
@@ -400,7 +405,7 @@ fn mode_name(mode: Mode) -> &'static str {
 }
 
 /// A node's local matrix: `matrix`, or translation · rotation · scale.
-fn local_transform(node: &json::Node) -> Result<Mat4, String> {
+fn local_transform(node: &json::Node) -> Result<Mat4, Refused> {
     let m = match node.matrix {
         Some(m) => Mat4::from_cols_array(&m),
         None => {
@@ -448,14 +453,14 @@ pub(super) fn assemble(mode: Mode, indices: Option<&[u32]>, n: usize) -> Vec<[u3
 /// Moves a primitive into world space: positions, normals by the inverse transpose,
 /// winding reversed under a mirroring transform, and missing normals made. Returns how
 /// many of the file's normals were unusable (and repaired).
-fn bake(prim: &mut Primitive, world: &Mat4, normal_matrix: &Mat3, mirrored: bool) -> Result<usize, String> {
+fn bake(prim: &mut Primitive, world: &Mat4, normal_matrix: &Mat3, mirrored: bool) -> Result<usize, Refused> {
     for (k, p) in prim.positions.iter_mut().enumerate() {
         if !p.is_finite() {
-            return Err(format!("vertex {k} has a position that is not finite ({p})"));
+            return Err(format!("vertex {k} has a position that is not finite ({p})").into());
         }
         *p = world.transform_point3(*p);
         if !p.is_finite() {
-            return Err(format!("vertex {k} is not finite after its node's transform ({p})"));
+            return Err(format!("vertex {k} is not finite after its node's transform ({p})").into());
         }
     }
     if mirrored {

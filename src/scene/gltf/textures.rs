@@ -8,13 +8,14 @@ use super::accessor::{to_f32, Expect};
 use super::container::data_uri_mime;
 use super::container::{read_uri, short};
 use super::nodes::{Loader, Primitive};
+use super::Refused;
 use super::MAX_TEXTURE_SIDE;
 use crate::scene::Texture;
 
 impl Loader<'_> {
     /// The base colour factor (linear RGB) and the base-colour texture with its TEXCOORD
     /// set. `None` is glTF's default material: white.
-    pub(super) fn material(&mut self, index: Option<usize>) -> Result<(Vec3, Option<(usize, u32)>), String> {
+    pub(super) fn material(&mut self, index: Option<usize>) -> Result<(Vec3, Option<(usize, u32)>), Refused> {
         let Some(index) = index else { return Ok((Vec3::ONE, None)) };
         let material =
             self.root().materials.get(index).ok_or_else(|| format!("material {index} does not exist"))?;
@@ -41,7 +42,7 @@ impl Loader<'_> {
         set: u32,
         uvs: Option<usize>,
         what: &str,
-    ) -> Result<(), String> {
+    ) -> Result<(), Refused> {
         let Some(slot) = self.texture_slot(texture)? else { return Ok(()) };
         let Some(uvs) = uvs else {
             self.warnings
@@ -64,7 +65,7 @@ impl Loader<'_> {
     }
 
     /// The scene texture for a glTF texture, decoding its image the first time.
-    fn texture_slot(&mut self, texture: usize) -> Result<Option<u32>, String> {
+    fn texture_slot(&mut self, texture: usize) -> Result<Option<u32>, Refused> {
         let tex =
             self.root().textures.get(texture).ok_or_else(|| format!("texture {texture} does not exist"))?;
         let image = tex.source.value();
@@ -86,16 +87,16 @@ impl Loader<'_> {
     }
 
     /// The outer error is a broken file; the inner one an image we cannot use.
-    fn decode_image(&self, index: usize) -> Result<Result<Texture, String>, String> {
+    fn decode_image(&self, index: usize) -> Result<Result<Texture, String>, Refused> {
         let image = self.root().images.get(index).ok_or_else(|| format!("image {index} does not exist"))?;
         let label = format!("image {index}");
         let bytes = match (&image.buffer_view, &image.uri) {
             (Some(view), _) => self.src.view_bytes(view.value())?.to_vec(),
             (None, Some(uri)) => match read_uri(uri, self.src.files, &label) {
                 Ok(bytes) => bytes,
-                Err(e) => return Ok(Err(e)),
+                Err(e) => return Ok(Err(e.to_string())),
             },
-            (None, None) => return Err(format!("{label} has neither a uri nor a bufferView")),
+            (None, None) => return Err(format!("{label} has neither a uri nor a bufferView").into()),
         };
         let declared = image.mime_type.as_ref().map(|m| m.0.as_str());
         let declared = declared.or_else(|| image.uri.as_deref().and_then(data_uri_mime));
@@ -121,7 +122,7 @@ impl Loader<'_> {
 
 /// Decodes PNG (and JPEG where the `image` crate has it) into RGBA8, as stored: glTF
 /// base-colour images are sRGB-encoded and so is [`Texture::rgba`].
-fn decode_rgba(bytes: &[u8]) -> Result<(u32, u32, Vec<u8>), String> {
+fn decode_rgba(bytes: &[u8]) -> Result<(u32, u32, Vec<u8>), Refused> {
     let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| e.to_string())?;

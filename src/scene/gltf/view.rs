@@ -9,18 +9,21 @@ use json::extensions::scene::khr_lights_punctual::{Light as JsonLight, Type as L
 use json::validation::Checked;
 
 use super::nodes::{Loader, Placed};
+use super::Refused;
 use super::{MAX_OUTER_CONE_DEG, POINT_INNER_CONE_DEG, POINT_OUTER_CONE_DEG};
 use crate::scene::{Aabb, Camera, SpotLight};
 
 impl<'a> Loader<'a> {
-    fn light(&self, placed: &Placed) -> Result<&'a JsonLight, String> {
+    fn light(&self, placed: &Placed) -> Result<&'a JsonLight, Refused> {
         let lights = self.root().extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref());
         let light = lights.and_then(|l| l.lights.get(placed.index));
-        light.ok_or_else(|| format!("node {} uses light {}, which does not exist", placed.node, placed.index))
+        light.ok_or_else(|| {
+            format!("node {} uses light {}, which does not exist", placed.node, placed.index).into()
+        })
     }
 
     /// The first spot or point light (in node order), else a default one.
-    pub(super) fn resolve_light(&mut self, bounds: &Aabb) -> Result<(SpotLight, String), String> {
+    pub(super) fn resolve_light(&mut self, bounds: &Aabb) -> Result<(SpotLight, String), Refused> {
         let mut chosen = None;
         let mut unused = 0;
         for placed in &self.lights {
@@ -102,7 +105,7 @@ impl<'a> Loader<'a> {
     }
 
     /// The first perspective camera (in node order), else one framed from the bounds.
-    pub(super) fn resolve_camera(&mut self, bounds: &Aabb) -> Result<(Camera, String), String> {
+    pub(super) fn resolve_camera(&mut self, bounds: &Aabb) -> Result<(Camera, String), Refused> {
         for placed in &self.cameras {
             let camera = self.root().cameras.get(placed.index);
             let camera = camera.ok_or_else(|| {
