@@ -18,10 +18,7 @@ use super::GpuError;
 use ash::vk;
 use serde::Serialize;
 
-/// Block size of the buffer arenas.
-pub const ARENA_BLOCK_BYTES: u64 = 16 << 20;
-/// Buffers at least this large get a dedicated allocation instead.
-pub const DEDICATED_THRESHOLD: u64 = ARENA_BLOCK_BYTES / 4;
+pub use super::placement::{ARENA_BLOCK_BYTES, DEDICATED_THRESHOLD};
 
 /// What an allocation holds, for the subtotals of the memory report.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]

@@ -3,7 +3,11 @@
 //! placement rules, and the memory estimate runs the very same code without the driver
 //! (`lightwave::budget`): the ledger backs each new block with `vkAllocateMemory`, the
 //! estimate only records it, so the two place every buffer at the same offset.
-use super::memory::ARENA_BLOCK_BYTES;
+
+/// Block size of the buffer arenas.
+pub const ARENA_BLOCK_BYTES: u64 = 16 << 20;
+/// Buffers at least this large get a dedicated allocation instead.
+pub const DEDICATED_THRESHOLD: u64 = ARENA_BLOCK_BYTES / 4;
 
 /// How the ledger names arena block `index` (counted among the live blocks) of a
 /// memory type.
