@@ -18,6 +18,11 @@ pub struct BufferDesc<'a> {
 }
 
 impl<'a> BufferDesc<'a> {
+    /// What the ledger records it holds.
+    pub fn detail(&self) -> String {
+        format!("buffer, {} B", self.size)
+    }
+
     /// A host-visible buffer of `size` bytes that an upload copies from.
     pub fn upload_staging(name: &'a str, size: u64) -> Self {
         BufferDesc {
@@ -58,7 +63,7 @@ impl Buffer {
         let request = AllocationRequest {
             name: desc.name,
             kind: desc.kind,
-            detail: format!("buffer, {} B", desc.size),
+            detail: desc.detail(),
             requirements,
             location: desc.location,
             dedicated: (requirements.size >= super::memory::DEDICATED_THRESHOLD)

@@ -45,6 +45,13 @@ pub fn texel_bytes(format: vk::Format) -> u64 {
     }
 }
 
+impl ImageDesc<'_> {
+    /// What the ledger records it holds, e.g. "3840x2160 D32_SFLOAT".
+    pub fn detail(&self) -> String {
+        format!("{}x{} {:?}", self.width, self.height, self.format)
+    }
+}
+
 impl Image {
     /// Asks the driver for the image's memory requirements without allocating, so budgets
     /// can be checked before anything large exists.
@@ -78,7 +85,7 @@ impl Image {
         let request = AllocationRequest {
             name: desc.name,
             kind: desc.kind,
-            detail: format!("{}x{} {:?}", desc.width, desc.height, desc.format),
+            detail: desc.detail(),
             requirements,
             location: MemoryLocation::GpuOnly,
             dedicated: Some(DedicatedTo::Image(handle)),

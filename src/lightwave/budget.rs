@@ -189,25 +189,24 @@ impl<'a> Estimator<'a> {
                     self.place_buffer(&mut replay, &desc)?;
                 }
                 Step::Uploaded(desc) => {
-                    self.place_buffer(&mut replay, &desc)?;
-                    if !self.host_visible(&desc)? {
+                    let (_, memory_type) = self.place_buffer(&mut replay, &desc)?;
+                    if !self.gpu.is_host_visible(memory_type) {
                         // `Buffer::with_data` copies through a staging buffer, freed after.
                         let staging = BufferDesc::upload_staging(STAGING_UPLOAD, desc.size);
-                        let staging = self.place_buffer(&mut replay, &staging)?;
+                        let (staging, _) = self.place_buffer(&mut replay, &staging)?;
                         replay.free(staging);
                     }
                 }
                 Step::Staging(desc) => {
-                    let staging = self.place_buffer(&mut replay, &desc)?;
+                    let (staging, _) = self.place_buffer(&mut replay, &desc)?;
                     replay.free(staging);
                 }
                 Step::Image { name, desc } => {
                     let r = self.image_requirements(&desc)?;
-                    let detail = format!("{}x{} {:?}", desc.width, desc.height, desc.format);
                     replay.dedicated(PlannedAllocation {
                         name,
                         kind: desc.kind,
-                        detail,
+                        detail: desc.detail(),
                         bytes: r.size,
                         alignment: r.alignment,
                     });
@@ -226,18 +225,11 @@ impl<'a> Estimator<'a> {
         })
     }
 
-    fn place_buffer(&mut self, replay: &mut Replay, desc: &BufferDesc) -> GpuResult<replay::Placed> {
+    /// Places `desc` as the ledger will; also returns the memory type it gets, whose
+    /// host visibility decides whether an upload into it is staged.
+    fn place_buffer(&mut self, replay: &mut Replay, desc: &BufferDesc) -> GpuResult<(replay::Placed, u32)> {
         let r = self.buffer_requirements(desc)?;
         let memory_type = buffer_memory_type(self.gpu, r.memory_type_bits, desc.location);
-        let detail = format!("buffer, {} B", desc.size);
-        Ok(replay.buffer((desc.name, desc.kind, detail), r, memory_type))
-    }
-
-    /// Whether the memory the ledger gives this buffer can be mapped (else an upload
-    /// into it is staged).
-    fn host_visible(&mut self, desc: &BufferDesc) -> GpuResult<bool> {
-        let r = self.buffer_requirements(desc)?;
-        let memory_type = buffer_memory_type(self.gpu, r.memory_type_bits, desc.location);
-        Ok(self.gpu.is_host_visible(memory_type))
+        Ok((replay.buffer((desc.name, desc.kind, desc.detail()), r, memory_type), memory_type))
     }
 }
