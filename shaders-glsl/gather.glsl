@@ -111,8 +111,15 @@ vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
     return sum;
 }
 
-#ifdef CUT_BLOCK
-// ---- The cut gather (src/lightwave/light_tree.rs, whose cut_vertex is its CPU oracle) ----
+#ifdef CUT_TILE_SHADER
+// ---- The cut gather (src/lightwave/light_tree.rs, whose cut_tile is its CPU oracle) ----
+//
+// A workgroup is a tile of CUT_TILE consecutive vertices that share one cut through the
+// light forest. The host chose each tile's cut when the VPLs changed (light_tree.rs,
+// TileCuts: a coarse estimate of each vertex's light, then one walk of the forest per
+// tile, bounded over its sub-blocks); here every vertex sums its tile's list, a loop as
+// plain as the full gather's. Walking the tree on a CPU device instead (per subgroup or
+// per tile) cost lavapipe about four VPLs' work per node visited (docs/performance.md).
 
 // A light-tree node, in depth-first order: its representative VPL (position.w = the
 // first node after its subtree, as bits: the next node for a leaf; normal.w = its
@@ -120,218 +127,57 @@ vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
 // upper.w the cosine of its normal cone's half-angle.
 struct LightNode { vec4 position; vec4 normal; vec4 intensity; vec4 lower; vec4 upper; };
 layout(std430, set = 0, binding = BINDING_FRAME_LIGHT_TREE) readonly buffer LightTree { LightNode nodes[]; };
-
-float luminance(vec3 c) {
-    return dot(c, vec3(0.2126, 0.7152, 0.0722));
-}
+// Per tile, frame.cut_list_stride words: [0] where its list starts (its own words after
+// the header, or the list of every leaf after the last tile, where its cut did not
+// fit), [1] the nodes the coarse estimate took, [2] the sub-block bounds the walk took.
+// A list is, per tree of the forest, its count of nodes and their indices.
+layout(std430, set = 0, binding = BINDING_FRAME_CUT_LISTS) readonly buffer CutLists { uint cut_lists[]; };
 
 // The first node after node i's subtree (its skip link).
 uint skip_of(uint i) {
     return floatBitsToUint(nodes[i].position.w);
 }
 
-// The receivers an invocation gathers for, bounded together (light_tree.rs,
-// ReceiverBlock): the box of their positions (centre, half-size, bounding radius), the
-// direction of their normals' sum with two tangents, and the chord: the farthest any
-// of their normals is from that direction (0 for one normal).
-struct ReceiverBlock { vec3 centre; vec3 half_size; float radius; vec3 t; vec3 b; vec3 n; float chord; };
-
-// A chord below this is the rounding of equal normals (light_tree.rs, SAME_NORMAL).
-const float SAME_NORMAL = 1e-5;
-
-// Two unit tangents of n, as glam's any_orthonormal_pair makes them (Duff et al. 2017),
-// so the CPU oracle's bounds are the same numbers.
-void tangents(vec3 n, out vec3 t, out vec3 b) {
-    float s = n.z >= 0.0 ? 1.0 : -1.0;
-    float a = -1.0 / (s + n.z);
-    float c = n.x * n.y * a;
-    t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
-    b = vec3(c, s + n.y * n.y * a, -n.y);
-}
-
-ReceiverBlock receiver_block(vec3 x[CUT_BLOCK], vec3 n[CUT_BLOCK], bool valid[CUT_BLOCK]) {
-    vec3 lower = x[0], upper = x[0], normal_sum = vec3(0.0);
-    for (uint k = 0u; k < CUT_BLOCK; ++k) {
-        if (!valid[k]) continue;
-        lower = min(lower, x[k]);
-        upper = max(upper, x[k]);
-        normal_sum += n[k];
-    }
-    ReceiverBlock r;
-    r.centre = (lower + upper) * 0.5;
-    r.half_size = (upper - lower) * 0.5;
-    r.radius = length(r.half_size);
-    float len = length(normal_sum);
-    if (len > 1e-6) {
-        r.n = normal_sum / len;
-        r.chord = 0.0;
-        for (uint k = 0u; k < CUT_BLOCK; ++k) {
-            if (valid[k]) r.chord = max(r.chord, length(n[k] - r.n));
-        }
-        if (r.chord < SAME_NORMAL) r.chord = 0.0;
-    } else {
-        // Normals that cancel out: any direction, every cosine up to 1.
-        r.n = vec3(0.0, 0.0, 1.0);
-        r.chord = 2.0;
-    }
-    tangents(r.n, r.t, r.b);
-    return r;
-}
-
-// The largest lobe factor a node's VPLs send towards any point within `reach` of x: the
-// lobe at the smallest angle between a normal in the cone and a direction from the box
-// to such a point, which is at least the angle from the cone's axis to the box centre's
-// direction to x, less the cone's half-angle and the angular radius of a sphere about
-// the box's centre holding the box and the points.
-float emission_bound(LightNode node, vec3 x, float reach) {
-    float w = node.intensity.w;
-    float a = 0.5 - 0.5 * w, b = 0.5 + 0.5 * w;
-    vec3 lower = node.lower.xyz, upper = node.upper.xyz;
-    vec3 to_x = x - (lower + upper) * 0.5;
-    float distance = length(to_x), radius = length(upper - lower) * 0.5 + reach;
-    vec3 mean = node.normal.xyz;
-    float cos_theta = node.upper.w;
-    if (dot(mean, mean) == 0.0 || distance <= radius || cos_theta <= -1.0) return max(0.0, a + b);
-    vec3 axis = normalize(mean);
-    float sin_beta = radius / distance, sin_theta = sqrt(max(0.0, 1.0 - cos_theta * cos_theta));
-    float cos_beta = sqrt(max(0.0, 1.0 - sin_beta * sin_beta));
-    float cos_phi = cos_beta * cos_theta - sin_beta * sin_theta;
-    float sin_phi = sin_beta * cos_theta + cos_beta * sin_theta;
-    float cos_a = dot(axis, to_x) / distance;
-    if (sin_phi < 0.0 || cos_a >= cos_phi) return max(0.0, a + b);
-    float sin_a = sqrt(max(0.0, 1.0 - cos_a * cos_a));
-    return max(0.0, a + b * (cos_a * cos_phi + sin_a * sin_phi));
-}
-
-// The most a node's VPLs can give any receiver of the block, in luminance, but for the
-// inverse square (light_tree.rs, direction_bound): its luminance × the largest cosine
-// along the block's axis plus the chord × the lobe's bound. Every offset from a
-// receiver to a VPL lies in the node's box less the block's (their Minkowski
-// difference), so one receiver's bounds hold with that box: the cosine is at most
-// z_max over sqrt(r_min² + z_max²), z along the axis, r across; 0 wholly behind.
-float direction_bound(LightNode node, ReceiverBlock r) {
-    vec3 lower = node.lower.xyz, upper = node.upper.xyz;
-    vec3 centre = (lower + upper) * 0.5 - r.centre, half_size = (upper - lower) * 0.5 + r.half_size;
-    float z_max = dot(r.n, centre) + dot(abs(r.n), half_size);
-    float t_mid = dot(r.t, centre), t_reach = dot(abs(r.t), half_size);
-    float b_mid = dot(r.b, centre), b_reach = dot(abs(r.b), half_size);
-    float r_t = clamp(0.0, t_mid - t_reach, t_mid + t_reach);
-    float r_b = clamp(0.0, b_mid - b_reach, b_mid + b_reach);
-    float facing = z_max > 0.0 ? z_max / sqrt(r_t * r_t + r_b * r_b + z_max * z_max) : 0.0;
-    float cosine = min(1.0, facing + r.chord);
-    if (cosine <= 0.0) return 0.0;
-    return node.lower.w * cosine * emission_bound(node, r.centre, r.radius);
-}
-
-// A receiver's own bound from its block's direction bound: over its own clamped squared
-// distance to the node's box, cheap and, beside the receiver, the tightest factor.
-float node_bound(LightNode node, float direction, vec3 x, float d_min2) {
-    if (direction <= 0.0) return 0.0;
-    vec3 nearest = clamp(x, node.lower.xyz, node.upper.xyz) - x;
-    return direction / max(dot(nearest, nearest), d_min2);
-}
-
 // The visibility of a tree's cluster: 1 for global visibility (it multiplies after the
 // gather), else the cluster's test. Taken once per tree, outside the loop over its
-// nodes: inlined into that loop, the depth tests' code made lavapipe's loop 10× slower.
+// nodes: inlined into that loop, the depth tests' code made lavapipe's loop 10x slower.
 float tree_visibility(uint root, vec3 x, vec3 n, float global_v) {
     return clustered() ? cluster_visibility(uint(nodes[root].normal.w), x, n, global_v) : 1.0;
 }
 
-// The cut gather of an invocation's CUT_BLOCK vertices (`valid`: those that exist), in
-// passes: the first with cut_error × the roots' bounds (an upper bound of each vertex's
-// light) as its threshold, each next one with cut_error × what the last one found,
-// until a pass finds at least cut_settled of what it assumed.
-//
-// The block bounds a node's direction once for all its vertices (direction_bound);
-// each vertex still in the pass divides that by its own distance (node_bound) and holds
-// it to its own threshold. A pass walks each tree depth first, the whole subgroup
-// together: a node is split when any vertex of any invocation finds its bound above its
-// threshold, else accepted by all (its representative's light added, its subtree
-// skipped); leaves are their VPL exactly. No stack: a split goes to the next node, an
-// acceptance to the skip. The node index is the same in every invocation, so the loop
-// does not diverge, each node is read once for the subgroup, and on a CPU device one
-// direction bound serves the CUT_BLOCK vertices as one VPL load serves them in the full
-// gather (src/lightwave/light_tree.rs, cut_group). `evaluations`: each vertex's
-// representatives plus its share of the block's direction bounds (the distances, a
-// clamp and a dot product each, are not counted).
-void cut_block(vec3 x[CUT_BLOCK], vec3 n[CUT_BLOCK], float global_v[CUT_BLOCK], bool valid[CUT_BLOCK], float d_min2,
-               out vec3 sum[CUT_BLOCK], out float evaluations[CUT_BLOCK]) {
-    ReceiverBlock block = receiver_block(x, n, valid);
-    float estimate[CUT_BLOCK];
-    bool settled[CUT_BLOCK];
-    uint representatives[CUT_BLOCK];
-    uint bounds = 0u, members = 0u;
-    for (uint k = 0u; k < CUT_BLOCK; ++k) {
-        sum[k] = vec3(0.0);
-        representatives[k] = 0u;
-        estimate[k] = 0.0;
-        settled[k] = !valid[k];
-        members += valid[k] ? 1u : 0u;
-    }
+// The tile's cut at an invocation's vertices: per tree, each vertex's visibility
+// factor, then the tree's listed nodes, every vertex taking each one loaded, in runs of
+// at most GATHER_CHUNK (lavapipe's loop limit: a tile whose cut did not fit its list
+// reads the buffer's list of every leaf, which can be longer). Returns the nodes summed
+// (the same for every vertex of the tile).
+uint sum_cut(uint base, vec3 x[VERTS_PER_THREAD], vec3 n[VERTS_PER_THREAD], float global_v[VERTS_PER_THREAD],
+             float d_min2, out vec3 sum[VERTS_PER_THREAD]) {
+    for (uint k = 0u; k < VERTS_PER_THREAD; ++k) sum[k] = vec3(0.0);
+    uint at = cut_lists[base], taken = 0u;
     for (uint root = 0u; root < frame.tree_nodes; root = skip_of(root)) {
-        LightNode node = nodes[root];
-        float direction = direction_bound(node, block);
-        bounds += 1u;
-        for (uint k = 0u; k < CUT_BLOCK; ++k) {
-            estimate[k] += tree_visibility(root, x[k], n[k], global_v[k]) * node_bound(node, direction, x[k], d_min2);
+        uint count = cut_lists[at];
+        float v[VERTS_PER_THREAD];
+        vec3 part[VERTS_PER_THREAD];
+        for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
+            v[k] = tree_visibility(root, x[k], n[k], global_v[k]);
+            part[k] = vec3(0.0);
         }
-    }
-    for (uint pass = 0u; pass < CUT_PASSES; ++pass) {
-        bool in_pass = false;
-        float threshold[CUT_BLOCK];
-        for (uint k = 0u; k < CUT_BLOCK; ++k) {
-            in_pass = in_pass || !settled[k];
-            threshold[k] = frame.cut_error * estimate[k];
-        }
-        if (!subgroupAny(in_pass)) break;
-        vec3 found[CUT_BLOCK];
-        for (uint k = 0u; k < CUT_BLOCK; ++k) found[k] = vec3(0.0);
-        for (uint root = 0u; root < frame.tree_nodes; root = skip_of(root)) {
-            float v[CUT_BLOCK];
-            for (uint k = 0u; k < CUT_BLOCK; ++k) v[k] = tree_visibility(root, x[k], n[k], global_v[k]);
-            uint end = skip_of(root);
-            uint i = root;
-            while (i < end) {
-                // The same node in every invocation: said so, the load is one for all.
-                i = subgroupBroadcastFirst(i);
-                LightNode node = nodes[i];
-                uint skip = floatBitsToUint(node.position.w);
-                bool leaf = skip == i + 1u;
-                bool bounding = in_pass && !leaf;
-                float direction = bounding ? direction_bound(node, block) : 0.0;
-                bounds += bounding ? 1u : 0u;
-                float key[CUT_BLOCK];
-                bool split = false;
-                for (uint k = 0u; k < CUT_BLOCK; ++k) {
-                    bool voting = bounding && !settled[k];
-                    key[k] = voting ? v[k] * node_bound(node, direction, x[k], d_min2) : 0.0;
-                    split = split || (voting && key[k] > threshold[k]);
-                }
-                if (subgroupAny(split)) {
-                    i += 1u;
-                    continue;
-                }
-                for (uint k = 0u; k < CUT_BLOCK; ++k) {
-                    if (settled[k] || !(leaf || key[k] > 0.0)) continue;
-                    found[k] += v[k] * vpl_irradiance(x[k], n[k], node.position.xyz, node.normal.xyz, node.intensity, d_min2);
-                    representatives[k] += 1u;
-                }
-                i = skip;
+        uint end = at + 1u + count;
+        for (uint start = at + 1u; start < end; start += GATHER_CHUNK) {
+            uint stop = min(end, start + GATHER_CHUNK);
+            for (uint e = start; e < stop; ++e) {
+                // The same node in every invocation of the tile: said so, the loads are one.
+                uint i = subgroupBroadcastFirst(cut_lists[e]);
+                vec3 p = nodes[i].position.xyz;
+                vec3 omega = nodes[i].normal.xyz;
+                vec4 intensity = nodes[i].intensity;
+                for (uint k = 0u; k < VERTS_PER_THREAD; ++k) part[k] += vpl_irradiance(x[k], n[k], p, omega, intensity, d_min2);
             }
         }
-        for (uint k = 0u; k < CUT_BLOCK; ++k) {
-            if (settled[k]) continue;
-            sum[k] = found[k];
-            float lum = luminance(found[k]);
-            if (lum >= frame.cut_settled * estimate[k]) {
-                settled[k] = true;
-            } else {
-                estimate[k] = lum;
-            }
-        }
+        for (uint k = 0u; k < VERTS_PER_THREAD; ++k) sum[k] += v[k] * part[k];
+        at = end;
+        taken += count;
     }
-    float share = float(bounds) / float(max(members, 1u));
-    for (uint k = 0u; k < CUT_BLOCK; ++k) evaluations[k] = float(representatives[k]) + share;
+    return taken;
 }
-#endif // CUT_BLOCK
+#endif // CUT_TILE_SHADER

@@ -1,6 +1,6 @@
 //! The cut gather (`--gather cut`) on the GPU against its CPU oracle
-//! (`light_tree::gather_in_groups`, the same passes over the same light forest, in the
-//! groups of vertices the GPU's subgroups walked it in), for both schedules of the
+//! (`light_tree::gather_cut_tiles`: the same coarse estimates, sub-blocks and cut per
+//! tile of consecutive vertices, over the same light forest), for both schedules of the
 //! shader, both waves, and clustered visibility; then against the full gather, which it
 //! approximates: within 2% per vertex, and no visible seam (FLIP).
 //!
@@ -12,7 +12,7 @@ mod common;
 
 use common::with_renderer;
 use glam::Vec3;
-use lightwave::lightwave::light_tree::{gather_in_groups, relative_rmse, Receiver};
+use lightwave::lightwave::light_tree::{gather_cut_tiles, relative_rmse, Receiver, CUT_TILE};
 use lightwave::lightwave::renderer::Renderer;
 use lightwave::lightwave::settings::{
     GatherMethod, GatherSchedule, Mode, NearField, RenderSettings, Visibility, Wave,
@@ -50,7 +50,11 @@ fn gpu_and_oracle(
         r.render().expect("frame");
         let irradiance = r.read_irradiance().expect("irradiance");
         let evaluations = r.read_gather_evaluations().expect("evaluations");
-        let groups = r.read_gather_groups().expect("groups");
+        let tiles = r.read_gather_tiles().expect("tiles");
+        assert!(
+            tiles.iter().enumerate().all(|(v, &t)| t as usize == v / CUT_TILE),
+            "each vertex's cut comes from its tile of {CUT_TILE}"
+        );
         let (p, n) = (r.scene.world_positions(), r.scene.world_normals());
         let factors: Vec<Vec<f32>> = (0..p.len()).map(|v| visibility(r, v)).collect();
         let receivers: Vec<Receiver> =
@@ -61,8 +65,7 @@ fn gpu_and_oracle(
             "a forest of {} nodes",
             tree.nodes.len()
         );
-        let oracle =
-            gather_in_groups(&receivers, &groups, r.gather_block(), tree, r.falloff, r.settings.cut_error);
+        let oracle = gather_cut_tiles(&receivers, tree, r.falloff, r.settings.cut_error);
         let global = r.read_visibility().expect("visibility");
         // With global visibility V_ind multiplies after the cut, as in the shader.
         let scale = |v: usize| if r.settings.visibility == Visibility::Global { global[v].0 } else { 1.0 };
@@ -80,7 +83,7 @@ fn assert_matches(gpu: &[Vec3], cpu: &[Vec3], counts: Option<(&[f32], &[f32])>, 
     let (mut exact, mut worst) = (0usize, 0.0f32);
     for (v, (g, c)) in gpu.iter().zip(cpu).enumerate() {
         let err = (*g - *c).abs().max_element();
-        // A block's share of its bounds is a division, which may round differently.
+        // A tile's share of its bounds is a division, which may round differently.
         let same_cut = counts.is_none_or(|(g, c)| (g[v] - c[v]).abs() <= 1e-4 * c[v].max(1.0));
         if err <= 1e-3 * c.max_element() + floor && same_cut {
             exact += 1;

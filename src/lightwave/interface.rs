@@ -33,6 +33,7 @@ pub mod frame {
     pub const DIRECT_DEPTH: u32 = 19;
     pub const STEP_EYES: u32 = 20;
     pub const LIGHT_TREE: u32 = 21;
+    pub const CUT_LISTS: u32 = 22;
 }
 
 /// Binding numbers of the shadow pass's set (shadow_depth.vert).
@@ -57,8 +58,18 @@ pub const VIS_NONE: u32 = 0;
 pub const VIS_ACCURATE: u32 = 1;
 pub const VIS_INTEGRATED: u32 = 2;
 
-/// The most passes the cut gather makes at a vertex (see light_tree.rs).
-pub const CUT_PASSES: u32 = 5;
+/// The cut gather's tile: consecutive vertices that share one cut (one workgroup), in
+/// sub-blocks of `CUT_TILE / CUT_SUBS` whose bounds decide it (see light_tree.rs).
+pub const CUT_TILE: u32 = 128;
+pub const CUT_SUBS: u32 = 4;
+/// The most words a tile's cut takes in the cut-list buffer (its header, a count per
+/// tree and the nodes); a tile whose cut would be longer gathers every VPL instead.
+pub const CUT_LIST: u32 = 16384;
+/// A tile's header: where its list starts, the coarse estimate's nodes and the walk's
+/// sub-block bounds.
+pub const CUT_HEADER: u32 = 3;
+/// About how many clusters the coarse cut that estimates each vertex's light takes.
+pub const CUT_COARSE: u32 = 64;
 
 /// Consecutive vertices one invocation of the blocked (CPU-device) gathers takes.
 pub const BLOCKED_VERTICES: u32 = 8;
@@ -97,6 +108,7 @@ pub const BINDINGS: &[(&str, u32)] = &[
     ("FRAME_DIRECT_DEPTH", frame::DIRECT_DEPTH),
     ("FRAME_STEP_EYES", frame::STEP_EYES),
     ("FRAME_LIGHT_TREE", frame::LIGHT_TREE),
+    ("FRAME_CUT_LISTS", frame::CUT_LISTS),
     ("SHADOW_POSITIONS", shadow::POSITIONS),
     ("SHADOW_OBJECT_OF_VERTEX", shadow::OBJECT_OF_VERTEX),
     ("SHADOW_OBJECT_TRANSFORMS", shadow::OBJECT_TRANSFORMS),
@@ -112,7 +124,9 @@ pub const CONSTANTS: &[(&str, u32)] = &[
     ("VIS_NONE", VIS_NONE),
     ("VIS_ACCURATE", VIS_ACCURATE),
     ("VIS_INTEGRATED", VIS_INTEGRATED),
-    ("CUT_PASSES", CUT_PASSES),
+    ("CUT_TILE", CUT_TILE),
+    ("CUT_HEADER", CUT_HEADER),
+    ("GATHER_CHUNK", GATHER_CHUNK),
     ("BLOCKED_VERTICES", BLOCKED_VERTICES),
 ];
 
@@ -165,7 +179,7 @@ pub const FRAME_UNIFORMS: &[UniformField] = &[
         "1: the gather takes a light-tree cut per vertex (its own pipeline; for reports)",
     ),
     field("float", "cut_error", "a cut's error bound per cluster, relative to the vertex's light"),
-    field("float", "cut_settled", "a cut pass that finds this fraction of the light it assumed is the last"),
+    field("uint", "cut_list_stride", "words per tile in the cut-list buffer"),
     field("uint", "tree_nodes", "the light forest's nodes"),
 ];
 

@@ -275,15 +275,16 @@ pub fn direction_bound(node: &LightNode, block: &ReceiverBlock) -> f32 {
     node.luminance() * cosine * emission_bound(node, block.centre, block.radius)
 }
 
-/// The most a node's VPLs can give a receiver at `x` in a block whose
-/// [`direction_bound`] is `direction`: that over the clamped squared distance from `x`
-/// to the node's box.
-pub fn bound(node: &LightNode, direction: f32, x: Vec3, d_min2: f32) -> f32 {
+/// The most a node's VPLs can give any receiver of a sub-block: its
+/// [`direction_bound`] over the clamped squared distance between the node's box and the
+/// sub-block's (the gap along each axis, 0 where they overlap).
+pub fn sub_bound(node: &LightNode, sub: &SubBlock, d_min2: f32) -> f32 {
+    let direction = direction_bound(node, &sub.shape);
     if direction <= 0.0 {
         return 0.0;
     }
-    let nearest = x.clamp(node.lower(), node.upper()) - x;
-    direction / nearest.length_squared().max(d_min2)
+    let gap = (node.lower() - sub.upper).max(sub.lower - node.upper()).max(Vec3::ZERO);
+    direction / gap.length_squared().max(d_min2)
 }
 
 /// The largest lobe factor any of the node's VPLs sends towards any point within
@@ -316,24 +317,55 @@ fn emission_bound(node: &LightNode, x: Vec3, reach: f32) -> f32 {
     lobe(cos_a * cos_phi + sin_a * sin_phi)
 }
 
-/// The most passes a cut makes: the first from an upper bound of the vertex's light,
-/// each next one from the light the last one found, until a pass finds at least
-/// [`SETTLED`] of what its threshold assumed. Measured on the Cornell box (2% error
-/// bound): most vertices settle in two passes, the ones beside the light in four.
-pub const CUT_PASSES: usize = super::interface::CUT_PASSES as usize;
-/// A pass settles the cut when it finds at least this fraction of the light its
-/// threshold assumed (below it, the threshold was too loose for this vertex).
-pub const SETTLED: f32 = 0.7;
+/// Consecutive vertices that share one cut (a GPU workgroup), the sub-blocks whose
+/// bounds decide it, and the most words a tile's list takes in the cut-list buffer.
+pub const CUT_TILE: usize = super::interface::CUT_TILE as usize;
+pub const CUT_SUBS: usize = super::interface::CUT_SUBS as usize;
+pub const CUT_LIST: usize = super::interface::CUT_LIST as usize;
+const CUT_HEADER: usize = super::interface::CUT_HEADER as usize;
+
+/// Where things are in the cut-list buffer (gather.glsl's `cut_lists`): `stride` words
+/// per tile of [`CUT_TILE`] vertices, then the list of every leaf.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CutListLayout {
+    pub leaves_words: usize,
+    pub stride: usize,
+}
+
+impl CutListLayout {
+    /// For a forest of at most `vpl_count` leaves in at most `trees` trees: the list of
+    /// every leaf holds a count per tree and every leaf; a tile's words its header and,
+    /// at most [`CUT_LIST`] in all, as much (a cut never takes more nodes than its
+    /// forest has leaves).
+    pub fn new(vpl_count: usize, trees: usize) -> CutListLayout {
+        let leaves_words = trees.max(1) + vpl_count.max(1);
+        CutListLayout { leaves_words, stride: (CUT_HEADER + leaves_words).min(CUT_LIST) }
+    }
+
+    /// The buffer's words for `vertices`.
+    pub fn words(&self, vertices: usize) -> usize {
+        self.leaves_words + vertices.div_ceil(CUT_TILE) * self.stride
+    }
+}
+
+/// The coarse cut that estimates each vertex's light takes every node whose subtree has
+/// at most this many nodes: a median-split subtree of L leaves has 2L − 1 nodes, so
+/// each coarse cluster holds at most `vpl_count / CUT_COARSE` VPLs, and the coarse cut
+/// has between about `CUT_COARSE` and twice as many.
+pub fn coarse_span(vpl_count: usize) -> u32 {
+    let leaves = (vpl_count / super::interface::CUT_COARSE as usize).max(1);
+    (2 * leaves - 1) as u32
+}
 
 /// One vertex's cut: its irradiance and the work it took.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CutResult {
     pub irradiance: Vec3,
-    /// VPL-sized evaluations, every pass: the representatives it summed, and its share
-    /// of its block's bounds (each bound serves the whole block). Each costs about one
-    /// VPL of the full gather.
+    /// VPL-sized evaluations: the coarse cut's, the representatives it summed, and its
+    /// share of its tile's sub-block bounds (each costs about one VPL of the full gather).
     pub evaluations: f32,
-    /// Of them, the representatives (and leaves) it summed.
+    /// Of them, the representatives (and leaves) it summed: every VPL where the tile's
+    /// cut overflowed.
     pub representatives: u32,
 }
 
@@ -347,7 +379,222 @@ pub struct Receiver<'a> {
     pub visibility: &'a [f32],
 }
 
-/// The cut gather at one vertex alone.
+/// A sub-block of a tile, as the bound sees it: the shape of its receivers (box and
+/// normal cone), the corners of their box, and its threshold, `cut_error` × the least
+/// estimated light of its receivers, so a node under it is within the error bound for
+/// every one of them.
+#[derive(Clone, Copy, Debug)]
+pub struct SubBlock {
+    pub shape: ReceiverBlock,
+    pub lower: Vec3,
+    pub upper: Vec3,
+    pub threshold: f32,
+}
+
+impl SubBlock {
+    /// The sub-block of `points` (position, normal, estimated light), `None` for none.
+    pub fn new(points: &[(Vec3, Vec3, f32)], cut_error: f32) -> Option<SubBlock> {
+        let first = points.first()?;
+        let (mut lower, mut upper, mut least) = (first.0, first.0, f32::INFINITY);
+        for &(x, _, estimate) in points {
+            (lower, upper, least) = (lower.min(x), upper.max(x), least.min(estimate));
+        }
+        let shape = ReceiverBlock::new(points.iter().map(|&(x, n, _)| (x, n)));
+        Some(SubBlock { shape, lower, upper, threshold: cut_error * least })
+    }
+}
+
+/// The light at `x` from the coarse cut (every node whose subtree has at most `span`
+/// nodes, as its representative), as luminance, and the nodes it took.
+pub fn coarse_estimate(tree: &LightTree, x: Vec3, n: Vec3, falloff: Falloff, span: u32) -> (f32, u32) {
+    let (mut sum, mut taken, mut i) = (Vec3::ZERO, 0, 0);
+    while i < tree.nodes.len() {
+        let skip = tree.nodes[i].skip();
+        if skip - i > span as usize {
+            i += 1;
+            continue;
+        }
+        sum += representative_light(&tree.nodes[i], x, n, falloff);
+        taken += 1;
+        i = skip;
+    }
+    (luminance(sum), taken)
+}
+
+fn representative_light(node: &LightNode, x: Vec3, n: Vec3, falloff: Falloff) -> Vec3 {
+    super::reference::vpl_irradiance(&node.representative(), x, n, falloff)
+}
+
+/// A tile's cut: per tree of the forest, the nodes it takes (`None` when it would not
+/// fit in its list's words; the tile then gathers every VPL), and the sub-block bounds the
+/// walk took.
+pub struct TileCut {
+    pub trees: Option<Vec<Vec<usize>>>,
+    pub bounds: u32,
+}
+
+/// The cut of a tile's sub-blocks, as the shader's `select_cut` walks it: depth first
+/// with skip links, a leaf taken as itself, an inner node split when any sub-block's
+/// bound exceeds its threshold, dropped when every bound is 0 (it gives no receiver
+/// anything), else taken. The list holds a header per tree and the nodes; the walk
+/// stops at the first word past `capacity`.
+pub fn select_cut(tree: &LightTree, subs: &[SubBlock], d_min2: f32, capacity: usize) -> TileCut {
+    let (mut trees, mut used, mut inner) = (Vec::new(), 0usize, 0u32);
+    let mut root = 0;
+    while root < tree.nodes.len() {
+        let end = tree.nodes[root].skip();
+        used += 1;
+        let (mut taken, mut i) = (Vec::new(), root);
+        while i < end {
+            let node = &tree.nodes[i];
+            let (mut split, mut lit) = (false, tree.is_leaf(i));
+            if !lit {
+                inner += 1;
+                for sub in subs {
+                    let bound = sub_bound(node, sub, d_min2);
+                    split |= bound > sub.threshold;
+                    lit |= bound > 0.0;
+                }
+            }
+            if split {
+                i += 1;
+                continue;
+            }
+            if lit {
+                if used >= capacity {
+                    return TileCut { trees: None, bounds: inner * CUT_SUBS as u32 };
+                }
+                taken.push(i);
+                used += 1;
+            }
+            i = node.skip();
+        }
+        trees.push(taken);
+        root = end;
+        if used >= capacity && root < tree.nodes.len() {
+            // The next tree's header would not fit.
+            return TileCut { trees: None, bounds: inner * CUT_SUBS as u32 };
+        }
+    }
+    TileCut { trees: Some(trees), bounds: inner * CUT_SUBS as u32 }
+}
+
+/// A tile's cut as the host chooses it (at most [`CUT_TILE`] receivers, consecutive):
+/// each receiver's coarse estimate, the sub-blocks of `CUT_TILE / CUT_SUBS` slots,
+/// then one walk for the tile ([`select_cut`]). Also the coarse cut's node count.
+fn choose_tile_cut(
+    tree: &LightTree,
+    tile: &[(Vec3, Vec3)],
+    falloff: Falloff,
+    cut_error: f32,
+    capacity: usize,
+) -> (TileCut, u32) {
+    let vpls = tree.nodes.iter().enumerate().filter(|&(i, _)| tree.is_leaf(i)).count();
+    let span = coarse_span(vpls);
+    let mut coarse = 0;
+    let points: Vec<(Vec3, Vec3, f32)> = tile
+        .iter()
+        .map(|&(x, n)| {
+            let (estimate, taken) = coarse_estimate(tree, x, n, falloff, span);
+            coarse = taken;
+            (x, n, estimate)
+        })
+        .collect();
+    let subs: Vec<SubBlock> =
+        points.chunks(CUT_TILE / CUT_SUBS).filter_map(|c| SubBlock::new(c, cut_error)).collect();
+    (select_cut(tree, &subs, falloff.d_min * falloff.d_min, capacity), coarse)
+}
+
+/// The cut gather of one tile, as the GPU computes it from the host's cut: each
+/// receiver's sum of the tile's cut, tree by tree with its visibility factor.
+pub fn cut_tile(tree: &LightTree, tile: &[Receiver], falloff: Falloff, cut_error: f32) -> Vec<CutResult> {
+    let points: Vec<(Vec3, Vec3)> = tile.iter().map(|r| (r.x, r.n)).collect();
+    let vpls = (tree.nodes.len() + tree.roots) / 2;
+    let capacity = CutListLayout::new(vpls, tree.roots).stride - CUT_HEADER;
+    let (cut, coarse) = choose_tile_cut(tree, &points, falloff, cut_error, capacity);
+    let share = cut.bounds as f32 / tile.len().max(1) as f32;
+    tile.iter()
+        .map(|r| {
+            let (irradiance, representatives) = sum_cut(tree, cut.trees.as_deref(), r, falloff);
+            let evaluations = coarse as f32 + representatives as f32 + share;
+            CutResult { irradiance, evaluations, representatives }
+        })
+        .collect()
+}
+
+/// Every tile's cut, as the shaders read them (gather.glsl's `cut_lists`, laid out as
+/// `layout` says): per tile of [`CUT_TILE`] consecutive vertices its header (where its list starts: its own words, or the list of every leaf
+/// where its cut did not fit; the coarse cut's nodes; the walk's sub-block bounds) and
+/// its list, per tree its count and its nodes; then the list of every leaf. Chosen on
+/// the host, in parallel over tiles, whenever the VPLs change.
+pub fn tile_cuts(
+    tree: &LightTree,
+    (positions, normals): (&[Vec3], &[Vec3]),
+    falloff: Falloff,
+    cut_error: f32,
+    layout: CutListLayout,
+) -> Vec<u32> {
+    use rayon::prelude::*;
+    let points: Vec<(Vec3, Vec3)> = positions.iter().copied().zip(normals.iter().copied()).collect();
+    let mut words = vec![0u32; layout.words(points.len())];
+    let leaves_at = points.len().div_ceil(CUT_TILE) * layout.stride;
+    let (tiles, leaves) = words.split_at_mut(leaves_at);
+    write_list(leaves, &every_leaf(tree));
+    let tiles = tiles.par_chunks_mut(layout.stride).enumerate();
+    tiles.zip(points.par_chunks(CUT_TILE)).for_each(|((t, out), tile)| {
+        let (cut, coarse) = choose_tile_cut(tree, tile, falloff, cut_error, layout.stride - CUT_HEADER);
+        let own = t * layout.stride + CUT_HEADER;
+        out[0] = if cut.trees.is_some() { own } else { leaves_at } as u32;
+        out[1] = coarse;
+        out[2] = cut.bounds;
+        if let Some(trees) = cut.trees {
+            write_list(&mut out[CUT_HEADER..], &trees);
+        }
+    });
+    words
+}
+
+/// Every leaf of each tree, in depth-first order.
+fn every_leaf(tree: &LightTree) -> Vec<Vec<usize>> {
+    let (mut trees, mut root) = (Vec::new(), 0);
+    while root < tree.nodes.len() {
+        let end = tree.nodes[root].skip();
+        trees.push((root..end).filter(|&i| tree.is_leaf(i)).collect());
+        root = end;
+    }
+    trees
+}
+
+/// A list as the shader reads it: per tree its count, then its nodes.
+fn write_list(out: &mut [u32], trees: &[Vec<usize>]) {
+    let mut at = 0;
+    for nodes in trees {
+        out[at] = nodes.len() as u32;
+        for (slot, &i) in out[at + 1..].iter_mut().zip(nodes) {
+            *slot = i as u32;
+        }
+        at += 1 + nodes.len();
+    }
+}
+
+/// A receiver's sum of its tile's cut (every VPL where it overflowed), tree by tree.
+fn sum_cut(tree: &LightTree, trees: Option<&[Vec<usize>]>, r: &Receiver, falloff: Falloff) -> (Vec3, u32) {
+    let (mut sum, mut summed, mut root, mut t) = (Vec3::ZERO, 0, 0, 0);
+    while root < tree.nodes.len() {
+        let end = tree.nodes[root].skip();
+        let nodes: Vec<usize> = match trees {
+            Some(trees) => trees[t].clone(),
+            None => (root..end).filter(|&i| tree.is_leaf(i)).collect(),
+        };
+        let part: Vec3 = nodes.iter().map(|&i| representative_light(&tree.nodes[i], r.x, r.n, falloff)).sum();
+        sum += r.visibility[tree.nodes[root].cluster()] * part;
+        summed += nodes.len() as u32;
+        (root, t) = (end, t + 1);
+    }
+    (sum, summed)
+}
+
+/// The cut gather at one vertex alone (a tile of one).
 pub fn cut_vertex(
     tree: &LightTree,
     x: Vec3,
@@ -356,162 +603,22 @@ pub fn cut_vertex(
     visibility: &[f32],
     cut_error: f32,
 ) -> CutResult {
-    cut_group(tree, &[vec![Receiver { x, n, visibility }]], falloff, cut_error)[0][0]
+    cut_tile(tree, &[Receiver { x, n, visibility }], falloff, cut_error)[0]
 }
 
-/// A block's state in a pass: the receivers still in it (their cut not yet settled).
-struct BlockPass<'a> {
-    receivers: &'a [Receiver<'a>],
-    shape: ReceiverBlock,
-    /// Per receiver: the light its threshold assumes, and whether its cut has settled.
-    estimates: Vec<f32>,
-    settled: Vec<bool>,
-    /// Direction bounds taken for the block, and per receiver the representatives it
-    /// summed.
-    bounds: u32,
-    representatives: Vec<u32>,
-    irradiance: Vec<Vec3>,
-}
-
-impl BlockPass<'_> {
-    fn active(&self) -> bool {
-        self.settled.iter().any(|&s| !s)
-    }
-}
-
-/// The cut gather at a group of blocks that walk the tree together, as a GPU's subgroup
-/// of invocations does: each block bounds a node's direction once for its receivers
-/// ([`direction_bound`]), each receiver divides that by its own distance, and the group
-/// splits the node when any receiver still in the pass finds its bound above its own
-/// threshold, and accepts it when none does. Every receiver's cut is then at least as
-/// fine as its own bound would make it. Each receiver keeps its own estimate and
-/// passes; one whose pass has settled no longer votes.
-pub fn cut_group(
+/// The cut gather at every receiver, in the GPU's tiles of [`CUT_TILE`] consecutive
+/// vertices, in parallel over tiles.
+pub fn gather_cut_tiles(
+    receivers: &[Receiver],
     tree: &LightTree,
-    group: &[Vec<Receiver>],
     falloff: Falloff,
     cut_error: f32,
-) -> Vec<Vec<CutResult>> {
-    let d_min2 = falloff.d_min * falloff.d_min;
-    let mut blocks: Vec<BlockPass> =
-        group.iter().map(|receivers| start_block(tree, receivers, d_min2)).collect();
-    // Each pass's threshold comes from the light the last one found (the first from the
-    // upper bound); a pass that finds much less than it assumed is redone.
-    for _ in 0..CUT_PASSES {
-        if !blocks.iter().any(BlockPass::active) {
-            break;
-        }
-        let sums = cut_pass(tree, &mut blocks, falloff, cut_error);
-        for (block, sums) in blocks.iter_mut().zip(sums) {
-            for (k, sum) in sums.into_iter().enumerate() {
-                let Some(sum) = sum else { continue };
-                block.irradiance[k] = sum;
-                let found = luminance(sum);
-                if found >= SETTLED * block.estimates[k] {
-                    block.settled[k] = true;
-                } else {
-                    block.estimates[k] = found;
-                }
-            }
-        }
-    }
-    blocks.iter().map(block_results).collect()
+) -> Vec<CutResult> {
+    use rayon::prelude::*;
+    receivers.par_chunks(CUT_TILE).flat_map_iter(|tile| cut_tile(tree, tile, falloff, cut_error)).collect()
 }
 
-/// A block before its first pass: each receiver's estimate is an upper bound of its
-/// light, its bounds of the roots.
-fn start_block<'a>(tree: &LightTree, receivers: &'a [Receiver<'a>], d_min2: f32) -> BlockPass<'a> {
-    let shape = ReceiverBlock::new(receivers.iter().map(|r| (r.x, r.n)));
-    let mut estimates = vec![0.0f32; receivers.len()];
-    let (mut root, mut bounds) = (0, 0);
-    while root < tree.nodes.len() {
-        let node = &tree.nodes[root];
-        let direction = direction_bound(node, &shape);
-        bounds += 1;
-        for (estimate, r) in estimates.iter_mut().zip(receivers) {
-            *estimate += r.visibility[node.cluster()] * bound(node, direction, r.x, d_min2);
-        }
-        root = node.skip();
-    }
-    let n = receivers.len();
-    BlockPass {
-        receivers,
-        shape,
-        estimates,
-        settled: vec![false; n],
-        bounds,
-        representatives: vec![0; n],
-        irradiance: vec![Vec3::ZERO; n],
-    }
-}
-
-/// Each receiver's light and its evaluations: its representatives, and its share of the
-/// block's direction bounds (as the shader counts them; the distances are not counted).
-fn block_results(block: &BlockPass) -> Vec<CutResult> {
-    let share = block.bounds as f32 / block.receivers.len() as f32;
-    let results = block.irradiance.iter().zip(&block.representatives);
-    results
-        .map(|(&irradiance, &r)| CutResult { irradiance, evaluations: r as f32 + share, representatives: r })
-        .collect()
-}
-
-/// One depth-first pass of the group: a node is split when any receiver still in the
-/// pass finds its bound (× its visibility factor) above its threshold, else accepted by
-/// all (its representative's light added where the bound is not 0, its subtree
-/// skipped); leaves are their VPL, exactly. A receiver whose cut has settled neither
-/// votes nor sums.
-fn cut_pass(
-    tree: &LightTree,
-    blocks: &mut [BlockPass],
-    falloff: Falloff,
-    cut_error: f32,
-) -> Vec<Vec<Option<Vec3>>> {
-    let d_min2 = falloff.d_min * falloff.d_min;
-    let mut sums: Vec<Vec<Option<Vec3>>> =
-        blocks.iter().map(|b| b.settled.iter().map(|&s| (!s).then_some(Vec3::ZERO)).collect()).collect();
-    let mut keys: Vec<Vec<f32>> = blocks.iter().map(|b| vec![0.0; b.receivers.len()]).collect();
-    let mut i = 0;
-    while i < tree.nodes.len() {
-        let node = &tree.nodes[i];
-        let leaf = tree.is_leaf(i);
-        let mut split = false;
-        for (block, keys) in blocks.iter_mut().zip(&mut keys) {
-            let bounding = !leaf && block.active();
-            let direction = if bounding { direction_bound(node, &block.shape) } else { 0.0 };
-            block.bounds += bounding as u32;
-            for (k, key) in keys.iter_mut().enumerate() {
-                let r = &block.receivers[k];
-                let voting = bounding && !block.settled[k];
-                *key = if voting {
-                    r.visibility[node.cluster()] * bound(node, direction, r.x, d_min2)
-                } else {
-                    0.0
-                };
-                split |= voting && *key > cut_error * block.estimates[k];
-            }
-        }
-        if split {
-            i += 1;
-            continue;
-        }
-        for ((block, sums), keys) in blocks.iter_mut().zip(&mut sums).zip(&keys) {
-            for (k, sum) in sums.iter_mut().enumerate() {
-                let Some(sum) = sum.as_mut() else { continue };
-                if !(leaf || keys[k] > 0.0) {
-                    continue;
-                }
-                let r = &block.receivers[k];
-                let light = super::reference::vpl_irradiance(&node.representative(), r.x, r.n, falloff);
-                *sum += r.visibility[node.cluster()] * light;
-                block.representatives[k] += 1;
-            }
-        }
-        i = node.skip();
-    }
-    sums
-}
-
-/// The cut gather at every vertex, each walking the tree alone (global visibility).
+/// The cut gather at every vertex, global visibility (all factors 1).
 pub fn gather_cut(
     positions: &[Vec3],
     normals: &[Vec3],
@@ -519,70 +626,10 @@ pub fn gather_cut(
     falloff: Falloff,
     cut_error: f32,
 ) -> Vec<CutResult> {
-    use rayon::prelude::*;
-    let ones = vec![1.0; tree.roots.max(1)];
-    positions
-        .par_iter()
-        .zip(normals.par_iter())
-        .map(|(&x, &n)| cut_vertex(tree, x, n, falloff, &ones, cut_error))
-        .collect()
-}
-
-/// The cut gather at every vertex in the groups the GPU walked the tree in
-/// (`groups[v]`: vertex v's group, as the shader reports it; `block`: the vertices an
-/// invocation takes, consecutive), global visibility.
-pub fn gather_cut_grouped(
-    positions: &[Vec3],
-    normals: &[Vec3],
-    groups: &[u32],
-    block: usize,
-    tree: &LightTree,
-    falloff: Falloff,
-    cut_error: f32,
-) -> Vec<CutResult> {
     let ones = vec![1.0; tree.roots.max(1)];
     let receivers: Vec<Receiver> =
         positions.iter().zip(normals).map(|(&x, &n)| Receiver { x, n, visibility: &ones }).collect();
-    gather_in_groups(&receivers, groups, block, tree, falloff, cut_error)
-}
-
-/// [`cut_group`] over the vertices sharing each group id, in blocks of the vertices
-/// v / `block` names (an invocation's: the shader's vertices `block`·i .. `block`·(i + 1)),
-/// in parallel over groups.
-pub fn gather_in_groups(
-    receivers: &[Receiver],
-    groups: &[u32],
-    block: usize,
-    tree: &LightTree,
-    falloff: Falloff,
-    cut_error: f32,
-) -> Vec<CutResult> {
-    use rayon::prelude::*;
-    use std::collections::BTreeMap;
-    let mut members: BTreeMap<u32, BTreeMap<usize, Vec<usize>>> = Default::default();
-    for (v, &g) in groups.iter().enumerate() {
-        members.entry(g).or_default().entry(v / block.max(1)).or_default().push(v);
-    }
-    let members: Vec<Vec<Vec<usize>>> = members.into_values().map(|b| b.into_values().collect()).collect();
-    // Per group: its blocks' vertices, and their cuts.
-    type GroupCut = (Vec<Vec<usize>>, Vec<Vec<CutResult>>);
-    let cuts: Vec<GroupCut> = members
-        .into_par_iter()
-        .map(|blocks| {
-            let group: Vec<Vec<Receiver>> =
-                blocks.iter().map(|b| b.iter().map(|&v| receivers[v]).collect()).collect();
-            let cut = cut_group(tree, &group, falloff, cut_error);
-            (blocks, cut)
-        })
-        .collect();
-    let mut results =
-        vec![CutResult { irradiance: Vec3::ZERO, evaluations: 0.0, representatives: 0 }; receivers.len()];
-    for (blocks, cut) in cuts {
-        for (v, c) in blocks.into_iter().flatten().zip(cut.into_iter().flatten()) {
-            results[v] = c;
-        }
-    }
-    results
+    gather_cut_tiles(&receivers, tree, falloff, cut_error)
 }
 
 /// The per-vertex relative RMSE of `cut` against `full`, √(mean |c − f|² / |f|²), over

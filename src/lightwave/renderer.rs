@@ -115,6 +115,8 @@ pub struct Renderer {
     /// The cut gather's light forest over the VPLs in the slot's order (empty with the
     /// full gather).
     light_tree: LightTree,
+    /// The host's time choosing the last recomputed frame's tile cuts.
+    cut_selection_ms: f64,
     /// The integrated method's in-between VPLs of the last recomputed frame (see
     /// [`in_between_eyes`]); empty in the other modes.
     in_between: Vec<Vpl>,
@@ -186,6 +188,7 @@ impl Renderer {
             shaded_with: None,
             clusters: None,
             light_tree: LightTree::default(),
+            cut_selection_ms: 0.0,
             cluster_count: 0,
             in_between: Vec::new(),
             next_slot: 0,
@@ -393,6 +396,41 @@ impl Renderer {
             slot.light_tree.write(0, bytemuck::cast_slice(&self.light_tree.nodes));
         }
         self.clusters = clusters;
+        self.write_tile_cuts(index);
+    }
+
+    /// The cut gather's tiles' cuts, chosen on the host from the new light forest and
+    /// the vertices where they now are (light_tree::tile_cuts), into the slot; the time
+    /// it took is [`Renderer::cut_selection_ms`].
+    fn write_tile_cuts(&mut self, index: usize) {
+        if self.light_tree.nodes.is_empty() {
+            self.cut_selection_ms = 0.0;
+            return;
+        }
+        let started = std::time::Instant::now();
+        let (positions, normals) = (self.scene.world_positions(), self.scene.world_normals());
+        let words = super::light_tree::tile_cuts(
+            &self.light_tree,
+            (&positions, &normals),
+            self.falloff,
+            self.settings.cut_error,
+            self.cut_list_layout(),
+        );
+        self.slots[index].cut_lists.write(0, bytemuck::cast_slice(&words));
+        self.cut_selection_ms = started.elapsed().as_secs_f64() * 1e3;
+    }
+
+    /// The cut-list buffer's layout, as the slots were planned.
+    fn cut_list_layout(&self) -> super::light_tree::CutListLayout {
+        let vpl_count = super::vpl::vpl_count(self.settings.angle, self.settings.vpls_per_ray);
+        resources::cut_list_layout(&self.settings, vpl_count)
+    }
+
+    /// The host's time choosing the tiles' cuts in the last frame that recomputed them
+    /// (the coarse estimates and one walk of the forest per tile), in ms; 0 without the
+    /// cut gather. Part of the cut gather's cost beside its GPU time.
+    pub fn cut_selection_ms(&self) -> f64 {
+        self.cut_selection_ms
     }
 
     /// The cut gather's light forest of the last recomputed frame (empty with the full
@@ -526,7 +564,7 @@ impl Renderer {
             cluster_count: self.cluster_count,
             cut_gather: !self.light_tree.nodes.is_empty() as u32,
             cut_error: s.cut_error,
-            cut_settled: super::light_tree::SETTLED,
+            cut_list_stride: self.cut_list_layout().stride as u32,
             tree_nodes: self.light_tree.nodes.len() as u32,
         }
     }
@@ -590,22 +628,17 @@ impl Renderer {
     }
 
     /// The VPL-sized evaluations each vertex's gather made, as the shader counted them:
-    /// every VPL for the full gather; for the cut, its representatives and its share of
-    /// its block's bounds.
+    /// every VPL for the full gather; for the cut, its coarse estimate's, its
+    /// representatives and its share of its tile's bounds.
     pub fn read_gather_evaluations(&self) -> GpuResult<Vec<f32>> {
         let raw = self.read_visibility_buffer()?;
         Ok(raw.iter().map(|v| v[2]).collect())
     }
 
-    /// The consecutive vertices one gather invocation takes: the cut's blocks of
-    /// receivers that share a bound (`light_tree::gather_in_groups` takes the same).
-    pub fn gather_block(&self) -> usize {
-        self.gather.schedule.vertices_per_invocation() as usize
-    }
-
-    /// The group of vertices each vertex's cut was walked with (the cut gather's GPU
-    /// subgroup; the oracle, `light_tree::gather_in_groups`, takes the same groups).
-    pub fn read_gather_groups(&self) -> GpuResult<Vec<u32>> {
+    /// The tile each vertex's cut was shared in (the cut gather's workgroup, of
+    /// `CUT_TILE` consecutive vertices, as the oracle, `light_tree::gather_cut_tiles`,
+    /// takes them).
+    pub fn read_gather_tiles(&self) -> GpuResult<Vec<u32>> {
         let raw = self.read_visibility_buffer()?;
         Ok(raw.iter().map(|v| v[3] as u32).collect())
     }

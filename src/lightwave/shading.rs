@@ -22,20 +22,15 @@ impl GatherSchedule {
             chosen => chosen,
         }
     }
-    /// Vertices one invocation gathers, consecutive: the cut gather's block of receivers
-    /// that share one bound per node (light_tree.rs, `ReceiverBlock`).
-    pub fn vertices_per_invocation(self) -> u32 {
-        match self {
-            GatherSchedule::Tiled | GatherSchedule::Auto => 1,
-            GatherSchedule::Blocked => super::interface::BLOCKED_VERTICES,
-        }
-    }
-    /// Vertices one workgroup gathers (the tiled shaders' 128 invocations, the blocked
-    /// ones' 64).
-    fn vertices_per_group(self) -> u32 {
-        match self {
-            GatherSchedule::Tiled | GatherSchedule::Auto => 128,
-            GatherSchedule::Blocked => 64 * self.vertices_per_invocation(),
+    /// Vertices one workgroup gathers: the full gather's tiled shader has 128
+    /// invocations, its blocked one 64 of `BLOCKED_VERTICES` each; the cut's workgroup
+    /// is one tile of `CUT_TILE` vertices, which share its cut (light_tree.rs).
+    fn vertices_per_group(self, method: GatherMethod) -> u32 {
+        use super::interface::{BLOCKED_VERTICES, CUT_TILE};
+        match (self, method) {
+            (_, GatherMethod::Cut) => CUT_TILE,
+            (GatherSchedule::Tiled | GatherSchedule::Auto, GatherMethod::Full) => 128,
+            (GatherSchedule::Blocked, GatherMethod::Full) => 64 * BLOCKED_VERTICES,
         }
     }
     /// The shader of this schedule for `method`: the cut has pipelines of its own, whose
@@ -85,7 +80,7 @@ pub struct FrameUniforms {
     pub cluster_count: u32,
     pub cut_gather: u32,
     pub cut_error: f32,
-    pub cut_settled: f32,
+    pub cut_list_stride: u32,
     pub tree_nodes: u32,
 }
 
@@ -114,8 +109,9 @@ pub struct FrameInputs<'a> {
     pub near_samples: &'a Buffer,
     /// The integrated method's in-between VPLs, pair-major (see vpl::in_between_vpls).
     pub step_eyes: &'a Buffer,
-    /// The cut gather's light forest (see light_tree.rs).
+    /// The cut gather's light forest and its tiles' cuts (see light_tree.rs).
     pub light_tree: &'a Buffer,
+    pub cut_lists: &'a Buffer,
 }
 
 /// The layout of the frame set (common.glsl's bindings), shared by both passes.
@@ -147,6 +143,7 @@ pub fn frame_layout(gpu: &Gpu) -> GpuResult<SetLayout> {
         Binding::images(b::DIRECT_DEPTH, S::COMPUTE, 1),
         Binding::storage(b::STEP_EYES, S::COMPUTE),
         Binding::storage(b::LIGHT_TREE, S::COMPUTE),
+        Binding::storage(b::CUT_LISTS, S::COMPUTE),
     ];
     // The full gather's push constants: the range of VPLs a dispatch takes.
     SetLayout::new(gpu, &bindings, Some((S::COMPUTE, std::mem::size_of::<VplRange>() as u32)))
@@ -197,6 +194,7 @@ pub fn frame_set(gpu: &Gpu, layout: &SetLayout, inputs: &FrameInputs) -> GpuResu
         (b::NEAR_SAMPLES, inputs.near_samples),
         (b::STEP_EYES, inputs.step_eyes),
         (b::LIGHT_TREE, inputs.light_tree),
+        (b::CUT_LISTS, inputs.cut_lists),
     ];
     for (binding, buffer) in storage {
         set.write_storage(binding, buffer);
@@ -273,7 +271,11 @@ impl GatherPass {
                 );
             }
             layout.push(cmd, bytemuck::bytes_of(range));
-            gpu::commands::dispatch(gpu, cmd, vertex_count.div_ceil(self.schedule.vertices_per_group()));
+            gpu::commands::dispatch(
+                gpu,
+                cmd,
+                vertex_count.div_ceil(self.schedule.vertices_per_group(self.method)),
+            );
         }
         gpu::commands::memory_barrier(
             gpu,
@@ -404,7 +406,7 @@ mod tests {
             ("cluster_count", offset_of!(FrameUniforms, cluster_count)),
             ("cut_gather", offset_of!(FrameUniforms, cut_gather)),
             ("cut_error", offset_of!(FrameUniforms, cut_error)),
-            ("cut_settled", offset_of!(FrameUniforms, cut_settled)),
+            ("cut_list_stride", offset_of!(FrameUniforms, cut_list_stride)),
             ("tree_nodes", offset_of!(FrameUniforms, tree_nodes)),
         ];
         let generated: Vec<(&str, usize)> =

@@ -15,8 +15,8 @@
 //!
 //! * The cut gather (`--gather cut`, light_tree.rs) on the same device, timed the same
 //!   way, with the evaluations its shader counted, its per-vertex relative RMSE against
-//!   the full gather's irradiance (the f64 oracle's), and a check against its CPU oracle (the same passes
-//!   in the groups the GPU walked them in): a cut that strays from its oracle fails.
+//!   the full gather's irradiance (the f64 oracle's), and a check against its CPU oracle
+//!   (the same tiles, estimates and cuts): a cut that strays from its oracle fails.
 //!
 //! `--angles` sweeps the VPL count (a = 1° is 162,005 VPLs at K = 5); each scene and
 //! angle is a row. The frame leaves the surface wave's near field off: this measures
@@ -442,11 +442,9 @@ fn bench_cut(gpu: &Gpu, scene: Scene, settings: &RenderSettings, runs: u32) -> R
     let irradiance = renderer.read_irradiance()?;
     let evaluations =
         renderer.read_gather_evaluations()?.iter().map(|&e| e as f64).sum::<f64>().round() as u64;
-    let (groups, block) = (renderer.read_gather_groups()?, renderer.gather_block());
     let (positions, normals) = (&renderer.scene.mesh.positions, &renderer.scene.mesh.normals);
     let (tree, cut_error) = (renderer.light_tree(), renderer.settings.cut_error);
-    let oracle =
-        light_tree::gather_cut_grouped(positions, normals, &groups, block, tree, renderer.falloff, cut_error);
+    let oracle = light_tree::gather_cut(positions, normals, tree, renderer.falloff, cut_error);
     let max = oracle.iter().map(|c| c.irradiance.max_element()).fold(0.0, f32::max);
     let matching = irradiance
         .iter()

@@ -82,6 +82,12 @@ fn leaves_under(tree: &LightTree, i: usize) -> Vec<Vpl> {
     (i..tree.nodes[i].skip()).filter(|&j| tree.is_leaf(j)).map(|j| tree.nodes[j].representative()).collect()
 }
 
+/// The sub-block of `points` (position, normal), its estimates 0.
+fn sub_block_of(points: &[(Vec3, Vec3)]) -> SubBlock {
+    let with_estimates: Vec<(Vec3, Vec3, f32)> = points.iter().map(|&(x, n)| (x, n, 0.0)).collect();
+    SubBlock::new(&with_estimates, 0.02).expect("a point at least")
+}
+
 #[test]
 fn a_bound_holds_for_every_vpl_of_its_node() {
     // The bound of every node at many receivers is at least what each of its VPLs gives
@@ -94,13 +100,13 @@ fn a_bound_holds_for_every_vpl_of_its_node() {
         let receivers = pseudo_random_vpls(40, Lobe::Lambertian);
         for r in &receivers {
             let (x, n) = (r.position() * 1.5, r.direction());
-            let frame = ReceiverBlock::point(x, n);
+            let alone = sub_block_of(&[(x, n)]);
             for (i, node) in tree.nodes.iter().enumerate() {
                 let most = leaves_under(&tree, i)
                     .iter()
                     .map(|v| luminance(crate::lightwave::reference::vpl_irradiance(v, x, n, falloff)))
                     .fold(0.0, f32::max);
-                let b = bound(node, direction_bound(node, &frame), x, d_min2);
+                let b = sub_bound(node, &alone, d_min2);
                 assert!(b >= most * (1.0 - 1e-3), "{lobe:?} node {i}: bound {b} < a VPL's {most}");
             }
         }
@@ -108,32 +114,32 @@ fn a_bound_holds_for_every_vpl_of_its_node() {
 }
 
 #[test]
-fn a_blocks_bound_holds_for_every_receiver_of_the_block_and_every_vpl_of_its_node() {
-    // Blocks of eight neighbours, as an invocation of the blocked schedule takes them:
-    // on one plane with one normal, and spread over a corner with three.
+fn a_sub_blocks_bound_holds_for_every_receiver_of_it_and_every_vpl_of_its_node() {
+    // Sub-blocks of neighbours, as a tile's: on one plane with one normal, and spread
+    // over a corner with three.
     for lobe in [Lobe::Lambertian, Lobe::Obliquity] {
         let vpls = pseudo_random_vpls(120, lobe);
         let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
         let falloff = Falloff::clamped(0.05);
         let d_min2 = falloff.d_min * falloff.d_min;
-        let flat: Vec<(Vec3, Vec3)> =
-            (0..8).map(|i| (Vec3::new(0.02 * i as f32, 0.0, 0.3), Vec3::Y)).collect();
-        let corner: Vec<(Vec3, Vec3)> = (0..8)
+        let flat: Vec<(Vec3, Vec3)> = (0..32)
+            .map(|i| (Vec3::new(0.02 * (i % 8) as f32, 0.0, 0.3 + 0.02 * (i / 8) as f32), Vec3::Y))
+            .collect();
+        let corner: Vec<(Vec3, Vec3)> = (0..32)
             .map(|i| {
                 let n = [Vec3::Y, Vec3::X, Vec3::Z][i % 3];
-                (Vec3::new(-1.0, 0.0, -1.0) + 0.03 * i as f32 * Vec3::ONE, n)
+                (Vec3::new(-1.0, 0.0, -1.0) + 0.01 * i as f32 * Vec3::ONE, n)
             })
             .collect();
         for points in [flat, corner] {
-            let block = ReceiverBlock::new(points.iter().copied());
+            let sub = sub_block_of(&points);
             for (i, node) in tree.nodes.iter().enumerate() {
-                let direction = direction_bound(node, &block);
+                let b = sub_bound(node, &sub, d_min2);
                 for &(x, n) in &points {
                     let most = leaves_under(&tree, i)
                         .iter()
                         .map(|v| luminance(crate::lightwave::reference::vpl_irradiance(v, x, n, falloff)))
                         .fold(0.0, f32::max);
-                    let b = bound(node, direction, x, d_min2);
                     assert!(b >= most * (1.0 - 1e-3), "{lobe:?} node {i}: bound {b} < a VPL's {most}");
                 }
             }
@@ -184,11 +190,26 @@ fn clusters_behind_the_receiver_are_never_split_and_give_nothing() {
     let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
     // A receiver above all the VPLs, facing up: every one is behind its plane.
     let cut = cut_vertex(&tree, Vec3::new(0.0, 10.0, 0.0), Vec3::Y, Falloff::clamped(0.05), &[1.0], 0.0);
+    let (_, coarse) = coarse_estimate(&tree, Vec3::ZERO, Vec3::Y, Falloff::clamped(0.05), coarse_span(200));
     assert_eq!(
-        (cut.irradiance, cut.evaluations),
-        (Vec3::ZERO, 2.0),
-        "the root's bound, 0, twice: nothing to evaluate"
+        (cut.irradiance, cut.representatives, cut.evaluations),
+        (Vec3::ZERO, 0, coarse as f32 + CUT_SUBS as f32),
+        "the root's bound, 0, in each sub-block: the root dropped, nothing to evaluate"
     );
+}
+
+#[test]
+fn a_tile_whose_cut_does_not_fit_gathers_every_vpl() {
+    // Over a field of VPLs with no error allowed every leaf is in the cut: more than
+    // the list holds, so the tile sums every VPL, exactly the full gather.
+    let vpls = pseudo_random_vpls(CUT_LIST + 10, Lobe::Obliquity);
+    let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
+    let falloff = Falloff::clamped(0.05);
+    let (x, n) = (Vec3::new(0.1, -0.5, 0.0), Vec3::Y);
+    let cut = cut_vertex(&tree, x, n, falloff, &[1.0], 0.0);
+    let full = gather_vertex(&vpls, x, n, falloff);
+    assert_eq!(cut.representatives as usize, vpls.len(), "every VPL");
+    assert!((cut.irradiance - full).abs().max_element() <= 1e-4 * full.max_element(), "{cut:?} {full}");
 }
 
 #[test]
@@ -204,22 +225,18 @@ fn each_visibility_cluster_weighs_its_own_tree() {
 
 #[test]
 fn on_cornell_dense_a_two_percent_cut_is_within_two_percent_for_an_eighth_of_the_work() {
-    // Each vertex alone (a GPU's tiled schedule walks subgroups of such), and as lavapipe
-    // walks them: subgroups of 64 consecutive vertices in blocks of 8 sharing bounds.
+    // In the GPU's tiles of 128 consecutive vertices (both schedules take the same).
     let (positions, normals, vpls, falloff) = scene_wave("cornell-dense", 5, 5);
     let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
     let full = crate::lightwave::reference::gather_cpu(&positions, &normals, &vpls, falloff);
-    let lavapipe_groups: Vec<u32> = (0..positions.len() as u32).map(|v| v / 64).collect();
-    let alone = gather_cut(&positions, &normals, &tree, falloff, 0.02);
-    let blocked = gather_cut_grouped(&positions, &normals, &lavapipe_groups, 8, &tree, falloff, 0.02);
-    for (cut, how) in [(alone, "alone"), (blocked, "in blocks of 8")] {
-        let irradiance: Vec<Vec3> = cut.iter().map(|c| c.irradiance).collect();
-        let evaluations: f64 = cut.iter().map(|c| c.evaluations as f64).sum();
-        let ratio = (positions.len() * vpls.len()) as f64 / evaluations;
-        let error = relative_rmse(&irradiance, &full);
-        assert!(error <= 0.02, "{how}: relative RMSE {error:.4}");
-        assert!(ratio >= 8.0, "{how}: {ratio:.1}× fewer evaluations");
-    }
+    let cut = gather_cut(&positions, &normals, &tree, falloff, 0.02);
+    let irradiance: Vec<Vec3> = cut.iter().map(|c| c.irradiance).collect();
+    let evaluations: f64 = cut.iter().map(|c| c.evaluations as f64).sum();
+    let ratio = (positions.len() * vpls.len()) as f64 / evaluations;
+    let error = relative_rmse(&irradiance, &full);
+    println!("cornell-dense: {ratio:.1}x fewer evaluations, relative RMSE {error:.4}");
+    assert!(error <= 0.02, "relative RMSE {error:.4}");
+    assert!(ratio >= 8.0, "{ratio:.1}× fewer evaluations");
 }
 
 /// `cargo test --lib light_tree -- --ignored --nocapture`: the cut's figures on the
@@ -227,34 +244,18 @@ fn on_cornell_dense_a_two_percent_cut_is_within_two_percent_for_an_eighth_of_the
 #[test]
 #[ignore]
 fn print_cut_figures() {
-    for (name, angle, k) in [("cornell", 5, 5), ("cornell-dense", 5, 5), ("cornell", 2, 5)] {
+    for (name, angle, k) in [("cornell", 5, 5), ("cornell-dense", 5, 5), ("cornell", 2, 5), ("cornell", 1, 5)]
+    {
         let (positions, normals, vpls, falloff) = scene_wave(name, angle, k);
         let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
-        let full = crate::lightwave::reference::gather_cpu(&positions, &normals, &vpls, falloff);
-        for error in [0.005, 0.01, 0.02, 0.05] {
+        let full = crate::lightwave::reference::gather_cpu_fast(&positions, &normals, &vpls, falloff);
+        for error in [0.01, 0.02, 0.05] {
             let cut = gather_cut(&positions, &normals, &tree, falloff, error);
-            // As lavapipe's subgroups walk the tree: 64 consecutive vertices, in blocks of 8.
-            let groups: Vec<u32> = (0..positions.len() as u32).map(|v| v / 64).collect();
-            let grouped = gather_cut_grouped(&positions, &normals, &groups, 8, &tree, falloff, error);
-            let g_irr: Vec<Vec3> = grouped.iter().map(|c| c.irradiance).collect();
-            let g_evals: f64 = grouped.iter().map(|c| c.evaluations as f64).sum();
-            let fewer = (positions.len() * vpls.len()) as f64 / g_evals;
-            println!(
-                "  in groups of 64 (blocks of 8): {fewer:.1}x fewer, rel RMSE {:.4}",
-                relative_rmse(&g_irr, &full)
-            );
             let irradiance: Vec<Vec3> = cut.iter().map(|c| c.irradiance).collect();
             let evaluations: f64 = cut.iter().map(|c| c.evaluations as f64).sum();
-            let mut sizes: Vec<f32> = cut.iter().map(|c| c.evaluations).collect();
-            sizes.sort_by(f32::total_cmp);
-            let capped = format!(
-                "evaluations median {} p90 {} max {}",
-                sizes[sizes.len() / 2],
-                sizes[sizes.len() * 9 / 10],
-                sizes[sizes.len() - 1]
-            );
+            let overflowed = cut.iter().filter(|c| c.representatives as usize == vpls.len()).count();
             println!(
-                "{name} a={angle}: {} vertices, {} VPLs, error {error}: {:.1}x fewer evaluations, rel RMSE {:.4}, {capped} capped",
+                "{name} a={angle}: {} vertices, {} VPLs, error {error}: {:.1}x fewer evaluations, rel RMSE {:.4}, {overflowed} vertices in overflowed tiles",
                 positions.len(),
                 vpls.len(),
                 (positions.len() * vpls.len()) as f64 / evaluations,

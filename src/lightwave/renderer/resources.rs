@@ -3,7 +3,7 @@
 //! from the frame logic in `renderer.rs`, which only reads and writes them. Their
 //! descriptions ([`TargetPlan`], [`SlotPlan`]) are what `budget` replays to estimate a
 //! configuration, so the estimate and the allocations share every name and size.
-use super::super::light_tree::LightNode;
+use super::super::light_tree::{self, LightNode};
 use super::super::near_field::{self, NearSample};
 use super::super::scene_gpu::{SceneBuffers, TextureAtlas};
 use super::super::settings::{GatherMethod, Mode, RenderSettings};
@@ -45,6 +45,8 @@ pub(super) struct FrameSlot {
     pub(super) step_eyes: Buffer,
     /// The cut gather's light forest over the slot's VPLs.
     pub(super) light_tree: Buffer,
+    /// The cut gather's per-tile cuts, chosen on the host (light_tree::tile_cuts).
+    pub(super) cut_lists: Buffer,
     /// The wave generation `vpls` holds (0: none yet, or clustered order).
     pub(super) vpl_generation: u64,
     /// The near-field generation the near buffers hold (0: none yet).
@@ -162,6 +164,23 @@ pub(crate) fn light_tree_capacity(settings: &RenderSettings, vpl_count: usize) -
     }
 }
 
+/// Words of the cut-list buffer: the list of every leaf and a stride per tile of
+/// `CUT_TILE` vertices with the cut gather ([`cut_list_layout`]); one otherwise, as a
+/// storage buffer cannot be empty.
+pub(crate) fn cut_list_words(settings: &RenderSettings, vertices: usize, vpl_count: usize) -> u64 {
+    match settings.gather {
+        GatherMethod::Cut if settings.mode.has_indirect() => {
+            cut_list_layout(settings, vpl_count).words(vertices) as u64
+        }
+        _ => 1,
+    }
+}
+
+/// The cut-list buffer's layout, for as many trees as the forest can have.
+pub(crate) fn cut_list_layout(settings: &RenderSettings, vpl_count: usize) -> light_tree::CutListLayout {
+    light_tree::CutListLayout::new(vpl_count, cluster_capacity(settings) as usize)
+}
+
 /// Clusters the clustered estimator can have: one per map (accurate) or per test
 /// (integrated); at least one, as a storage buffer cannot be empty.
 pub(crate) fn cluster_capacity(settings: &RenderSettings) -> u64 {
@@ -184,6 +203,7 @@ pub(crate) struct SlotPlan {
     near_samples: BufferDesc<'static>,
     step_eyes: BufferDesc<'static>,
     light_tree: BufferDesc<'static>,
+    cut_lists: BufferDesc<'static>,
 }
 
 impl SlotPlan {
@@ -237,11 +257,16 @@ impl SlotPlan {
                 MemoryKind::VplBuffer,
                 light_tree_capacity(settings, vpl_count) * size_of::<LightNode>() as u64,
             ),
+            cut_lists: ssbo(
+                "cut lists",
+                MemoryKind::VplBuffer,
+                cut_list_words(settings, vertices, vpl_count) * 4,
+            ),
         }
     }
 
     /// In the order they are allocated.
-    pub(crate) fn in_order(&self) -> [&BufferDesc<'static>; 9] {
+    pub(crate) fn in_order(&self) -> [&BufferDesc<'static>; 10] {
         [
             &self.uniforms,
             &self.vpls,
@@ -252,6 +277,7 @@ impl SlotPlan {
             &self.near_samples,
             &self.step_eyes,
             &self.light_tree,
+            &self.cut_lists,
         ]
     }
 }
@@ -262,8 +288,8 @@ impl FrameSlot {
         let plan = SlotPlan::new(c.settings, (vertices, c.buffers.object_count), vpl_count);
         let created =
             plan.in_order().into_iter().map(|desc| Buffer::new(gpu, desc)).collect::<GpuResult<Vec<_>>>()?;
-        let [uniforms, vpls, indirect_info, clusters, transforms, near_ranges, near_samples, step_eyes, light_tree] =
-            <[Buffer; 9]>::try_from(created).ok().expect("one buffer per planned one");
+        let [uniforms, vpls, indirect_info, clusters, transforms, near_ranges, near_samples, step_eyes, light_tree, cut_lists] =
+            <[Buffer; 10]>::try_from(created).ok().expect("one buffer per planned one");
         let t = c.targets;
         let inputs = FrameInputs {
             uniforms: &uniforms,
@@ -283,6 +309,7 @@ impl FrameSlot {
             near_samples: &near_samples,
             step_eyes: &step_eyes,
             light_tree: &light_tree,
+            cut_lists: &cut_lists,
         };
         Ok(FrameSlot {
             frame_set: shading::frame_set(gpu, c.layout, &inputs)?,
@@ -302,6 +329,7 @@ impl FrameSlot {
             near_samples,
             step_eyes,
             light_tree,
+            cut_lists,
             vpl_generation: 0,
             near_generation: 0,
             submitted: None,
