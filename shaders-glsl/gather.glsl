@@ -19,7 +19,7 @@ struct NearSample { vec3 position; uint albedo; vec4 normal; };
 layout(std430, set = 0, binding = BINDING_FRAME_IRRADIANCE) buffer Irradiance { vec4 irradiance[]; };
 // The VPLs this dispatch takes, [first, first + count) (shading.rs, VplRange): the full
 // gather runs in ranges of at most GATHER_CHUNK, since lavapipe silently stops a
-// shader's loops after 65,535 iterations; the cut takes every VPL in one dispatch.
+// shader's loops after 65,535 iterations; the cut, in ranges of its lists' entries.
 layout(push_constant) uniform VplRange { uint first; uint count; } vpl_range;
 layout(std430, set = 0, binding = BINDING_FRAME_VPLS) readonly buffer Vpls { Vpl vpls[]; };
 // x = V_ind, y = the number of depth tests behind it.
@@ -62,8 +62,8 @@ vec3 near_field(uint v) {
     return sum * frame.near_weight;
 }
 
-// Writes both outputs, the VPL (or cluster) evaluations the sum took and the group of
-// vertices that took the cut together (see cut_block). With global visibility V_ind
+// Writes both outputs, the VPL (or cluster) evaluations the sum took and the tile of
+// vertices that shared the cut (the cut gather's workgroup; 0 for the full gather). With global visibility V_ind
 // multiplies the whole gather (the seed's one visibility per vertex); clustered sums
 // already carry theirs.
 void store_vertex_counted(uint v, vec2 vis, vec3 sum, float evaluations, uint group) {
@@ -116,9 +116,9 @@ vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
 //
 // A workgroup is a tile of CUT_TILE consecutive vertices that share one cut through the
 // light forest. The host chose each tile's cut when the VPLs changed (light_tree.rs,
-// TileCuts: a coarse estimate of each vertex's light, then one walk of the forest per
+// tile_cuts: a coarse estimate of each vertex's light, then one walk of the forest per
 // tile, bounded over its sub-blocks); here every vertex sums its tile's list, a loop as
-// plain as the full gather's. Walking the tree on a CPU device instead (per subgroup or
+// plain as the full gather's. Walking the tree in the shader instead (per subgroup or
 // per tile) cost lavapipe about four VPLs' work per node visited (docs/performance.md).
 
 // A light-tree node, in depth-first order: its representative VPL (position.w = the
@@ -146,38 +146,38 @@ float tree_visibility(uint root, vec3 x, vec3 n, float global_v) {
 }
 
 // The tile's cut at an invocation's vertices: per tree, each vertex's visibility
-// factor, then the tree's listed nodes, every vertex taking each one loaded, in runs of
-// at most GATHER_CHUNK (lavapipe's loop limit: a tile whose cut did not fit its list
-// reads the buffer's list of every leaf, which can be longer). Returns the nodes summed
-// (the same for every vertex of the tile).
+// factor, then the tree's listed nodes, every vertex taking each one loaded. Only the
+// list's entries in this dispatch's range count (vpl_range, over the list's entries in
+// order): a tile whose cut did not fit its words reads the list of every leaf, longer
+// than lavapipe's loop limit lets one dispatch take past 60,000 VPLs, so the gather
+// then runs in ranges, as the full gather does. Returns the whole list's entries (the
+// same for every vertex of the tile).
 uint sum_cut(uint base, vec3 x[VERTS_PER_THREAD], vec3 n[VERTS_PER_THREAD], float global_v[VERTS_PER_THREAD],
              float d_min2, out vec3 sum[VERTS_PER_THREAD]) {
     for (uint k = 0u; k < VERTS_PER_THREAD; ++k) sum[k] = vec3(0.0);
-    uint at = cut_lists[base], taken = 0u;
+    uint at = cut_lists[base], before = 0u;
     for (uint root = 0u; root < frame.tree_nodes; root = skip_of(root)) {
         uint count = cut_lists[at];
+        // This dispatch's part of the tree's entries [before, before + count).
+        uvec2 range = in_vpl_range(before, count) - uvec2(before);
         float v[VERTS_PER_THREAD];
         vec3 part[VERTS_PER_THREAD];
         for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
             v[k] = tree_visibility(root, x[k], n[k], global_v[k]);
             part[k] = vec3(0.0);
         }
-        uint end = at + 1u + count;
-        for (uint start = at + 1u; start < end; start += GATHER_CHUNK) {
-            uint stop = min(end, start + GATHER_CHUNK);
-            for (uint e = start; e < stop; ++e) {
-                // The same node in every invocation of the tile: said so, the loads are one.
-                uint i = subgroupBroadcastFirst(cut_lists[e]);
-                vec3 p = nodes[i].position.xyz;
-                vec3 omega = nodes[i].normal.xyz;
-                vec4 intensity = nodes[i].intensity;
-                for (uint k = 0u; k < VERTS_PER_THREAD; ++k) part[k] += vpl_irradiance(x[k], n[k], p, omega, intensity, d_min2);
-            }
+        for (uint e = at + 1u + range.x; e < at + 1u + range.y; ++e) {
+            // The same node in every invocation of the tile: said so, the loads are one.
+            uint i = subgroupBroadcastFirst(cut_lists[e]);
+            vec3 p = nodes[i].position.xyz;
+            vec3 omega = nodes[i].normal.xyz;
+            vec4 intensity = nodes[i].intensity;
+            for (uint k = 0u; k < VERTS_PER_THREAD; ++k) part[k] += vpl_irradiance(x[k], n[k], p, omega, intensity, d_min2);
         }
         for (uint k = 0u; k < VERTS_PER_THREAD; ++k) sum[k] += v[k] * part[k];
-        at = end;
-        taken += count;
+        at += 1u + count;
+        before += count;
     }
-    return taken;
+    return before;
 }
 #endif // CUT_TILE_SHADER

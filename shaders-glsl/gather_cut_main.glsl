@@ -25,6 +25,12 @@ void main() {
     uint members = min(vertex_count - tile * CUT_TILE, CUT_TILE);
     float evaluations = float(cut_lists[base + 1u]) + summed + float(cut_lists[base + 2u]) / float(members);
     for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
-        if (first + k < vertex_count) store_vertex_counted(first + k, vis[k], sum[k], evaluations, tile);
+        if (first + k >= vertex_count) continue;
+        // The first range writes both outputs, each later one adds its light.
+        if (vpl_range.first == 0u) {
+            store_vertex_counted(first + k, vis[k], sum[k], evaluations, tile);
+        } else {
+            irradiance[first + k].xyz += clustered() ? sum[k] : sum[k] * vis[k].x;
+        }
     }
 }

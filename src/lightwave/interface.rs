@@ -64,7 +64,7 @@ pub const CUT_TILE: u32 = 128;
 pub const CUT_SUBS: u32 = 4;
 /// The most words a tile's cut takes in the cut-list buffer (its header, a count per
 /// tree and the nodes); a tile whose cut would be longer gathers every VPL instead.
-pub const CUT_LIST: u32 = 16384;
+pub const CUT_LIST: u32 = 65536;
 /// A tile's header: where its list starts, the coarse estimate's nodes and the walk's
 /// sub-block bounds.
 pub const CUT_HEADER: u32 = 3;

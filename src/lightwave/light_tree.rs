@@ -30,27 +30,30 @@
 //!   radius from the receiver), and the clamped inverse square (to the box's nearest
 //!   point). A box wholly behind the receiver's plane, or whose VPLs all face away,
 //!   bounds to 0 and is skipped.
-//! - **Receivers are bounded in blocks**: the vertices one GPU invocation gathers (eight
-//!   neighbours on a CPU device, one on a GPU) share the costly part of a node's bound,
-//!   its receiver cosine and lobe over the box of their positions and the cone of their
-//!   normals ([`direction_bound`]); each vertex divides it by its own clamped squared
-//!   distance to the node's box ([`bound`]), a clamp and a dot product, and holds it to
-//!   its own threshold. On lavapipe a whole bound costs about three VPLs' work, so
-//!   sharing it roughly halves the evaluations; the distance, kept per vertex, is the
-//!   factor that decides the nodes beside a vertex, so the cut stays as fine as each
-//!   vertex's own (bounding the distance over the block too made the cut at 162,005
-//!   VPLs three times as deep).
+//! - **A tile of receivers shares one cut**: [`CUT_TILE`] consecutive vertices (a GPU
+//!   workgroup), in [`CUT_SUBS`] sub-blocks. A node's bound over a sub-block is its
+//!   receiver cosine and lobe over the box of their positions and the cone of their
+//!   normals ([`direction_bound`]), over the clamped squared distance between the two
+//!   boxes ([`sub_bound`]). Consecutive vertices mostly share a wall, so a tile's cut is
+//!   only somewhat finer than each vertex's own would be (580 nodes against about 370
+//!   for 8 vertices on cornell-dense), and it is chosen once for 128 vertices.
 //! - **The threshold** is lightcuts' relative one: a node is accepted when its bound is
-//!   at most `cut_error` × the vertex's light. That light is what the cut computes, so
-//!   the loop runs in passes: the first with `cut_error` × the roots' bounds (an upper
-//!   bound of the light), each next one with `cut_error` × what the last one found,
-//!   until a pass finds at least [`SETTLED`] of what it assumed. Lightcuts' own order
-//!   (split the largest bound first, from a heap) needs a per-invocation heap, which on
-//!   lavapipe cost 30 times a VPL per split; the passes reach the same error (1.8% at
-//!   a 2% bound on cornell-dense) for 10× fewer evaluations than the full gather.
+//!   at most `cut_error` × the light of every receiver of the sub-block, whose least
+//!   estimate stands for it. The estimate is a coarse cut's ([`CoarseCut`]: about
+//!   [`CUT_COARSE`](super::interface::CUT_COARSE) to twice as many clusters, the same
+//!   for every vertex). Lightcuts' own order (split the largest bound first, from a
+//!   heap) needs a heap per receiver; the threshold instead lets one depth-first walk
+//!   decide the tile's cut.
+//! - **The host chooses the cuts, the device sums them** ([`tile_cuts`], whenever the
+//!   VPLs change): on lavapipe a node the shader walks costs about four VPLs' work, so
+//!   walking the tree on the device (per subgroup, or once per tile in shared memory)
+//!   made the cut only 1.7–2× faster than the full gather, while the same walk in Rust
+//!   takes tens of milliseconds for 65k vertices and the device's loop over a list is
+//!   as plain as the full gather's (docs/performance.md). A tile whose cut would not fit
+//!   its words of the buffer reads the list of every leaf: the full gather, exactly.
 //!
-//! [`cut_group`] is the CPU oracle of the GPU's cut (`gather.glsl`), step for step, for
-//! a group of vertices that walk the tree together as a GPU subgroup does.
+//! [`cut_tile`] is the CPU oracle of what the GPU computes for a tile (`gather.glsl`),
+//! from the same choice of cut.
 use super::reference::Falloff;
 use super::vpl::Vpl;
 use bytemuck::{Pod, Zeroable};
@@ -190,10 +193,8 @@ fn summarise(vpls: &[Vpl], indices: &[usize], cluster: usize) -> LightNode {
     }
 }
 
-/// The receivers that share the direction part of each node's bound
-/// ([`direction_bound`]): the vertices one GPU invocation gathers (eight neighbours on a
-/// CPU device, one elsewhere). It halves the cut's evaluations on lavapipe, though not
-/// its time, which follows the nodes visited (docs/performance.md).
+/// The shape of the receivers a bound holds for ([`direction_bound`]): a sub-block of a
+/// tile ([`SubBlock`]), or one receiver.
 #[derive(Clone, Copy, Debug)]
 pub struct ReceiverBlock {
     /// The centre and half-size of the box of their positions.
@@ -249,9 +250,9 @@ impl ReceiverBlock {
 
 /// The most a node's VPLs can give any receiver of the block, in luminance, but for the
 /// inverse square: its luminance × the largest receiver cosine × the largest lobe
-/// factor, each over every receiver and VPL. [`bound`] divides it by each receiver's own
-/// clamped squared distance, which is cheap and, for the nodes beside a receiver that
-/// decide most of a cut, by far the tightest factor. Every offset d from a receiver to
+/// factor, each over every receiver and VPL. [`sub_bound`] divides it by the clamped
+/// squared distance between the boxes, which for the nodes beside the receivers that
+/// decide most of a cut is by far the tightest factor. Every offset d from a receiver to
 /// a VPL lies in one box, the node's box less the block's (their Minkowski difference),
 /// so the bounds of one receiver apply with that box: the cosine along the block's
 /// axis, z/√(r² + z²), grows with z and falls with r, so over the box it is at most
@@ -404,21 +405,57 @@ impl SubBlock {
     }
 }
 
-/// The light at `x` from the coarse cut (every node whose subtree has at most `span`
-/// nodes, as its representative), as luminance, and the nodes it took.
-pub fn coarse_estimate(tree: &LightTree, x: Vec3, n: Vec3, falloff: Falloff, span: u32) -> (f32, u32) {
-    let (mut sum, mut taken, mut i) = (Vec3::ZERO, 0, 0);
-    while i < tree.nodes.len() {
-        let skip = tree.nodes[i].skip();
-        if skip - i > span as usize {
-            i += 1;
-            continue;
+/// The coarse cut that estimates each vertex's light: every node whose subtree has at
+/// most [`coarse_span`] nodes, as its representative (the same for every vertex, so
+/// taken once per forest), with each one's luminance, as the estimate needs no colour.
+pub struct CoarseCut {
+    /// Per node: position, normal (unnormalised mean), intensity's luminance, lobe code.
+    lights: Vec<(Vec3, Vec3, f32, f32)>,
+}
+
+impl CoarseCut {
+    pub fn new(tree: &LightTree) -> CoarseCut {
+        let span = coarse_span((tree.nodes.len() + tree.roots) / 2);
+        let (mut lights, mut i) = (Vec::new(), 0);
+        while i < tree.nodes.len() {
+            let node = &tree.nodes[i];
+            if node.skip() - i > span as usize {
+                i += 1;
+                continue;
+            }
+            let (p, omega) = (Vec3::from_slice(&node.position[..3]), Vec3::from_slice(&node.normal[..3]));
+            lights.push((p, omega, node.luminance(), node.intensity[3]));
+            i = node.skip();
         }
-        sum += representative_light(&tree.nodes[i], x, n, falloff);
-        taken += 1;
-        i = skip;
+        CoarseCut { lights }
     }
-    (luminance(sum), taken)
+
+    /// The nodes it takes.
+    pub fn len(&self) -> u32 {
+        self.lights.len() as u32
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.lights.is_empty()
+    }
+
+    /// The luminance of its light at `x` (normal `n`): the gather's formula per node
+    /// (gather.glsl's `vpl_irradiance`), on each node's luminance.
+    pub fn estimate(&self, x: Vec3, n: Vec3, falloff: Falloff) -> f32 {
+        let (d_min2, near_cut2) = (falloff.d_min * falloff.d_min, falloff.cut2());
+        let mut sum = 0.0;
+        for &(p, omega, lum, w) in &self.lights {
+            let d = p - x;
+            let (nd, dist2) = (n.dot(d), d.length_squared());
+            if nd <= 0.0 || dist2 < near_cut2 {
+                continue;
+            }
+            let inv = dist2.sqrt().recip();
+            let emission = ((0.5 - 0.5 * w) - (0.5 + 0.5 * w) * omega.dot(d) * inv).max(0.0);
+            sum += lum * (nd * inv * emission / dist2.max(d_min2));
+        }
+        sum
+    }
 }
 
 fn representative_light(node: &LightNode, x: Vec3, n: Vec3, falloff: Falloff) -> Vec3 {
@@ -481,28 +518,20 @@ pub fn select_cut(tree: &LightTree, subs: &[SubBlock], d_min2: f32, capacity: us
 
 /// A tile's cut as the host chooses it (at most [`CUT_TILE`] receivers, consecutive):
 /// each receiver's coarse estimate, the sub-blocks of `CUT_TILE / CUT_SUBS` slots,
-/// then one walk for the tile ([`select_cut`]). Also the coarse cut's node count.
+/// then one walk for the tile ([`select_cut`]).
 fn choose_tile_cut(
     tree: &LightTree,
+    coarse: &CoarseCut,
     tile: &[(Vec3, Vec3)],
     falloff: Falloff,
     cut_error: f32,
     capacity: usize,
-) -> (TileCut, u32) {
-    let vpls = tree.nodes.iter().enumerate().filter(|&(i, _)| tree.is_leaf(i)).count();
-    let span = coarse_span(vpls);
-    let mut coarse = 0;
-    let points: Vec<(Vec3, Vec3, f32)> = tile
-        .iter()
-        .map(|&(x, n)| {
-            let (estimate, taken) = coarse_estimate(tree, x, n, falloff, span);
-            coarse = taken;
-            (x, n, estimate)
-        })
-        .collect();
+) -> TileCut {
+    let points: Vec<(Vec3, Vec3, f32)> =
+        tile.iter().map(|&(x, n)| (x, n, coarse.estimate(x, n, falloff))).collect();
     let subs: Vec<SubBlock> =
         points.chunks(CUT_TILE / CUT_SUBS).filter_map(|c| SubBlock::new(c, cut_error)).collect();
-    (select_cut(tree, &subs, falloff.d_min * falloff.d_min, capacity), coarse)
+    select_cut(tree, &subs, falloff.d_min * falloff.d_min, capacity)
 }
 
 /// The cut gather of one tile, as the GPU computes it from the host's cut: each
@@ -511,12 +540,13 @@ pub fn cut_tile(tree: &LightTree, tile: &[Receiver], falloff: Falloff, cut_error
     let points: Vec<(Vec3, Vec3)> = tile.iter().map(|r| (r.x, r.n)).collect();
     let vpls = (tree.nodes.len() + tree.roots) / 2;
     let capacity = CutListLayout::new(vpls, tree.roots).stride - CUT_HEADER;
-    let (cut, coarse) = choose_tile_cut(tree, &points, falloff, cut_error, capacity);
+    let coarse = CoarseCut::new(tree);
+    let cut = choose_tile_cut(tree, &coarse, &points, falloff, cut_error, capacity);
     let share = cut.bounds as f32 / tile.len().max(1) as f32;
     tile.iter()
         .map(|r| {
             let (irradiance, representatives) = sum_cut(tree, cut.trees.as_deref(), r, falloff);
-            let evaluations = coarse as f32 + representatives as f32 + share;
+            let evaluations = coarse.len() as f32 + representatives as f32 + share;
             CutResult { irradiance, evaluations, representatives }
         })
         .collect()
@@ -526,32 +556,40 @@ pub fn cut_tile(tree: &LightTree, tile: &[Receiver], falloff: Falloff, cut_error
 /// `layout` says): per tile of [`CUT_TILE`] consecutive vertices its header (where its list starts: its own words, or the list of every leaf
 /// where its cut did not fit; the coarse cut's nodes; the walk's sub-block bounds) and
 /// its list, per tree its count and its nodes; then the list of every leaf. Chosen on
-/// the host, in parallel over tiles, whenever the VPLs change.
+/// the host, in parallel over tiles, whenever the VPLs change. Also the most entries
+/// (nodes) a tile's list has, which the gather's dispatches must cover.
 pub fn tile_cuts(
     tree: &LightTree,
     (positions, normals): (&[Vec3], &[Vec3]),
     falloff: Falloff,
     cut_error: f32,
     layout: CutListLayout,
-) -> Vec<u32> {
+) -> (Vec<u32>, u32) {
     use rayon::prelude::*;
     let points: Vec<(Vec3, Vec3)> = positions.iter().copied().zip(normals.iter().copied()).collect();
     let mut words = vec![0u32; layout.words(points.len())];
     let leaves_at = points.len().div_ceil(CUT_TILE) * layout.stride;
     let (tiles, leaves) = words.split_at_mut(leaves_at);
     write_list(leaves, &every_leaf(tree));
+    let coarse = CoarseCut::new(tree);
     let tiles = tiles.par_chunks_mut(layout.stride).enumerate();
-    tiles.zip(points.par_chunks(CUT_TILE)).for_each(|((t, out), tile)| {
-        let (cut, coarse) = choose_tile_cut(tree, tile, falloff, cut_error, layout.stride - CUT_HEADER);
+    let every = ((tree.nodes.len() + tree.roots) / 2) as u32;
+    let longest = tiles.zip(points.par_chunks(CUT_TILE)).map(|((t, out), tile)| {
+        let cut = choose_tile_cut(tree, &coarse, tile, falloff, cut_error, layout.stride - CUT_HEADER);
         let own = t * layout.stride + CUT_HEADER;
         out[0] = if cut.trees.is_some() { own } else { leaves_at } as u32;
-        out[1] = coarse;
+        out[1] = coarse.len();
         out[2] = cut.bounds;
-        if let Some(trees) = cut.trees {
-            write_list(&mut out[CUT_HEADER..], &trees);
+        match cut.trees {
+            Some(trees) => {
+                write_list(&mut out[CUT_HEADER..], &trees);
+                trees.iter().map(Vec::len).sum::<usize>() as u32
+            }
+            None => every,
         }
     });
-    words
+    let longest = longest.max().unwrap_or(0);
+    (words, longest)
 }
 
 /// Every leaf of each tree, in depth-first order.

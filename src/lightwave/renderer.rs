@@ -115,8 +115,10 @@ pub struct Renderer {
     /// The cut gather's light forest over the VPLs in the slot's order (empty with the
     /// full gather).
     light_tree: LightTree,
-    /// The host's time choosing the last recomputed frame's tile cuts.
+    /// The host's time choosing the last recomputed frame's tile cuts, and the most
+    /// entries a tile's list has (the cut gather's dispatches cover them).
     cut_selection_ms: f64,
+    cut_entries: u32,
     /// The integrated method's in-between VPLs of the last recomputed frame (see
     /// [`in_between_eyes`]); empty in the other modes.
     in_between: Vec<Vpl>,
@@ -189,6 +191,7 @@ impl Renderer {
             clusters: None,
             light_tree: LightTree::default(),
             cut_selection_ms: 0.0,
+            cut_entries: 0,
             cluster_count: 0,
             in_between: Vec::new(),
             next_slot: 0,
@@ -409,7 +412,7 @@ impl Renderer {
         }
         let started = std::time::Instant::now();
         let (positions, normals) = (self.scene.world_positions(), self.scene.world_normals());
-        let words = super::light_tree::tile_cuts(
+        let (words, longest) = super::light_tree::tile_cuts(
             &self.light_tree,
             (&positions, &normals),
             self.falloff,
@@ -417,6 +420,7 @@ impl Renderer {
             self.cut_list_layout(),
         );
         self.slots[index].cut_lists.write(0, bytemuck::cast_slice(&words));
+        self.cut_entries = longest;
         self.cut_selection_ms = started.elapsed().as_secs_f64() * 1e3;
     }
 
@@ -506,8 +510,11 @@ impl Renderer {
         }
         if recomputed.gather && self.settings.mode != Mode::Reference {
             let set = (&self.frame_layout, &slot.frame_set);
-            let vpl_count = self.wave.vpls().len() as u32;
-            stamps.scope(cmd, pass::GATHER, || self.gather.record(cmd, set, b.vertex_count, vpl_count));
+            let count = match self.settings.gather {
+                GatherMethod::Full => self.wave.vpls().len() as u32,
+                GatherMethod::Cut => self.cut_entries,
+            };
+            stamps.scope(cmd, pass::GATHER, || self.gather.record(cmd, set, b.vertex_count, count));
         }
         if recomputed.shading {
             stamps.scope(cmd, pass::FINAL, || {

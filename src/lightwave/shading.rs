@@ -160,14 +160,12 @@ struct VplRange {
 }
 
 impl VplRange {
-    /// The ranges a gather of `vpl_count` VPLs dispatches (one, empty, for none).
-    fn chunks(vpl_count: u32, method: GatherMethod) -> Vec<VplRange> {
-        let chunk = match method {
-            GatherMethod::Full => super::interface::GATHER_CHUNK,
-            GatherMethod::Cut => vpl_count.max(1),
-        };
-        let starts = (0..vpl_count.max(1)).step_by(chunk as usize);
-        starts.map(|first| VplRange { first, count: chunk.min(vpl_count - first) }).collect()
+    /// The ranges a gather of `count` VPLs (the full gather) or list entries (the cut's
+    /// longest list) dispatches (one, empty, for none).
+    fn chunks(count: u32) -> Vec<VplRange> {
+        let chunk = super::interface::GATHER_CHUNK;
+        let starts = (0..count.max(1)).step_by(chunk as usize);
+        starts.map(|first| VplRange { first, count: chunk.min(count - first) }).collect()
     }
 }
 
@@ -239,15 +237,15 @@ impl GatherPass {
         Ok(GatherPass { gpu: gpu.clone(), pipeline, schedule, method })
     }
 
-    /// Records the gather of `vpl_count` VPLs, the full gather in ranges of at most
-    /// `GATHER_CHUNK` (each adding to the last), and makes its output visible to the
-    /// raster's vertex stage.
+    /// Records the gather of `count` VPLs (the full gather) or list entries (the cut's
+    /// longest list), in ranges of at most `GATHER_CHUNK` (each adding to the last), and
+    /// makes its output visible to the raster's vertex stage.
     pub fn record(
         &self,
         cmd: vk::CommandBuffer,
         (layout, set): (&SetLayout, &DescriptorSet),
         vertex_count: u32,
-        vpl_count: u32,
+        count: u32,
     ) {
         let gpu = &self.gpu;
         // Last frame's vertex shader read the irradiance this pass overwrites (WAR).
@@ -259,7 +257,7 @@ impl GatherPass {
         );
         self.pipeline.bind(cmd);
         set.bind(cmd, vk::PipelineBindPoint::COMPUTE, layout);
-        for (i, range) in VplRange::chunks(vpl_count, self.method).iter().enumerate() {
+        for (i, range) in VplRange::chunks(count).iter().enumerate() {
             if i > 0 {
                 // Each range adds to what the ones before it wrote (RAW and WAW).
                 let storage = vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::SHADER_STORAGE_WRITE;

@@ -165,9 +165,12 @@ pub struct SceneResult {
     pub angle: u32,
     pub vertices: usize,
     pub vpls: usize,
-    /// The full gather's and the cut gather's GPU medians (ms).
+    /// The full gather's GPU median (ms), and the cut gather's: its GPU time and the
+    /// host's choice of its tiles' cuts (on a CPU device, the same cores), then each part.
     pub full_ms: f64,
     pub cut_ms: f64,
+    pub cut_gpu_ms: f64,
+    pub cut_host_ms: f64,
     /// full_ms / cut_ms.
     pub speedup: f64,
     /// VPL evaluations of the full gather (vertices × VPLs) over the cut's (bounds and
@@ -367,7 +370,7 @@ fn time_chart(report: &GatherBenchReport) -> crate::chart::Chart {
     type Gather = (&'static str, [u8; 3], fn(&SceneResult) -> f64);
     let gathers: [Gather; 3] = [
         ("full gather (GPU)", [214, 39, 40], |r| r.full_ms),
-        ("cut gather (GPU)", [31, 119, 180], |r| r.cut_ms),
+        ("cut gather (GPU + host)", [31, 119, 180], |r| r.cut_ms),
         ("SIMD CPU full gather", [44, 160, 44], |r| r.cpu_simd_ms),
     ];
     let mut scenes: Vec<&str> = report.scenes.iter().map(|r| r.scene.as_str()).collect();
@@ -429,7 +432,8 @@ fn gpu_samples(renderer: &mut Renderer, runs: u32) -> Result<Vec<f64>, AppError>
 /// The cut gather's figures on one scene: its timings, evaluations and irradiance, and
 /// the share of vertices that match its CPU oracle.
 struct CutRun {
-    samples: Vec<f64>,
+    /// Per run: the GPU's time and the host's (choosing the tiles' cuts).
+    samples: Vec<(f64, f64)>,
     evaluations: u64,
     irradiance: Vec<Vec3>,
     oracle_share: f64,
@@ -438,7 +442,10 @@ struct CutRun {
 fn bench_cut(gpu: &Gpu, scene: Scene, settings: &RenderSettings, runs: u32) -> Result<CutRun, AppError> {
     let settings = RenderSettings { gather: GatherMethod::Cut, ..settings.clone() };
     let mut renderer = checked_renderer(gpu, scene, &settings)?;
-    let samples = gpu_samples(&mut renderer, runs)?;
+    gather_ms(&mut renderer)?;
+    let samples = (0..runs)
+        .map(|_| Ok((gather_ms(&mut renderer)?, renderer.cut_selection_ms())))
+        .collect::<Result<Vec<_>, AppError>>()?;
     let irradiance = renderer.read_irradiance()?;
     let evaluations =
         renderer.read_gather_evaluations()?.iter().map(|&e| e as f64).sum::<f64>().round() as u64;
@@ -511,7 +518,10 @@ fn bench_scene(
     let cut = bench_cut(gpu, scene, settings, runs)?;
     let (gpu_stats, cpu_stats, fast_stats) =
         (Stats::of(&gpu_samples), Stats::of(&cpu_samples), Stats::of(&fast_samples));
-    let (simd_stats, cut_stats) = (Stats::of(&simd_samples), Stats::of(&cut.samples));
+    let totals: Vec<f64> = cut.samples.iter().map(|(gpu, host)| gpu + host).collect();
+    let part =
+        |f: fn(&(f64, f64)) -> f64| Stats::of(&cut.samples.iter().map(f).collect::<Vec<_>>()).median_ms;
+    let (simd_stats, cut_stats) = (Stats::of(&simd_samples), Stats::of(&totals));
     let gevals = |ms: f64| (vertices * vpl_count) as f64 / (ms * 1e-3) / 1e9;
     let full_evaluations = (vertices * vpl_count) as u64;
     Ok(SceneResult {
@@ -522,6 +532,8 @@ fn bench_scene(
         vpls: vpl_count,
         full_ms: gpu_stats.median_ms,
         cut_ms: cut_stats.median_ms,
+        cut_gpu_ms: part(|s| s.0),
+        cut_host_ms: part(|s| s.1),
         speedup: gpu_stats.median_ms / cut_stats.median_ms,
         evaluations_ratio: full_evaluations as f64 / cut.evaluations.max(1) as f64,
         full_evaluations,
@@ -577,7 +589,8 @@ fn scene_table(scenes: &[SceneResult]) -> Table {
         "vertices",
         "VPLs",
         "GPU median ms [min, max]",
-        "cut median ms [min, max]",
+        "cut median ms (GPU + host) [min, max]",
+        "of it host ms",
         "cut speedup",
         "evaluations full / cut",
         "cut rel. RMSE",
@@ -604,6 +617,7 @@ fn scene_table(scenes: &[SceneResult]) -> Table {
             Cell::text(s.vpls),
             ms(&s.gpu),
             ms(&s.cut),
+            Cell::text(format!("{:.2}", s.cut_host_ms)),
             Cell::text(format!("{:.2}×", s.speedup)),
             Cell::text(format!("{:.1}×", s.evaluations_ratio)),
             Cell::text(format!("{:.4}", s.rel_rmse)),

@@ -190,7 +190,7 @@ fn clusters_behind_the_receiver_are_never_split_and_give_nothing() {
     let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
     // A receiver above all the VPLs, facing up: every one is behind its plane.
     let cut = cut_vertex(&tree, Vec3::new(0.0, 10.0, 0.0), Vec3::Y, Falloff::clamped(0.05), &[1.0], 0.0);
-    let (_, coarse) = coarse_estimate(&tree, Vec3::ZERO, Vec3::Y, Falloff::clamped(0.05), coarse_span(200));
+    let coarse = CoarseCut::new(&tree).len();
     assert_eq!(
         (cut.irradiance, cut.representatives, cut.evaluations),
         (Vec3::ZERO, 0, coarse as f32 + CUT_SUBS as f32),
