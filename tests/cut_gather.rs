@@ -169,10 +169,11 @@ fn the_cut_is_within_two_percent_of_the_full_gather_and_shows_no_seam() {
 
 #[test]
 fn a_cut_allowed_no_error_is_the_full_gather_even_where_it_does_not_fit_its_list() {
-    // 40,505 VPLs (a = 2°) and a cut error of 1e-6: every node in front of a tile is
-    // split down to its leaves, more than a tile's 16,384 words hold in most tiles,
-    // which then read the list of every leaf. Either way the sum is every VPL's.
-    let s = RenderSettings { angle: 2, cut_error: 1e-6, ..settings(Wave::Volume, GatherSchedule::Auto) };
+    // 162,005 VPLs (a = 1°) and a cut error of 1e-6: every node in front of a tile is
+    // split down to its leaves, more than a tile's 65,536 words hold in most tiles,
+    // which then read the list of every leaf, in three ranges (lavapipe's loop limit).
+    // Either way the sum is every VPL's.
+    let s = RenderSettings { angle: 1, cut_error: 1e-6, ..settings(Wave::Volume, GatherSchedule::Auto) };
     let render = |gather| {
         with_renderer(builtin("cornell").unwrap(), RenderSettings { gather, ..s.clone() }, |r| {
             r.render().expect("frame");
@@ -181,7 +182,7 @@ fn a_cut_allowed_no_error_is_the_full_gather_even_where_it_does_not_fit_its_list
     };
     let (full, _) = render(GatherMethod::Full);
     let (cut, evaluations) = render(GatherMethod::Cut);
-    let vpls = lightwave::lightwave::vpl::vpl_count(2, s.vpls_per_ray);
+    let vpls = lightwave::lightwave::vpl::vpl_count(1, s.vpls_per_ray);
     let every = evaluations.iter().filter(|&&e| e >= vpls as f32).count();
     assert!(every >= CUT_TILE, "{every} vertices read every leaf: no tile overflowed");
     let max = full.iter().map(|f| f.max_element()).fold(0.0, f32::max);

@@ -470,7 +470,7 @@ pub struct TileCut {
     pub bounds: u32,
 }
 
-/// The cut of a tile's sub-blocks, as the shader's `select_cut` walks it: depth first
+/// The cut of a tile's sub-blocks, as the host chooses it: depth first
 /// with skip links, a leaf taken as itself, an inner node split when any sub-block's
 /// bound exceeds its threshold, dropped when every bound is 0 (it gives no receiver
 /// anything), else taken. The list holds a header per tree and the nodes; the walk
