@@ -241,11 +241,6 @@ impl ReceiverBlock {
             chord,
         }
     }
-
-    /// One receiver alone.
-    pub fn point(x: Vec3, n: Vec3) -> ReceiverBlock {
-        ReceiverBlock::new(std::iter::once((x, n)))
-    }
 }
 
 /// The most a node's VPLs can give any receiver of the block, in luminance, but for the
