@@ -9,6 +9,7 @@
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_vote : require
 #extension GL_KHR_shader_subgroup_ballot : require
+#extension GL_EXT_control_flow_attributes : require
 #include "common.glsl"
 #include "visibility.glsl"
 
@@ -46,11 +47,15 @@ float near_sample_visibility(vec3 p, vec3 n) {
     return ndc.z <= texelFetch(sampler2D(direct_depth, nearest_sampler), texel, 0).r ? 1.0 : 0.0;
 }
 
+// Whether the pipeline gathers the near field (a specialization constant, as the
+// visibility method is in visibility.glsl).
+layout(constant_id = SPEC_NEAR_FIELD) const bool GATHER_NEAR_FIELD = false;
+
 // The near field of vertex v: (1/N) sum of albedo * E_direct * V_direct over its samples,
-// N the rays traced per vertex (frame.near_weight = 1/N, 0 when the near field is off).
+// N the rays traced per vertex (frame.near_weight = 1/N).
 // Each sample's own visibility is exact (its ray was traced), so no V_ind applies.
 vec3 near_field(uint v) {
-    if (frame.near_weight == 0.0) return vec3(0.0);
+    if (!GATHER_NEAR_FIELD) return vec3(0.0);
     uvec2 range = near_ranges[v];
     vec3 sum = vec3(0.0);
     for (uint i = range.x; i < range.x + range.y; ++i) {
@@ -61,6 +66,12 @@ vec3 near_field(uint v) {
     }
     return sum * frame.near_weight;
 }
+
+// VISIBILITY_LOOP: the blocked shaders test their VERTS_PER_THREAD vertices' visibility
+// in a loop the compiler must not unroll. Specialised for one method, each test is a
+// 64-way texture switch (fetch_depth) that lavapipe inlines whole; unrolled eight times,
+// LLVM took minutes to compile the accurate clustered gather, and its code overflowed a
+// thread's stack.
 
 // Writes both outputs, the VPL (or cluster) evaluations the sum took and the tile of
 // vertices that shared the cut (the cut gather's workgroup; 0 for the full gather). With global visibility V_ind
@@ -162,10 +173,9 @@ uint sum_cut(uint base, vec3 x[VERTS_PER_THREAD], vec3 n[VERTS_PER_THREAD], floa
         uvec2 range = in_vpl_range(before, count) - uvec2(before);
         float v[VERTS_PER_THREAD];
         vec3 part[VERTS_PER_THREAD];
-        for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
-            v[k] = tree_visibility(root, x[k], n[k], global_v[k]);
-            part[k] = vec3(0.0);
-        }
+        // Not unrolled (VISIBILITY_LOOP): a visibility test's code is large.
+        [[dont_unroll]] for (uint k = 0u; k < VERTS_PER_THREAD; ++k) v[k] = tree_visibility(root, x[k], n[k], global_v[k]);
+        for (uint k = 0u; k < VERTS_PER_THREAD; ++k) part[k] = vec3(0.0);
         for (uint e = at + 1u + range.x; e < at + 1u + range.y; ++e) {
             // The same node in every invocation of the tile: said so, the loads are one.
             uint i = subgroupBroadcastFirst(cut_lists[e]);

@@ -23,7 +23,7 @@ void main() {
         sum[k] = vec3(0.0);
     }
     vec2 vis[VERTS_PER_THREAD];
-    for (uint k = 0u; k < VERTS_PER_THREAD; ++k) vis[k] = indirect_visibility(x[k], n[k]);
+    [[dont_unroll]] for (uint k = 0u; k < VERTS_PER_THREAD; ++k) vis[k] = indirect_visibility(x[k], n[k]);
     // Global visibility: one pass over the dispatch's VPLs. Clustered: per cluster, each
     // vertex's test, then the cluster's VPLs in the dispatch's range weighted by it.
     uint groups = clustered() ? frame.cluster_count : 1u;
@@ -40,9 +40,12 @@ void main() {
                 part[k] += vpl_irradiance(x[k], n[k], p, omega, intensity, d_min2);
             }
         }
-        for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
-            sum[k] += clustered() ? cluster_visibility(c, x[k], n[k], vis[k].x) * part[k] : part[k];
+        // Not unrolled (gather.glsl, VISIBILITY_LOOP).
+        float weight[VERTS_PER_THREAD];
+        [[dont_unroll]] for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
+            weight[k] = clustered() ? cluster_visibility(c, x[k], n[k], vis[k].x) : 1.0;
         }
+        for (uint k = 0u; k < VERTS_PER_THREAD; ++k) sum[k] += weight[k] * part[k];
     }
     for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
         if (first + k < vertex_count) store_vertex(first + k, vis[k], sum[k]);

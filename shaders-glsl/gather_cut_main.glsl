@@ -14,6 +14,9 @@ void main() {
         uint v = min(first + k, vertex_count - 1u);
         x[k] = world_position(v);
         n[k] = world_normal(v);
+    }
+    // Not unrolled (gather.glsl, VISIBILITY_LOOP).
+    [[dont_unroll]] for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
         vis[k] = indirect_visibility(x[k], n[k]);
         global_v[k] = vis[k].x;
     }

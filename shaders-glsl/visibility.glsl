@@ -8,6 +8,12 @@
 //  - a test reads the nearest texel, floor(uv * size), unfiltered, and is lit when the
 //    vertex's depth is <= the stored depth.
 
+// The pipeline's visibility method and whether it is clustered: specialization
+// constants (interface.rs, `specialization`), so a pipeline holds only its own method's
+// code; lavapipe would otherwise run every method's, masked off.
+layout(constant_id = SPEC_VISIBILITY) const uint GATHER_VISIBILITY = 0u;
+layout(constant_id = SPEC_CLUSTERED) const bool GATHER_CLUSTERED = false;
+
 // params.x = normal offset (m), yzw = eye; depth_range.xy = near, far.
 struct IndirectMap { mat4 view_proj; vec4 params; vec4 depth_range; };
 layout(std430, set = 0, binding = BINDING_FRAME_INDIRECT_MAPS) readonly buffer IndirectMaps { IndirectMap indirect_maps[]; };
@@ -236,8 +242,8 @@ vec2 integrated_visibility(vec3 x, vec3 n) {
 
 // (V_ind, number of tests) for the frame's method.
 vec2 indirect_visibility(vec3 x, vec3 n) {
-    if (frame.visibility_method == VIS_ACCURATE) return accurate_visibility(x, n);
-    if (frame.visibility_method == VIS_INTEGRATED) return integrated_visibility(x, n);
+    if (GATHER_VISIBILITY == VIS_ACCURATE) return accurate_visibility(x, n);
+    if (GATHER_VISIBILITY == VIS_INTEGRATED) return integrated_visibility(x, n);
     return vec2(1.0, 0.0);
 }
 
@@ -250,14 +256,14 @@ vec2 indirect_visibility(vec3 x, vec3 n) {
 // Per cluster: x = first VPL, y = VPL count, z = map (accurate) or pair i, w = j | s << 8.
 layout(std430, set = 0, binding = BINDING_FRAME_CLUSTERS) readonly buffer Clusters { uvec4 clusters[]; };
 
-bool clustered() { return frame.clustered == 1u && frame.visibility_method != VIS_NONE; }
+bool clustered() { return GATHER_CLUSTERED && GATHER_VISIBILITY != VIS_NONE; }
 
 // The visibility cluster c's VPLs get at this vertex: its test's answer; without one
 // (outside the map), lit or the vertex's global V_ind, by --outside-map.
 float cluster_visibility(uint c, vec3 x, vec3 n, float global_v) {
     uvec4 cl = clusters[c];
     vec2 answer;
-    if (frame.visibility_method == VIS_ACCURATE) {
+    if (GATHER_VISIBILITY == VIS_ACCURATE) {
         answer = accurate_test(cl.z, x, n);
     } else {
         uint i = cl.z, j = cl.w & 255u, s = cl.w >> 8;

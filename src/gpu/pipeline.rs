@@ -254,13 +254,32 @@ pub struct ComputePipeline {
 }
 
 impl ComputePipeline {
-    pub fn new(gpu: &Gpu, spirv: &[u8], layout: &SetLayout) -> GpuResult<ComputePipeline> {
+    /// A compute pipeline whose specialization constants take `constants`, as (constant
+    /// id, 32-bit value) pairs (a `bool` constant takes 0 or 1); the rest keep their
+    /// defaults.
+    pub fn new(
+        gpu: &Gpu,
+        spirv: &[u8],
+        layout: &SetLayout,
+        constants: &[(u32, u32)],
+    ) -> GpuResult<ComputePipeline> {
         let device = gpu.device();
         let module = ShaderModule::new(device, spirv)?;
+        let entries: Vec<vk::SpecializationMapEntry> = (0..constants.len() as u32)
+            .map(|i| vk::SpecializationMapEntry {
+                constant_id: constants[i as usize].0,
+                offset: 4 * i,
+                size: 4,
+            })
+            .collect();
+        let values: Vec<u32> = constants.iter().map(|&(_, value)| value).collect();
+        let data: &[u8] = bytemuck::cast_slice(&values);
+        let specialization = vk::SpecializationInfo::default().map_entries(&entries).data(data);
         let stage = vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module.handle)
-            .name(c"main");
+            .name(c"main")
+            .specialization_info(&specialization);
         let info = vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout.pipeline_layout);
         // SAFETY: valid module and layout.
         let handle = unsafe { device.create_compute_pipelines(gpu.pipeline_cache(), &[info], None) }

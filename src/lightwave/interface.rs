@@ -53,10 +53,23 @@ pub mod overlay {
 pub const MODE_DIRECT: u32 = 0;
 pub const MODE_INDIRECT: u32 = 1;
 
-/// How the gather estimates indirect visibility (`FrameUniforms.visibility_method`).
+/// How the gather estimates indirect visibility (its pipeline's `GATHER_VISIBILITY`).
 pub const VIS_NONE: u32 = 0;
 pub const VIS_ACCURATE: u32 = 1;
 pub const VIS_INTEGRATED: u32 = 2;
+
+/// The specialization constants of the gather's pipelines, by constant id: which
+/// visibility method (`VIS_*`), whether clustered, whether the near field is gathered.
+/// A setting fixed for a renderer's life is a constant, not a uniform, because lavapipe
+/// runs both sides of every branch (it masks lanes, it does not jump): with uniforms,
+/// every gather paid for all three visibility methods' code, a 64-way texture switch
+/// each, about 430 ms of a 530 ms gather with 185 VPLs on cornell-dense. As constants,
+/// the compiler drops the paths a pipeline never takes.
+pub mod specialization {
+    pub const VISIBILITY: u32 = 0;
+    pub const CLUSTERED: u32 = 1;
+    pub const NEAR_FIELD: u32 = 2;
+}
 
 /// The cut gather's tile: consecutive vertices that share one cut (one workgroup), in
 /// sub-blocks of `CUT_TILE / CUT_SUBS` whose bounds decide it (see light_tree.rs).
@@ -116,6 +129,14 @@ pub const BINDINGS: &[(&str, u32)] = &[
     ("OVERLAY_ATLAS", overlay::ATLAS),
 ];
 
+/// Every specialization constant, by the name its GLSL macro takes (`SPEC_<NAME>`, the
+/// constant id).
+pub const SPECIALIZATIONS: &[(&str, u32)] = &[
+    ("VISIBILITY", specialization::VISIBILITY),
+    ("CLUSTERED", specialization::CLUSTERED),
+    ("NEAR_FIELD", specialization::NEAR_FIELD),
+];
+
 /// The named `uint` constants, as GLSL `const uint` (and `#define` for the array size,
 /// which sizes a declaration).
 pub const CONSTANTS: &[(&str, u32)] = &[
@@ -165,10 +186,8 @@ pub const FRAME_UNIFORMS: &[UniformField] = &[
         "squared distance under which a VPL gives nothing (the near field's; 0 = none)",
     ),
     field("float", "near_weight", "weight of one near sample, 1/rays (0: no near field)"),
-    field("uint", "visibility_method", "VIS_NONE, VIS_ACCURATE or VIS_INTEGRATED"),
     field("uint", "indirect_map_count", ""),
     field("uint", "steps", "integrated: S steps between each pair"),
-    field("uint", "clustered", "1: clustered visibility"),
     field("float", "indirect_width", "indirect shadow-map size in texels"),
     field("float", "indirect_height", ""),
     field("uint", "outside_lit", "1: a test outside a map counts as lit"),
@@ -216,6 +235,9 @@ pub fn glsl() -> String {
     let mut out = format!("{GENERATED}#ifndef LIGHTWAVE_INTERFACE\n#define LIGHTWAVE_INTERFACE\n\n");
     for (name, binding) in BINDINGS {
         out += &format!("#define BINDING_{name} {binding}\n");
+    }
+    for (name, id) in SPECIALIZATIONS {
+        out += &format!("#define SPEC_{name} {id}\n");
     }
     out += &format!("\n#define MAX_INDIRECT_MAPS {MAX_INDIRECT_MAPS}\n");
     for (name, value) in CONSTANTS {

@@ -171,7 +171,7 @@ impl Renderer {
             Falloff::clamped(d_min)
         };
         let shade = ShadePass::new(gpu, &frame_layout)?;
-        let gather = GatherPass::new(gpu, &frame_layout, settings.gather_schedule, settings.gather)?;
+        let gather = GatherPass::new(gpu, &frame_layout, &settings)?;
         fault("renderer: passes");
         Ok(Renderer {
             slots,
@@ -561,10 +561,8 @@ impl Renderer {
             d_min2: self.falloff.d_min * self.falloff.d_min,
             near_cut2: self.falloff.cut2(),
             near_weight: self.near_field_weight(),
-            visibility_method: s.mode.visibility_method(),
             indirect_map_count: self.targets.indirect.projections.len() as u32,
             steps: s.steps,
-            clustered: (s.visibility == Visibility::Clustered) as u32,
             indirect_width: sm_w as f32,
             indirect_height: sm_h as f32,
             outside_lit: (s.outside_map == OutsideMap::Lit) as u32,

@@ -81,7 +81,7 @@ impl Mode {
             Mode::Reference => "reference",
         }
     }
-    /// The method number the gather shader switches on (`FrameUniforms.visibility_method`).
+    /// The method number the gather's pipeline is specialised for (`GATHER_VISIBILITY`).
     pub fn visibility_method(self) -> u32 {
         use super::interface::{VIS_ACCURATE, VIS_INTEGRATED, VIS_NONE};
         match self {

@@ -4,8 +4,9 @@
 //! `interface.rs`, declared in `shaders-glsl/common.glsl` and the shaders): the frame
 //! uniforms, the scene's structure-of-arrays buffers, the per-vertex irradiance, the
 //! VPLs, the shadow maps and the near field.
+use super::interface::VIS_NONE;
 use super::scene_gpu::{SceneBuffers, TextureAtlas};
-use super::settings::{GatherMethod, GatherSchedule, MAX_INDIRECT_MAPS};
+use super::settings::{GatherMethod, GatherSchedule, RenderSettings, Visibility, MAX_INDIRECT_MAPS};
 use crate::gpu::pipeline::Binding;
 use crate::gpu::{
     self, vk, Buffer, ComputePipeline, DescriptorSet, Gpu, GpuResult, GraphicsPipeline, GraphicsPipelineDesc,
@@ -70,10 +71,8 @@ pub struct FrameUniforms {
     pub d_min2: f32,
     pub near_cut2: f32,
     pub near_weight: f32,
-    pub visibility_method: u32,
     pub indirect_map_count: u32,
     pub steps: u32,
-    pub clustered: u32,
     pub indirect_width: f32,
     pub indirect_height: f32,
     pub outside_lit: u32,
@@ -216,6 +215,39 @@ pub fn frame_set(gpu: &Gpu, layout: &SetLayout, inputs: &FrameInputs) -> GpuResu
     Ok(set)
 }
 
+/// What a gather pipeline is specialised for (`interface::specialization`): the
+/// settings, fixed for a renderer's life, that decide which code the gather runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GatherVariant {
+    /// `VIS_NONE`, `VIS_ACCURATE` or `VIS_INTEGRATED`.
+    pub visibility: u32,
+    /// Clustered visibility (only with a visibility method).
+    pub clustered: bool,
+    /// The surface wave's near field is gathered.
+    pub near_field: bool,
+}
+
+impl GatherVariant {
+    pub fn of(settings: &RenderSettings) -> GatherVariant {
+        let visibility = settings.mode.visibility_method();
+        GatherVariant {
+            visibility,
+            clustered: settings.visibility == Visibility::Clustered && visibility != VIS_NONE,
+            near_field: settings.uses_near_field(),
+        }
+    }
+
+    /// The pipeline's specialization constants, as (constant id, value).
+    fn constants(self) -> [(u32, u32); 3] {
+        use super::interface::specialization as id;
+        [
+            (id::VISIBILITY, self.visibility),
+            (id::CLUSTERED, self.clustered as u32),
+            (id::NEAR_FIELD, self.near_field as u32),
+        ]
+    }
+}
+
 /// The per-vertex gather: one thread per vertex, VPLs tiled through shared memory.
 pub struct GatherPass {
     gpu: Gpu,
@@ -225,15 +257,12 @@ pub struct GatherPass {
 }
 
 impl GatherPass {
-    /// The gather of `method` (full or cut) in `schedule` (resolved for the device).
-    pub fn new(
-        gpu: &Gpu,
-        layout: &SetLayout,
-        schedule: GatherSchedule,
-        method: GatherMethod,
-    ) -> GpuResult<GatherPass> {
-        let schedule = schedule.resolve(gpu);
-        let pipeline = ComputePipeline::new(gpu, schedule.spirv(method), layout)?;
+    /// The gather `settings` ask for: its method (full or cut), its schedule (resolved
+    /// for the device), specialised for their visibility and near field.
+    pub fn new(gpu: &Gpu, layout: &SetLayout, settings: &RenderSettings) -> GpuResult<GatherPass> {
+        let (schedule, method) = (settings.gather_schedule.resolve(gpu), settings.gather);
+        let constants = GatherVariant::of(settings).constants();
+        let pipeline = ComputePipeline::new(gpu, schedule.spirv(method), layout, &constants)?;
         Ok(GatherPass { gpu: gpu.clone(), pipeline, schedule, method })
     }
 
@@ -394,10 +423,8 @@ mod tests {
             ("d_min2", offset_of!(FrameUniforms, d_min2)),
             ("near_cut2", offset_of!(FrameUniforms, near_cut2)),
             ("near_weight", offset_of!(FrameUniforms, near_weight)),
-            ("visibility_method", offset_of!(FrameUniforms, visibility_method)),
             ("indirect_map_count", offset_of!(FrameUniforms, indirect_map_count)),
             ("steps", offset_of!(FrameUniforms, steps)),
-            ("clustered", offset_of!(FrameUniforms, clustered)),
             ("indirect_width", offset_of!(FrameUniforms, indirect_width)),
             ("indirect_height", offset_of!(FrameUniforms, indirect_height)),
             ("outside_lit", offset_of!(FrameUniforms, outside_lit)),
