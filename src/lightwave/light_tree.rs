@@ -31,15 +31,17 @@
 //!   point). A box wholly behind the receiver's plane, or whose VPLs all face away,
 //!   bounds to 0 and is skipped.
 //! - **A tile of receivers shares one cut**: [`CUT_TILE`] consecutive vertices (a GPU
-//!   workgroup), in [`CUT_SUBS`] sub-blocks. A node's bound over a sub-block is its
-//!   receiver cosine and lobe over the box of their positions and the cone of their
-//!   normals ([`direction_bound`]), over the clamped squared distance between the two
-//!   boxes ([`sub_bound`]). Consecutive vertices mostly share a wall, so a tile's cut is
-//!   only somewhat finer than each vertex's own would be (580 nodes against about 370
-//!   for 8 vertices on cornell-dense), and it is chosen once for 128 vertices.
-//! - **The threshold** is lightcuts' relative one: a node is accepted when its bound is
-//!   at most `cut_error` × the light of every receiver of the sub-block, whose least
-//!   estimate stands for it. The estimate is a coarse cut's ([`CoarseCut`]: about
+//!   workgroup), in [`CUT_SUBS`] sub-blocks. A node's bound over a block of receivers
+//!   is its receiver cosine and lobe over the box of their positions and the cone of
+//!   their normals ([`direction_bound`]), over the clamped squared distance between the
+//!   two boxes ([`sub_bound`]). Consecutive vertices mostly share a wall, so a tile's
+//!   cut is the union of cuts that differ little, and it is chosen once for 128 vertices.
+//! - **The threshold** is lightcuts' relative one: a node is accepted when, for every
+//!   receiver of the tile, its bound is at most `cut_error` × that receiver's light. A
+//!   sub-block's bound under its least receiver's threshold settles it for all of them;
+//!   over it, the sub-block's quarters and then its receivers' own bounds decide
+//!   ([`TileBlocks`]), since a box of 32 receivers lies nearer the VPLs beside it than
+//!   most of them do. The estimate is a coarse cut's ([`CoarseCut`]: about
 //!   [`CUT_COARSE`](super::interface::CUT_COARSE) to twice as many clusters, the same
 //!   for every vertex). Lightcuts' own order (split the largest bound first, from a
 //!   heap) needs a heap per receiver; the threshold instead lets one depth-first walk
@@ -458,20 +460,73 @@ fn representative_light(node: &LightNode, x: Vec3, n: Vec3, falloff: Falloff) ->
 }
 
 /// A tile's cut: per tree of the forest, the nodes it takes (`None` when it would not
-/// fit in its list's words; the tile then gathers every VPL), and the sub-block bounds the
-/// walk took.
+/// fit in its list's words; the tile then gathers every VPL), and the bounds the walk
+/// took.
 pub struct TileCut {
     pub trees: Option<Vec<Vec<usize>>>,
     pub bounds: u32,
 }
 
-/// The cut of a tile's sub-blocks, as the host chooses it: depth first
-/// with skip links, a leaf taken as itself, an inner node split when any sub-block's
-/// bound exceeds its threshold, dropped when every bound is 0 (it gives no receiver
-/// anything), else taken. The list holds a header per tree and the nodes; the walk
-/// stops at the first word past `capacity`.
-pub fn select_cut(tree: &LightTree, subs: &[SubBlock], d_min2: f32, capacity: usize) -> TileCut {
-    let (mut trees, mut used, mut inner) = (Vec::new(), 0usize, 0u32);
+/// A tile's receivers as the walk bounds them, coarse to fine: its sub-blocks, each
+/// sub-block's quarters, and each receiver alone (a block of one). `levels[k]` holds
+/// blocks of `sizes[k]` consecutive receivers, in order.
+pub struct TileBlocks {
+    levels: [Vec<SubBlock>; 3],
+    sizes: [usize; 3],
+}
+
+impl TileBlocks {
+    /// The blocks of `points` (position, normal, estimated light), `members` to a
+    /// sub-block (a multiple of 4).
+    pub fn new(points: &[(Vec3, Vec3, f32)], members: usize, cut_error: f32) -> TileBlocks {
+        let sizes = [members, members / 4, 1];
+        let level = |size: usize| points.chunks(size).filter_map(|c| SubBlock::new(c, cut_error)).collect();
+        TileBlocks { levels: sizes.map(level), sizes }
+    }
+
+    /// Whether some receiver of block `b` of level `k`, whose bound is over its
+    /// threshold, must see `node` split, counting the bounds it took. A finer block
+    /// under its threshold is within the error for every receiver in it; one over it
+    /// lets its own finer blocks decide, down to each receiver's own bound.
+    fn split_within(&self, node: &LightNode, (k, b): (usize, usize), d_min2: f32, bounds: &mut u32) -> bool {
+        let Some(&finer) = self.sizes.get(k + 1) else { return true };
+        let per = self.sizes[k] / finer;
+        (b * per..((b + 1) * per).min(self.levels[k + 1].len())).any(|f| {
+            let block = &self.levels[k + 1][f];
+            *bounds += 1;
+            sub_bound(node, block, d_min2) > block.threshold
+                && self.split_within(node, (k + 1, f), d_min2, bounds)
+        })
+    }
+}
+
+/// Whether node `node` must be split for the tile, whether it gives any receiver light,
+/// and the bounds that took. A box of 32 receivers lies nearer the VPLs beside it than
+/// most of them do, so where a sub-block's bound is over its threshold, its quarters'
+/// and then its receivers' own bounds decide. That keeps the cut's growth with the VPL
+/// count near each vertex's own cut's: on cornell from 6,485 to 162,005 VPLs a vertex's
+/// evaluations grow 1.9 times this way (1,005 to 1,959, `bench --gather`), 5.1 times
+/// with the sub-blocks' bounds alone (1,030 to 5,228). Bounding the coarse blocks first
+/// spares most of the receivers' bounds.
+fn must_split(node: &LightNode, blocks: &TileBlocks, d_min2: f32) -> (bool, bool, u32) {
+    let (mut lit, mut bounds) = (false, 0u32);
+    for (b, sub) in blocks.levels[0].iter().enumerate() {
+        let bound = sub_bound(node, sub, d_min2);
+        bounds += 1;
+        lit |= bound > 0.0;
+        if bound > sub.threshold && blocks.split_within(node, (0, b), d_min2, &mut bounds) {
+            return (true, true, bounds);
+        }
+    }
+    (false, lit, bounds)
+}
+
+/// The cut of a tile, as the host chooses it: depth first with skip links, a leaf taken
+/// as itself, an inner node split when [`must_split`] says so, dropped when every
+/// bound is 0 (it gives no receiver anything), else taken. The list holds a header per
+/// tree and the nodes; the walk stops at the first word past `capacity`.
+pub fn select_cut(tree: &LightTree, blocks: &TileBlocks, d_min2: f32, capacity: usize) -> TileCut {
+    let (mut trees, mut used, mut bounds) = (Vec::new(), 0usize, 0u32);
     let mut root = 0;
     while root < tree.nodes.len() {
         let end = tree.nodes[root].skip();
@@ -479,22 +534,20 @@ pub fn select_cut(tree: &LightTree, subs: &[SubBlock], d_min2: f32, capacity: us
         let (mut taken, mut i) = (Vec::new(), root);
         while i < end {
             let node = &tree.nodes[i];
-            let (mut split, mut lit) = (false, tree.is_leaf(i));
-            if !lit {
-                inner += 1;
-                for sub in subs {
-                    let bound = sub_bound(node, sub, d_min2);
-                    split |= bound > sub.threshold;
-                    lit |= bound > 0.0;
-                }
-            }
+            let (split, lit) = if tree.is_leaf(i) {
+                (false, true)
+            } else {
+                let (split, lit, took) = must_split(node, blocks, d_min2);
+                bounds += took;
+                (split, lit)
+            };
             if split {
                 i += 1;
                 continue;
             }
             if lit {
                 if used >= capacity {
-                    return TileCut { trees: None, bounds: inner * CUT_SUBS as u32 };
+                    return TileCut { trees: None, bounds };
                 }
                 taken.push(i);
                 used += 1;
@@ -505,14 +558,14 @@ pub fn select_cut(tree: &LightTree, subs: &[SubBlock], d_min2: f32, capacity: us
         root = end;
         if used >= capacity && root < tree.nodes.len() {
             // The next tree's header would not fit.
-            return TileCut { trees: None, bounds: inner * CUT_SUBS as u32 };
+            return TileCut { trees: None, bounds };
         }
     }
-    TileCut { trees: Some(trees), bounds: inner * CUT_SUBS as u32 }
+    TileCut { trees: Some(trees), bounds }
 }
 
 /// A tile's cut as the host chooses it (at most [`CUT_TILE`] receivers, consecutive):
-/// each receiver's coarse estimate, the sub-blocks of `CUT_TILE / CUT_SUBS` slots,
+/// each receiver's coarse estimate, the sub-blocks of `CUT_TILE / CUT_SUBS` receivers,
 /// then one walk for the tile ([`select_cut`]).
 fn choose_tile_cut(
     tree: &LightTree,
@@ -524,9 +577,8 @@ fn choose_tile_cut(
 ) -> TileCut {
     let points: Vec<(Vec3, Vec3, f32)> =
         tile.iter().map(|&(x, n)| (x, n, coarse.estimate(x, n, falloff))).collect();
-    let subs: Vec<SubBlock> =
-        points.chunks(CUT_TILE / CUT_SUBS).filter_map(|c| SubBlock::new(c, cut_error)).collect();
-    select_cut(tree, &subs, falloff.d_min * falloff.d_min, capacity)
+    let blocks = TileBlocks::new(&points, CUT_TILE / CUT_SUBS, cut_error);
+    select_cut(tree, &blocks, falloff.d_min * falloff.d_min, capacity)
 }
 
 /// The cut gather of one tile, as the GPU computes it from the host's cut: each

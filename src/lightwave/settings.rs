@@ -149,9 +149,12 @@ impl GatherMethod {
     }
 }
 
-/// `--cut-error`'s default: a cluster is split while its error bound exceeds 2% of the
-/// vertex's estimated light (Walter et al.'s choice).
-pub const DEFAULT_CUT_ERROR: f32 = 0.02;
+/// `--cut-error`'s default: a cluster is split while its error bound exceeds 0.6% of the
+/// vertex's estimated light. Walter et al. chose 2%, but each receiver's own bound lets
+/// more clusters through right at it, and at 2% the cut's per-vertex error against the
+/// full gather was 2.8–3.6% (`bench --gather`); at 0.6% it is 1.1–1.7%, under the 2%
+/// this project holds the cut to.
+pub const DEFAULT_CUT_ERROR: f32 = 0.006;
 
 /// Shadow maps the integrated method always uses (the thesis's five).
 pub const INTEGRATED_MAPS: u32 = 5;

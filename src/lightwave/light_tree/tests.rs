@@ -193,8 +193,8 @@ fn clusters_behind_the_receiver_are_never_split_and_give_nothing() {
     let coarse = CoarseCut::new(&tree).len();
     assert_eq!(
         (cut.irradiance, cut.representatives, cut.evaluations),
-        (Vec3::ZERO, 0, coarse as f32 + CUT_SUBS as f32),
-        "the root's bound, 0, in each sub-block: the root dropped, nothing to evaluate"
+        (Vec3::ZERO, 0, coarse as f32 + 1.0),
+        "the root's one bound (one receiver, one sub-block), 0: the root dropped, nothing to evaluate"
     );
 }
 
@@ -224,12 +224,12 @@ fn each_visibility_cluster_weighs_its_own_tree() {
 }
 
 #[test]
-fn on_cornell_dense_a_two_percent_cut_is_within_two_percent_for_an_eighth_of_the_work() {
+fn on_cornell_dense_the_default_cut_is_within_two_percent_for_an_eighth_of_the_work() {
     // In the GPU's tiles of 128 consecutive vertices (both schedules take the same).
     let (positions, normals, vpls, falloff) = scene_wave("cornell-dense", 5, 5);
     let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
     let full = crate::lightwave::reference::gather_cpu(&positions, &normals, &vpls, falloff);
-    let cut = gather_cut(&positions, &normals, &tree, falloff, 0.02);
+    let cut = gather_cut(&positions, &normals, &tree, falloff, crate::lightwave::settings::DEFAULT_CUT_ERROR);
     let irradiance: Vec<Vec3> = cut.iter().map(|c| c.irradiance).collect();
     let evaluations: f64 = cut.iter().map(|c| c.evaluations as f64).sum();
     let ratio = (positions.len() * vpls.len()) as f64 / evaluations;
@@ -249,7 +249,7 @@ fn print_cut_figures() {
         let (positions, normals, vpls, falloff) = scene_wave(name, angle, k);
         let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
         let full = crate::lightwave::reference::gather_cpu_fast(&positions, &normals, &vpls, falloff);
-        for error in [0.01, 0.02, 0.05] {
+        for error in [0.004, 0.006, 0.01, 0.02] {
             let cut = gather_cut(&positions, &normals, &tree, falloff, error);
             let irradiance: Vec<Vec3> = cut.iter().map(|c| c.irradiance).collect();
             let evaluations: f64 = cut.iter().map(|c| c.evaluations as f64).sum();
