@@ -140,7 +140,7 @@ struct LightNode { vec4 position; vec4 normal; vec4 intensity; vec4 lower; vec4 
 layout(std430, set = 0, binding = BINDING_FRAME_LIGHT_TREE) readonly buffer LightTree { LightNode nodes[]; };
 // Per tile, frame.cut_list_stride words: [0] where its list starts (its own words after
 // the header, or the list of every leaf after the last tile, where its cut did not
-// fit), [1] the nodes the coarse estimate took, [2] the sub-block bounds the walk took.
+// fit), [1] the nodes the coarse estimate took, [2] the bounds the walk took.
 // A list is, per tree of the forest, its count of nodes and their indices.
 layout(std430, set = 0, binding = BINDING_FRAME_CUT_LISTS) readonly buffer CutLists { uint cut_lists[]; };
 

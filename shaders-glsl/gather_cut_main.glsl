@@ -24,7 +24,7 @@ void main() {
     vec3 sum[VERTS_PER_THREAD];
     float summed = float(sum_cut(base, x, n, global_v, d_min2, sum));
     // Each vertex's evaluations: the coarse estimate's, the nodes summed (every leaf
-    // where the cut did not fit), and its share of the tile's sub-block bounds.
+    // where the cut did not fit), and its share of the bounds the tile's walk took.
     uint members = min(vertex_count - tile * CUT_TILE, CUT_TILE);
     float evaluations = float(cut_lists[base + 1u]) + summed + float(cut_lists[base + 2u]) / float(members);
     for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {

@@ -72,14 +72,15 @@ pub mod specialization {
 }
 
 /// The cut gather's tile: consecutive vertices that share one cut (one workgroup), in
-/// sub-blocks of `CUT_TILE / CUT_SUBS` whose bounds decide it (see light_tree.rs).
+/// sub-blocks of `CUT_TILE / CUT_SUBS` whose bounds decide it, or where they are too
+/// loose their quarters' and vertices' bounds (see light_tree.rs).
 pub const CUT_TILE: u32 = 128;
 pub const CUT_SUBS: u32 = 4;
 /// The most words a tile's cut takes in the cut-list buffer (its header, a count per
 /// tree and the nodes); a tile whose cut would be longer gathers every VPL instead.
 pub const CUT_LIST: u32 = 65536;
-/// A tile's header: where its list starts, the coarse estimate's nodes and the walk's
-/// sub-block bounds.
+/// A tile's header: where its list starts, the coarse estimate's nodes and the bounds
+/// the walk took.
 pub const CUT_HEADER: u32 = 3;
 /// About how many clusters the coarse cut that estimates each vertex's light takes.
 pub const CUT_COARSE: u32 = 64;

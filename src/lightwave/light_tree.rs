@@ -360,7 +360,7 @@ pub fn coarse_span(vpl_count: usize) -> u32 {
 pub struct CutResult {
     pub irradiance: Vec3,
     /// VPL-sized evaluations: the coarse cut's, the representatives it summed, and its
-    /// share of its tile's sub-block bounds (each costs about one VPL of the full gather).
+    /// share of the bounds its tile's walk took (each costs about one VPL of the full gather).
     pub evaluations: f32,
     /// Of them, the representatives (and leaves) it summed: every VPL where the tile's
     /// cut overflowed.
@@ -377,7 +377,8 @@ pub struct Receiver<'a> {
     pub visibility: &'a [f32],
 }
 
-/// A sub-block of a tile, as the bound sees it: the shape of its receivers (box and
+/// A block of a tile's receivers (a sub-block, a quarter of one, or one receiver), as
+/// the bound sees it: the shape of its receivers (box and
 /// normal cone), the corners of their box, and its threshold, `cut_error` × the least
 /// estimated light of its receivers, so a node under it is within the error bound for
 /// every one of them.
@@ -601,7 +602,7 @@ pub fn cut_tile(tree: &LightTree, tile: &[Receiver], falloff: Falloff, cut_error
 
 /// Every tile's cut, as the shaders read them (gather.glsl's `cut_lists`, laid out as
 /// `layout` says): per tile of [`CUT_TILE`] consecutive vertices its header (where its list starts: its own words, or the list of every leaf
-/// where its cut did not fit; the coarse cut's nodes; the walk's sub-block bounds) and
+/// where its cut did not fit; the coarse cut's nodes; the bounds the walk took) and
 /// its list, per tree its count and its nodes; then the list of every leaf. Chosen on
 /// the host, in parallel over tiles, whenever the VPLs change. Also the most entries
 /// (nodes) a tile's list has, which the gather's dispatches must cover.
