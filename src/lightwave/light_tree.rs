@@ -523,8 +523,9 @@ fn must_split(node: &LightNode, blocks: &TileBlocks, d_min2: f32) -> (bool, bool
 }
 
 /// The cut of a tile, as the host chooses it: depth first with skip links, a leaf taken
-/// as itself, an inner node split when [`must_split`] says so, dropped when every
-/// bound is 0 (it gives no receiver anything), else taken. The list holds a header per
+/// as itself, an inner node split when some receiver's bound says so (see
+/// [`TileBlocks`]), dropped when every bound is 0 (it gives no receiver anything), else
+/// taken. The list holds a header per
 /// tree and the nodes; the walk stops at the first word past `capacity`.
 pub fn select_cut(tree: &LightTree, blocks: &TileBlocks, d_min2: f32, capacity: usize) -> TileCut {
     let (mut trees, mut used, mut bounds) = (Vec::new(), 0usize, 0u32);
