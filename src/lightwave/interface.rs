@@ -201,6 +201,8 @@ pub const FRAME_UNIFORMS: &[UniformField] = &[
     field("float", "cut_error", "a cut's error bound per cluster, relative to the vertex's light"),
     field("uint", "cut_list_stride", "words per tile in the cut-list buffer"),
     field("uint", "tree_nodes", "the light forest's nodes"),
+    field("uint", "unused_0", "pads the block to a multiple of 16 bytes"),
+    field("uint", "unused_1", ""),
 ];
 
 /// std140 size and alignment of a block member's type (the types the block uses).

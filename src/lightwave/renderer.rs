@@ -571,6 +571,8 @@ impl Renderer {
             cut_error: s.cut_error,
             cut_list_stride: self.cut_list_layout().stride as u32,
             tree_nodes: self.light_tree.nodes.len() as u32,
+            unused_0: 0,
+            unused_1: 0,
         }
     }
 

@@ -81,6 +81,9 @@ pub struct FrameUniforms {
     pub cut_error: f32,
     pub cut_list_stride: u32,
     pub tree_nodes: u32,
+    /// Pads the struct to a multiple of 16 bytes, as std140 rounds the block.
+    pub unused_0: u32,
+    pub unused_1: u32,
 }
 
 /// The buffers and images a frame set points at. A frame slot owns `uniforms`, `vpls`,
@@ -433,6 +436,8 @@ mod tests {
             ("cut_error", offset_of!(FrameUniforms, cut_error)),
             ("cut_list_stride", offset_of!(FrameUniforms, cut_list_stride)),
             ("tree_nodes", offset_of!(FrameUniforms, tree_nodes)),
+            ("unused_0", offset_of!(FrameUniforms, unused_0)),
+            ("unused_1", offset_of!(FrameUniforms, unused_1)),
         ];
         let generated: Vec<(&str, usize)> =
             FRAME_UNIFORMS.iter().map(|f| f.name).zip(std140_offsets()).collect();
