@@ -378,10 +378,9 @@ pub struct Receiver<'a> {
 }
 
 /// A block of a tile's receivers (a sub-block, a quarter of one, or one receiver), as
-/// the bound sees it: the shape of its receivers (box and
-/// normal cone), the corners of their box, and its threshold, `cut_error` × the least
-/// estimated light of its receivers, so a node under it is within the error bound for
-/// every one of them.
+/// the bound sees it: the shape of its receivers (box and normal cone), the corners of
+/// their box, and its threshold, `cut_error` × the least estimated light of its
+/// receivers, so a node under it is within the error bound for every one of them.
 #[derive(Clone, Copy, Debug)]
 pub struct SubBlock {
     pub shape: ReceiverBlock,
@@ -525,8 +524,8 @@ fn must_split(node: &LightNode, blocks: &TileBlocks, d_min2: f32) -> (bool, bool
 /// The cut of a tile, as the host chooses it: depth first with skip links, a leaf taken
 /// as itself, an inner node split when some receiver's bound says so (see
 /// [`TileBlocks`]), dropped when every bound is 0 (it gives no receiver anything), else
-/// taken. The list holds a header per
-/// tree and the nodes; the walk stops at the first word past `capacity`.
+/// taken. The list holds a header per tree and the nodes; the walk stops at the first
+/// word past `capacity`.
 pub fn select_cut(tree: &LightTree, blocks: &TileBlocks, d_min2: f32, capacity: usize) -> TileCut {
     let (mut trees, mut used, mut bounds) = (Vec::new(), 0usize, 0u32);
     let mut root = 0;
