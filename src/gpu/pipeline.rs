@@ -265,12 +265,9 @@ impl ComputePipeline {
     ) -> GpuResult<ComputePipeline> {
         let device = gpu.device();
         let module = ShaderModule::new(device, spirv)?;
-        let entries: Vec<vk::SpecializationMapEntry> = (0..constants.len() as u32)
-            .map(|i| vk::SpecializationMapEntry {
-                constant_id: constants[i as usize].0,
-                offset: 4 * i,
-                size: 4,
-            })
+        let entries: Vec<vk::SpecializationMapEntry> = (0u32..)
+            .zip(constants)
+            .map(|(i, &(constant_id, _))| vk::SpecializationMapEntry { constant_id, offset: 4 * i, size: 4 })
             .collect();
         let values: Vec<u32> = constants.iter().map(|&(_, value)| value).collect();
         let data: &[u8] = bytemuck::cast_slice(&values);
