@@ -117,6 +117,19 @@ impl Buffer {
         unsafe { std::ptr::copy_nonoverlapping(data.as_ptr(), ptr.add(offset as usize), data.len()) };
     }
 
+    /// The whole mapped buffer as `T`s, to write in place (host-visible buffers only,
+    /// while the GPU does not use it, as for [`Buffer::write`]); panics where it is not
+    /// host-visible. Saves building the contents in host memory and copying them in.
+    pub fn mapped_mut<T: bytemuck::Pod>(&mut self) -> &mut [T] {
+        let ptr = self.allocation.as_ref().and_then(|a| a.mapped).expect("buffer is host-visible");
+        let count = self.size as usize / std::mem::size_of::<T>();
+        assert_eq!(ptr.align_offset(std::mem::align_of::<T>()), 0, "a mapping aligned for T");
+        // SAFETY: the mapping covers the whole buffer, is aligned for T (checked), lives
+        // as long as the buffer, and `&mut self` makes this the only host access; any
+        // bit pattern is a valid Pod value.
+        unsafe { std::slice::from_raw_parts_mut(ptr.cast::<T>(), count) }
+    }
+
     /// Copies the whole buffer out (host-visible buffers only, after the GPU is done).
     pub fn read_bytes(&self) -> Vec<u8> {
         let ptr = self.allocation.as_ref().and_then(|a| a.mapped).expect("buffer is host-visible");

@@ -60,6 +60,7 @@ use super::reference::Falloff;
 use super::vpl::Vpl;
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// One node, as the shader reads it (std430, 80 bytes). A leaf is its VPL exactly.
 #[repr(C)]
@@ -111,6 +112,8 @@ pub fn luminance(rgb: Vec3) -> f32 {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct LightTree {
     pub nodes: Vec<LightNode>,
+    /// Per node, what the host's bounds read of it.
+    pub bounds: Vec<NodeBound>,
     /// Trees in the forest (the first root is node 0, each next one its predecessor's
     /// skip).
     pub roots: usize,
@@ -121,16 +124,24 @@ impl LightTree {
     /// VPLs for global visibility), named by its range's index. Empty ranges get no
     /// tree; a forest of no VPLs is empty.
     pub fn build(vpls: &[Vpl], clusters: &[(usize, usize)]) -> LightTree {
-        let mut nodes = Vec::with_capacity(2 * vpls.len());
+        let trees: Vec<(usize, usize, usize)> = clusters
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.1 > 0)
+            .map(|(c, &(start, count))| (c, start, count))
+            .collect();
+        // A tree of L leaves has 2L − 1 nodes, so every subtree's place is known before
+        // it is built, and subtrees build in parallel into their own parts of `nodes`.
+        let mut nodes = vec![LightNode::default(); trees.iter().map(|t| 2 * t.2 - 1).sum()];
         let mut order: Vec<usize> = (0..vpls.len()).collect();
-        let mut roots = 0;
-        for (cluster, &(start, count)) in clusters.iter().enumerate() {
-            if count > 0 {
-                build_node(vpls, &mut order[start..start + count], cluster, &mut nodes);
-                roots += 1;
-            }
+        let (mut rest, mut at) = (&mut nodes[..], 0);
+        for &(cluster, start, count) in &trees {
+            let (own, after) = rest.split_at_mut(2 * count - 1);
+            build_node(vpls, &mut order[start..start + count], cluster, (own, at));
+            (rest, at) = (after, at + 2 * count - 1);
         }
-        LightTree { nodes, roots }
+        let bounds = nodes.par_iter().map(NodeBound::of).collect();
+        LightTree { nodes, bounds, roots: trees.len() }
     }
 
     fn is_leaf(&self, i: usize) -> bool {
@@ -138,13 +149,16 @@ impl LightTree {
     }
 }
 
-/// Appends the subtree of `indices` (reordered) in depth-first order: the node, its
-/// left subtree, its right subtree; then sets the node's skip link past them.
-fn build_node(vpls: &[Vpl], indices: &mut [usize], cluster: usize, nodes: &mut Vec<LightNode>) {
-    let at = nodes.len();
-    nodes.push(summarise(vpls, indices, cluster));
+/// Subtrees of more VPLs than this build their halves in parallel.
+const PARALLEL_BUILD: usize = 4096;
+
+/// Writes the subtree of `indices` (reordered) in depth-first order into `nodes`, whose
+/// first node is node `at` of the forest: the node, its left subtree, its right
+/// subtree, the node's skip link past them.
+fn build_node(vpls: &[Vpl], indices: &mut [usize], cluster: usize, (nodes, at): (&mut [LightNode], usize)) {
+    nodes[0] = summarise(vpls, indices, cluster);
     if indices.len() > 1 {
-        let extent = nodes[at].upper() - nodes[at].lower();
+        let extent = nodes[0].upper() - nodes[0].lower();
         let axis = if extent.x >= extent.y && extent.x >= extent.z {
             0
         } else if extent.y >= extent.z {
@@ -152,12 +166,25 @@ fn build_node(vpls: &[Vpl], indices: &mut [usize], cluster: usize, nodes: &mut V
         } else {
             2
         };
-        indices.sort_by(|&a, &b| vpls[a].position[axis].total_cmp(&vpls[b].position[axis]).then(a.cmp(&b)));
-        let (low, high) = indices.split_at_mut(indices.len() / 2);
-        build_node(vpls, low, cluster, nodes);
-        build_node(vpls, high, cluster, nodes);
+        // A median split needs only the partition, not the order: selecting the median
+        // is linear, where sorting each level made the build O(n log² n) (340 ms for
+        // 162,005 VPLs). Ties break on the index, so the halves are the same sets as a
+        // sort's.
+        let half = indices.len() / 2;
+        indices.select_nth_unstable_by(half, |&a, &b| {
+            vpls[a].position[axis].total_cmp(&vpls[b].position[axis]).then(a.cmp(&b))
+        });
+        let (low, high) = indices.split_at_mut(half);
+        let (left, right) = nodes[1..].split_at_mut(2 * half - 1);
+        let (left, right) = ((left, at + 1), (right, at + 2 * half));
+        if low.len() + high.len() > PARALLEL_BUILD {
+            rayon::join(|| build_node(vpls, low, cluster, left), || build_node(vpls, high, cluster, right));
+        } else {
+            build_node(vpls, low, cluster, left);
+            build_node(vpls, high, cluster, right);
+        }
     }
-    nodes[at].position[3] = f32::from_bits(nodes.len() as u32);
+    nodes[0].position[3] = f32::from_bits((at + nodes.len()) as u32);
 }
 
 /// The representative and box of a set of VPLs (a leaf: the VPL itself).
@@ -245,19 +272,59 @@ impl ReceiverBlock {
     }
 }
 
-/// The most a node's VPLs can give any receiver of the block, in luminance, but for the
-/// inverse square: its luminance × the largest receiver cosine × the largest lobe
-/// factor, each over every receiver and VPL. [`sub_bound`] divides it by the clamped
-/// squared distance between the boxes, which for the nodes beside the receivers that
-/// decide most of a cut is by far the tightest factor. Every offset d from a receiver to
-/// a VPL lies in one box, the node's box less the block's (their Minkowski difference),
-/// so the bounds of one receiver apply with that box: the cosine along the block's
-/// axis, z/√(r² + z²), grows with z and falls with r, so over the box it is at most
-/// z_max / √(r_min² + z_max²), with z along the axis and r across it (0 when the box is
-/// wholly behind the plane); a receiver's own normal adds at most the chord to it.
-pub fn direction_bound(node: &LightNode, block: &ReceiverBlock) -> f32 {
-    let (lower, upper) = (node.lower(), node.upper());
-    let (centre, half) = ((lower + upper) * 0.5 - block.centre, (upper - lower) * 0.5 + block.half);
+/// What the host's bounds read of a node, taken once per tree so that the walk, which
+/// bounds each node against many blocks, does not recompute it: its box as centre and
+/// half-size, the box's bounding radius, its luminance, the cone's axis and the cosine
+/// and sine of its half-angle, and the lobe's coefficients.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NodeBound {
+    centre: Vec3,
+    half: Vec3,
+    radius: f32,
+    luminance: f32,
+    /// `None` where the lobe can be 1 in every direction: normals that cancel out, or a
+    /// cone that holds every direction.
+    cone: Option<(Vec3, f32, f32)>,
+    /// The lobe a + b cos χ (the volume wave's (1 + cos χ)/2, the surface wave's cos χ).
+    lobe: (f32, f32),
+}
+
+impl NodeBound {
+    pub fn of(node: &LightNode) -> NodeBound {
+        let (lower, upper) = (node.lower(), node.upper());
+        let cos_theta = node.upper[3];
+        let axis = Vec3::from_slice(&node.normal[..3]).try_normalize();
+        let cone = axis
+            .filter(|_| cos_theta > -1.0)
+            .map(|axis| (axis, cos_theta, (1.0 - cos_theta * cos_theta).max(0.0).sqrt()));
+        let w = node.intensity[3];
+        NodeBound {
+            centre: (lower + upper) * 0.5,
+            half: (upper - lower) * 0.5,
+            radius: (upper - lower).length() * 0.5,
+            luminance: node.luminance(),
+            cone,
+            lobe: (0.5 * (1.0 - w), 0.5 * (1.0 + w)),
+        }
+    }
+
+    /// The clamped squared distance between the node's box and the block's (the gap
+    /// along each axis, 0 where they overlap).
+    fn gap2(&self, sub: &SubBlock, d_min2: f32) -> f32 {
+        let gap = (self.centre - sub.shape.centre).abs() - self.half - sub.shape.half;
+        gap.max(Vec3::ZERO).length_squared().max(d_min2)
+    }
+}
+
+/// The largest receiver cosine of any of a node's VPLs at any receiver of the block.
+/// Every offset d from a receiver to a VPL lies in one box, the node's box less the
+/// block's (their Minkowski difference), so the bound of one receiver applies with that
+/// box: the cosine along the block's axis, z/√(r² + z²), grows with z and falls with r,
+/// so over the box it is at most z_max / √(r_min² + z_max²), with z along the axis and r
+/// across it (0 when the box is wholly behind the plane); a receiver's own normal adds at
+/// most the chord to it.
+fn receiver_cosine(node: &NodeBound, block: &ReceiverBlock) -> f32 {
+    let (centre, half) = (node.centre - block.centre, node.half + block.half);
     let extent = |axis: Vec3| {
         let (mid, reach) = (axis.dot(centre), axis.abs().dot(half));
         (mid - reach, mid + reach)
@@ -266,23 +333,49 @@ pub fn direction_bound(node: &LightNode, block: &ReceiverBlock) -> f32 {
     let across = |lo: f32, hi: f32| 0f32.clamp(lo, hi);
     let r2 = across(t0, t1).powi(2) + across(b0, b1).powi(2);
     let facing = if z_max > 0.0 { z_max / (r2 + z_max * z_max).sqrt() } else { 0.0 };
-    let cosine = (facing + block.chord).min(1.0);
+    (facing + block.chord).clamp(0.0, 1.0)
+}
+
+/// The most a node's VPLs can give any receiver of the block, in luminance, but for the
+/// inverse square: its luminance × the largest receiver cosine ([`receiver_cosine`]) ×
+/// the largest lobe factor, each over every receiver and VPL. [`sub_bound`] divides it
+/// by the clamped squared distance between the boxes, which for the nodes beside the
+/// receivers that decide most of a cut is by far the tightest factor.
+pub fn direction_bound(node: &NodeBound, block: &ReceiverBlock) -> f32 {
+    let cosine = receiver_cosine(node, block);
     if cosine <= 0.0 {
         return 0.0;
     }
-    node.luminance() * cosine * emission_bound(node, block.centre, block.radius)
+    node.luminance * cosine * emission_bound(node, block.centre, block.radius)
 }
 
-/// The most a node's VPLs can give any receiver of a sub-block: its
-/// [`direction_bound`] over the clamped squared distance between the node's box and the
-/// sub-block's (the gap along each axis, 0 where they overlap).
-pub fn sub_bound(node: &LightNode, sub: &SubBlock, d_min2: f32) -> f32 {
-    let direction = direction_bound(node, &sub.shape);
-    if direction <= 0.0 {
+/// The most a node's VPLs can give any receiver of a sub-block: its luminance over the
+/// clamped squared distance between the node's box and the sub-block's, × the
+/// receiver cosine and the lobe factor ([`direction_bound`]).
+pub fn sub_bound(node: &NodeBound, sub: &SubBlock, d_min2: f32) -> f32 {
+    let cosine = receiver_cosine(node, &sub.shape);
+    if cosine <= 0.0 {
         return 0.0;
     }
-    let gap = (node.lower() - sub.upper).max(sub.lower - node.upper()).max(Vec3::ZERO);
-    direction / gap.length_squared().max(d_min2)
+    node.luminance / node.gap2(sub, d_min2)
+        * cosine
+        * emission_bound(node, sub.shape.centre, sub.shape.radius)
+}
+
+/// Whether [`sub_bound`] is over the block's threshold, from as few of its factors as
+/// decide it, cheapest first: the receiver cosine and the lobe are at most 1, so the
+/// inverse square alone, then with the cosine, often settles a node under it. The walk
+/// asks this of many blocks per node; the lobe's bound costs the most.
+fn over_threshold(node: &NodeBound, sub: &SubBlock, d_min2: f32) -> bool {
+    let scale = node.luminance / node.gap2(sub, d_min2);
+    if scale <= sub.threshold {
+        return false;
+    }
+    let cosine = receiver_cosine(node, &sub.shape);
+    if scale * cosine <= sub.threshold {
+        return false;
+    }
+    scale * cosine * emission_bound(node, sub.shape.centre, sub.shape.radius) > sub.threshold
 }
 
 /// The largest lobe factor any of the node's VPLs sends towards any point within
@@ -291,18 +384,15 @@ pub fn sub_bound(node: &LightNode, sub: &SubBlock, d_min2: f32) -> f32 {
 /// cone's axis and the box centre's direction to `x`, less the cone's half-angle θ and
 /// the angular radius β of a sphere about the box's centre that holds both the box and
 /// the points (its radius is the box's bounding radius plus `reach`).
-fn emission_bound(node: &LightNode, x: Vec3, reach: f32) -> f32 {
-    let lobe =
-        |cos_chi: f32| (0.5 * (1.0 - node.intensity[3]) + 0.5 * (1.0 + node.intensity[3]) * cos_chi).max(0.0);
-    let (lower, upper) = (node.lower(), node.upper());
-    let to_x = x - (lower + upper) * 0.5;
-    let (distance, radius) = (to_x.length(), (upper - lower).length() * 0.5 + reach);
-    let Some(axis) = Vec3::from_slice(&node.normal[..3]).try_normalize() else { return lobe(1.0) };
-    let cos_theta = node.upper[3];
-    if distance <= radius || cos_theta <= -1.0 {
+fn emission_bound(node: &NodeBound, x: Vec3, reach: f32) -> f32 {
+    let lobe = |cos_chi: f32| (node.lobe.0 + node.lobe.1 * cos_chi).max(0.0);
+    let Some((axis, cos_theta, sin_theta)) = node.cone else { return lobe(1.0) };
+    let to_x = x - node.centre;
+    let (distance, radius) = (to_x.length(), node.radius + reach);
+    if distance <= radius {
         return lobe(1.0);
     }
-    let (sin_beta, sin_theta) = (radius / distance, (1.0 - cos_theta * cos_theta).max(0.0).sqrt());
+    let sin_beta = radius / distance;
     let cos_beta = (1.0 - sin_beta * sin_beta).max(0.0).sqrt();
     // φ = β + θ; past π, every direction is within reach.
     let (cos_phi, sin_phi) =
@@ -488,14 +578,13 @@ impl TileBlocks {
     /// threshold, must see `node` split, counting the bounds it took. A finer block
     /// under its threshold is within the error for every receiver in it; one over it
     /// lets its own finer blocks decide, down to each receiver's own bound.
-    fn split_within(&self, node: &LightNode, (k, b): (usize, usize), d_min2: f32, bounds: &mut u32) -> bool {
+    fn split_within(&self, node: &NodeBound, (k, b): (usize, usize), d_min2: f32, bounds: &mut u32) -> bool {
         let Some(&finer) = self.sizes.get(k + 1) else { return true };
         let per = self.sizes[k] / finer;
         (b * per..((b + 1) * per).min(self.levels[k + 1].len())).any(|f| {
             let block = &self.levels[k + 1][f];
             *bounds += 1;
-            sub_bound(node, block, d_min2) > block.threshold
-                && self.split_within(node, (k + 1, f), d_min2, bounds)
+            over_threshold(node, block, d_min2) && self.split_within(node, (k + 1, f), d_min2, bounds)
         })
     }
 }
@@ -507,14 +596,20 @@ impl TileBlocks {
 /// count near each vertex's own cut's: on cornell from 6,485 to 162,005 VPLs a vertex's
 /// evaluations grow 1.9 times this way (1,005 to 1,959, `bench --gather`), 5.1 times
 /// with the sub-blocks' bounds alone (1,030 to 5,228). Bounding the coarse blocks first
-/// spares most of the receivers' bounds.
-fn must_split(node: &LightNode, blocks: &TileBlocks, d_min2: f32) -> (bool, bool, u32) {
+/// spares most of the receivers' bounds. Until some sub-block's bound is above 0, each
+/// is computed whole, as whether the node gives any light depends on it.
+fn must_split(node: &NodeBound, blocks: &TileBlocks, d_min2: f32) -> (bool, bool, u32) {
     let (mut lit, mut bounds) = (false, 0u32);
     for (b, sub) in blocks.levels[0].iter().enumerate() {
-        let bound = sub_bound(node, sub, d_min2);
         bounds += 1;
-        lit |= bound > 0.0;
-        if bound > sub.threshold && blocks.split_within(node, (0, b), d_min2, &mut bounds) {
+        let over = if lit {
+            over_threshold(node, sub, d_min2)
+        } else {
+            let bound = sub_bound(node, sub, d_min2);
+            lit = bound > 0.0;
+            bound > sub.threshold
+        };
+        if over && blocks.split_within(node, (0, b), d_min2, &mut bounds) {
             return (true, true, bounds);
         }
     }
@@ -538,7 +633,7 @@ pub fn select_cut(tree: &LightTree, blocks: &TileBlocks, d_min2: f32, capacity: 
             let (split, lit) = if tree.is_leaf(i) {
                 (false, true)
             } else {
-                let (split, lit, took) = must_split(node, blocks, d_min2);
+                let (split, lit, took) = must_split(&tree.bounds[i], blocks, d_min2);
                 bounds += took;
                 (split, lit)
             };
@@ -601,23 +696,23 @@ pub fn cut_tile(tree: &LightTree, tile: &[Receiver], falloff: Falloff, cut_error
 }
 
 /// Every tile's cut, as the shaders read them (gather.glsl's `cut_lists`, laid out as
-/// `layout` says): per tile of [`CUT_TILE`] consecutive vertices its header (where its list starts: its own words, or the list of every leaf
-/// where its cut did not fit; the coarse cut's nodes; the bounds the walk took) and
-/// its list, per tree its count and its nodes; then the list of every leaf. Chosen on
-/// the host, in parallel over tiles, whenever the VPLs change. Also the most entries
-/// (nodes) a tile's list has, which the gather's dispatches must cover.
+/// `layout` says), written into `words` (the mapped buffer itself: only the words the
+/// shaders read are written): per tile of [`CUT_TILE`] consecutive vertices its header
+/// (where its list starts: its own words, or the list of every leaf where its cut did
+/// not fit; the coarse cut's nodes; the bounds the walk took) and its list, per tree its
+/// count and its nodes; then the list of every leaf. Chosen on the host, in parallel
+/// over tiles, whenever the VPLs change. Returns the most entries (nodes) a tile's list
+/// has, which the gather's dispatches must cover.
 pub fn tile_cuts(
     tree: &LightTree,
     (positions, normals): (&[Vec3], &[Vec3]),
     falloff: Falloff,
     cut_error: f32,
-    layout: CutListLayout,
-) -> (Vec<u32>, u32) {
-    use rayon::prelude::*;
+    (layout, words): (CutListLayout, &mut [u32]),
+) -> u32 {
     let points: Vec<(Vec3, Vec3)> = positions.iter().copied().zip(normals.iter().copied()).collect();
-    let mut words = vec![0u32; layout.words(points.len())];
     let leaves_at = points.len().div_ceil(CUT_TILE) * layout.stride;
-    let (tiles, leaves) = words.split_at_mut(leaves_at);
+    let (tiles, leaves) = words[..layout.words(points.len())].split_at_mut(leaves_at);
     write_list(leaves, &every_leaf(tree));
     let coarse = CoarseCut::new(tree);
     let tiles = tiles.par_chunks_mut(layout.stride).enumerate();
@@ -636,8 +731,7 @@ pub fn tile_cuts(
             None => every,
         }
     });
-    let longest = longest.max().unwrap_or(0);
-    (words, longest)
+    longest.max().unwrap_or(0)
 }
 
 /// Every leaf of each tree, in depth-first order.
@@ -700,7 +794,6 @@ pub fn gather_cut_tiles(
     falloff: Falloff,
     cut_error: f32,
 ) -> Vec<CutResult> {
-    use rayon::prelude::*;
     receivers.par_chunks(CUT_TILE).flat_map_iter(|tile| cut_tile(tree, tile, falloff, cut_error)).collect()
 }
 

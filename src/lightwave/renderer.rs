@@ -412,14 +412,15 @@ impl Renderer {
         }
         let started = std::time::Instant::now();
         let (positions, normals) = (self.scene.world_positions(), self.scene.world_normals());
-        let (words, longest) = super::light_tree::tile_cuts(
+        let layout = self.cut_list_layout();
+        let words = self.slots[index].cut_lists.mapped_mut::<u32>();
+        let longest = super::light_tree::tile_cuts(
             &self.light_tree,
             (&positions, &normals),
             self.falloff,
             self.settings.cut_error,
-            self.cut_list_layout(),
+            (layout, words),
         );
-        self.slots[index].cut_lists.write(0, bytemuck::cast_slice(&words));
         self.cut_entries = longest;
         self.cut_selection_ms = started.elapsed().as_secs_f64() * 1e3;
     }

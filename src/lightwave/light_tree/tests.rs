@@ -106,7 +106,7 @@ fn a_bound_holds_for_every_vpl_of_its_node() {
                     .iter()
                     .map(|v| luminance(crate::lightwave::reference::vpl_irradiance(v, x, n, falloff)))
                     .fold(0.0, f32::max);
-                let b = sub_bound(node, &alone, d_min2);
+                let b = sub_bound(&NodeBound::of(node), &alone, d_min2);
                 assert!(b >= most * (1.0 - 1e-3), "{lobe:?} node {i}: bound {b} < a VPL's {most}");
             }
         }
@@ -134,7 +134,7 @@ fn a_sub_blocks_bound_holds_for_every_receiver_of_it_and_every_vpl_of_its_node()
         for points in [flat, corner] {
             let sub = sub_block_of(&points);
             for (i, node) in tree.nodes.iter().enumerate() {
-                let b = sub_bound(node, &sub, d_min2);
+                let b = sub_bound(&NodeBound::of(node), &sub, d_min2);
                 for &(x, n) in &points {
                     let most = leaves_under(&tree, i)
                         .iter()
