@@ -574,32 +574,70 @@ impl TileBlocks {
         TileBlocks { levels: sizes.map(level), sizes }
     }
 
-    /// Whether some receiver of block `b` of level `k`, whose bound is over its
-    /// threshold, must see `node` split, counting the bounds it took. A finer block
-    /// under its threshold is within the error for every receiver in it; one over it
-    /// lets its own finer blocks decide, down to each receiver's own bound.
-    fn split_within(&self, node: &NodeBound, (k, b): (usize, usize), d_min2: f32, bounds: &mut u32) -> bool {
-        let Some(&finer) = self.sizes.get(k + 1) else { return true };
+    /// The first receiver of block `b` of level `k`, whose bound is over its threshold,
+    /// that must see `node` split (its index in the tile), counting the bounds it took;
+    /// `None` when none must. A finer block under its threshold is within the error for
+    /// every receiver in it; one over it lets its own finer blocks decide, down to each
+    /// receiver's own bound.
+    fn split_within(
+        &self,
+        node: &NodeBound,
+        (k, b): (usize, usize),
+        d_min2: f32,
+        bounds: &mut u32,
+    ) -> Option<usize> {
+        let Some(&finer) = self.sizes.get(k + 1) else { return Some(b) };
         let per = self.sizes[k] / finer;
-        (b * per..((b + 1) * per).min(self.levels[k + 1].len())).any(|f| {
+        (b * per..((b + 1) * per).min(self.levels[k + 1].len())).find_map(|f| {
             let block = &self.levels[k + 1][f];
             *bounds += 1;
-            over_threshold(node, block, d_min2) && self.split_within(node, (k + 1, f), d_min2, bounds)
+            if over_threshold(node, block, d_min2) {
+                self.split_within(node, (k + 1, f), d_min2, bounds)
+            } else {
+                None
+            }
         })
+    }
+
+    /// Receiver `r` alone.
+    fn receiver(&self, r: usize) -> &SubBlock {
+        &self.levels[2][r]
     }
 }
 
-/// Whether node `node` must be split for the tile, whether it gives any receiver light,
-/// and the bounds that took. A box of 32 receivers lies nearer the VPLs beside it than
-/// most of them do, so where a sub-block's bound is over its threshold, its quarters'
-/// and then its receivers' own bounds decide. That keeps the cut's growth with the VPL
-/// count near each vertex's own cut's: on cornell from 6,485 to 162,005 VPLs a vertex's
-/// evaluations grow 1.9 times this way (1,005 to 1,959, `bench --gather`), 5.1 times
-/// with the sub-blocks' bounds alone (1,030 to 5,228). Bounding the coarse blocks first
-/// spares most of the receivers' bounds. Until some sub-block's bound is above 0, each
-/// is computed whole, as whether the node gives any light depends on it.
-fn must_split(node: &NodeBound, blocks: &TileBlocks, d_min2: f32) -> (bool, bool, u32) {
+/// What the walk decides for a node: whether it must be split for the tile, whether it
+/// gives any receiver light, the bounds that took, and the receiver that split it.
+struct Verdict {
+    split: bool,
+    lit: bool,
+    bounds: u32,
+    splitter: Option<usize>,
+}
+
+/// Whether node `node` must be split for the tile ([`Verdict`]). A box of 32 receivers
+/// lies nearer the VPLs beside it than most of them do, so where a sub-block's bound is
+/// over its threshold, its quarters' and then its receivers' own bounds decide. That
+/// keeps the cut's growth with the VPL count near each vertex's own cut's: on cornell
+/// from 6,485 to 162,005 VPLs a vertex's evaluations grow 1.9 times this way (1,005 to
+/// 1,959, `bench --gather`), 5.1 times with the sub-blocks' bounds alone (1,030 to
+/// 5,228). Bounding the coarse blocks first spares most of the receivers' bounds. Until
+/// some sub-block's bound is above 0, each is computed whole, as whether the node gives
+/// any light depends on it.
+///
+/// `hint` is the receiver that split the node the walk split last: the walk goes depth
+/// first, so that was this node's parent or a near relative, and the receiver whose
+/// bound split it most often splits this one too, in one bound instead of a search
+/// through the blocks. A receiver over its threshold is over it in every block that
+/// holds it (a block's bound holds for its receivers, and its threshold is their
+/// least), so this splits only what the search would.
+fn must_split(node: &NodeBound, blocks: &TileBlocks, d_min2: f32, hint: Option<usize>) -> Verdict {
     let (mut lit, mut bounds) = (false, 0u32);
+    if let Some(r) = hint {
+        bounds += 1;
+        if over_threshold(node, blocks.receiver(r), d_min2) {
+            return Verdict { split: true, lit: true, bounds, splitter: hint };
+        }
+    }
     for (b, sub) in blocks.levels[0].iter().enumerate() {
         bounds += 1;
         let over = if lit {
@@ -609,11 +647,11 @@ fn must_split(node: &NodeBound, blocks: &TileBlocks, d_min2: f32) -> (bool, bool
             lit = bound > 0.0;
             bound > sub.threshold
         };
-        if over && blocks.split_within(node, (0, b), d_min2, &mut bounds) {
-            return (true, true, bounds);
+        if let Some(r) = over.then(|| blocks.split_within(node, (0, b), d_min2, &mut bounds)).flatten() {
+            return Verdict { split: true, lit: true, bounds, splitter: Some(r) };
         }
     }
-    (false, lit, bounds)
+    Verdict { split: false, lit, bounds, splitter: None }
 }
 
 /// The cut of a tile, as the host chooses it: depth first with skip links, a leaf taken
@@ -623,7 +661,7 @@ fn must_split(node: &NodeBound, blocks: &TileBlocks, d_min2: f32) -> (bool, bool
 /// word past `capacity`.
 pub fn select_cut(tree: &LightTree, blocks: &TileBlocks, d_min2: f32, capacity: usize) -> TileCut {
     let (mut trees, mut used, mut bounds) = (Vec::new(), 0usize, 0u32);
-    let mut root = 0;
+    let (mut root, mut hint) = (0, None);
     while root < tree.nodes.len() {
         let end = tree.nodes[root].skip();
         used += 1;
@@ -633,9 +671,10 @@ pub fn select_cut(tree: &LightTree, blocks: &TileBlocks, d_min2: f32, capacity: 
             let (split, lit) = if tree.is_leaf(i) {
                 (false, true)
             } else {
-                let (split, lit, took) = must_split(&tree.bounds[i], blocks, d_min2);
-                bounds += took;
-                (split, lit)
+                let verdict = must_split(&tree.bounds[i], blocks, d_min2, hint);
+                bounds += verdict.bounds;
+                hint = verdict.splitter.or(hint);
+                (verdict.split, verdict.lit)
             };
             if split {
                 i += 1;
