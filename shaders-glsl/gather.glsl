@@ -132,11 +132,11 @@ vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
 // plain as the full gather's. Walking the tree in the shader instead (per subgroup or
 // per tile) cost lavapipe about four VPLs' work per node visited (docs/performance.md).
 
-// A light-tree node, in depth-first order: its representative VPL (position.w = the
-// first node after its subtree, as bits: the next node for a leaf; normal.w = its
-// visibility cluster), its box, in lower.w the summed intensity's luminance and in
-// upper.w the cosine of its normal cone's half-angle.
-struct LightNode { vec4 position; vec4 normal; vec4 intensity; vec4 lower; vec4 upper; };
+// A light-tree node (light_tree.rs's LightNode), in depth-first order: its representative
+// VPL (position.w = the first node after its subtree, as bits: the next node for a leaf;
+// normal.w = its visibility cluster; intensity.w = the lobe's code). Its box and normal
+// cone only the host's bounds read, so they stay on the host.
+struct LightNode { vec4 position; vec4 normal; vec4 intensity; };
 layout(std430, set = 0, binding = BINDING_FRAME_LIGHT_TREE) readonly buffer LightTree { LightNode nodes[]; };
 // Per tile, frame.cut_list_stride words: [0] where its list starts (its own words after
 // the header, or the list of every leaf after the last tile, where its cut did not

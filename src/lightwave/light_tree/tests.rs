@@ -58,13 +58,20 @@ fn every_inner_node_sums_and_bounds_its_children_and_every_leaf_is_its_vpl() {
         let sum = Vec3::from_slice(&a.intensity[..3]) + Vec3::from_slice(&b.intensity[..3]);
         assert!((Vec3::from_slice(&node.intensity[..3]) - sum).abs().max_element() < 1e-5, "node {i}");
         let axis = Vec3::from_slice(&node.normal[..3]).normalize();
-        for child in [a, b] {
-            assert!(child.lower().cmpge(node.lower()).all() && child.upper().cmple(node.upper()).all());
+        let bound = &tree.bounds[i];
+        for (child, j) in [(a, left), (b, right)] {
+            // The corners are kept as centre ± half, which rounds.
+            let (lower, upper) = (tree.bounds[j].lower(), tree.bounds[j].upper());
+            assert!(lower.cmpge(bound.lower() - 1e-6).all() && upper.cmple(bound.upper() + 1e-6).all());
             assert_eq!(child.cluster(), node.cluster());
         }
         for v in leaves_under(&tree, i) {
             assert!(
-                axis.dot(v.direction()) >= node.upper[3] - 1e-5,
+                bound.lower().cmple(v.position() + 1e-6).all()
+                    && bound.upper().cmpge(v.position() - 1e-6).all()
+            );
+            assert!(
+                axis.dot(v.direction()) >= bound.cone_cosine() - 1e-5,
                 "node {i}'s cone holds its VPLs' normals"
             );
         }
@@ -101,12 +108,12 @@ fn a_bound_holds_for_every_vpl_of_its_node() {
         for r in &receivers {
             let (x, n) = (r.position() * 1.5, r.direction());
             let alone = sub_block_of(&[(x, n)]);
-            for (i, node) in tree.nodes.iter().enumerate() {
+            for i in 0..tree.nodes.len() {
                 let most = leaves_under(&tree, i)
                     .iter()
                     .map(|v| luminance(crate::lightwave::reference::vpl_irradiance(v, x, n, falloff)))
                     .fold(0.0, f32::max);
-                let b = sub_bound(&NodeBound::of(node), &alone, d_min2);
+                let b = sub_bound(&tree.bounds[i], &alone, d_min2);
                 assert!(b >= most * (1.0 - 1e-3), "{lobe:?} node {i}: bound {b} < a VPL's {most}");
             }
         }
@@ -133,8 +140,8 @@ fn a_sub_blocks_bound_holds_for_every_receiver_of_it_and_every_vpl_of_its_node()
             .collect();
         for points in [flat, corner] {
             let sub = sub_block_of(&points);
-            for (i, node) in tree.nodes.iter().enumerate() {
-                let b = sub_bound(&NodeBound::of(node), &sub, d_min2);
+            for i in 0..tree.nodes.len() {
+                let b = sub_bound(&tree.bounds[i], &sub, d_min2);
                 for &(x, n) in &points {
                     let most = leaves_under(&tree, i)
                         .iter()
