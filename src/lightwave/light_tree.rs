@@ -638,18 +638,20 @@ struct Verdict {
 /// lies nearer the VPLs beside it than most of them do, so where a sub-block's bound is
 /// over its threshold, its quarters' and then its receivers' own bounds decide. That
 /// keeps the cut's growth with the VPL count near each vertex's own cut's: on cornell
-/// from 6,485 to 162,005 VPLs a vertex's evaluations grow 1.9 times this way (1,005 to
-/// 1,959, `bench --gather`), 5.1 times with the sub-blocks' bounds alone (1,030 to
-/// 5,228). Bounding the coarse blocks first spares most of the receivers' bounds. Until
+/// from 6,485 to 162,005 VPLs a vertex's evaluations grow 1.9 times this way (966 to
+/// 1,859, `bench --gather`), 5.1 times with the sub-blocks' bounds alone (1,030 to
+/// 5,228, measured before the walk tested its hint first). Bounding the coarse blocks first spares most of the receivers' bounds. Until
 /// some sub-block's bound is above 0, each is computed whole, as whether the node gives
 /// any light depends on it.
 ///
 /// `hint` is the receiver that split the node the walk split last: the walk goes depth
 /// first, so that was this node's parent or a near relative, and the receiver whose
 /// bound split it most often splits this one too, in one bound instead of a search
-/// through the blocks. A receiver over its threshold is over it in every block that
-/// holds it (a block's bound holds for its receivers, and its threshold is their
-/// least), so this splits only what the search would.
+/// through the blocks. A block's threshold is its receivers' least, and its bound
+/// nearly always at least a receiver's own (each bounds the same light, the block's
+/// over a larger box), so the hint splits what the search would: the cuts on cornell
+/// are the same with it. Where a receiver's own bound is the looser, it splits one node
+/// more, which never adds error (the oracle takes the same walk).
 fn must_split(node: &NodeBound, blocks: &TileBlocks, d_min2: f32, hint: Option<usize>) -> Verdict {
     let (mut lit, mut bounds) = (false, 0u32);
     if let Some(r) = hint {
