@@ -357,7 +357,7 @@ fn receiver_cosine(node: &NodeBound, block: &ReceiverBlock) -> f32 {
 }
 
 /// The most a node's VPLs can give any receiver of the block, in luminance, but for the
-/// inverse square: its luminance × the largest receiver cosine ([`receiver_cosine`]) ×
+/// inverse square: its luminance × the largest receiver cosine (`receiver_cosine`) ×
 /// the largest lobe factor, each over every receiver and VPL. [`sub_bound`] divides it
 /// by the clamped squared distance between the boxes, which for the nodes beside the
 /// receivers that decide most of a cut is by far the tightest factor.

@@ -20,7 +20,9 @@
 //!
 //! `--angles` sweeps the VPL count (a = 1° is 162,005 VPLs at K = 5); each scene and
 //! angle is a row. The frame leaves the surface wave's near field off: this measures
-//! the VPL gather.
+//! the VPL gather. Rows are measured minutes apart, and a shared machine's speed drifts
+//! in minutes, so the cut's growth over the sweep is timed on its own: each later
+//! angle's cut in turns with the first angle's (`cut_growth`).
 //!
 //! Each side gets one warm-up and then `--runs` timed repetitions; the report gives the
 //! median with min and max, and the throughput vertices × VPLs / median. Before a scene's
@@ -182,6 +184,11 @@ pub struct SceneResult {
     /// CPU oracle's).
     pub rel_rmse: f64,
     pub cut_error: f32,
+    /// This row's cut time over the sweep's first angle's on the same scene, the two
+    /// timed in turns (the median of `--runs` paired ratios; 1 for the first angle): the
+    /// cut's growth with the VPL count, free of the drift a machine's speed has between
+    /// rows measured minutes apart.
+    pub cut_growth: f64,
     /// The SIMD CPU gather's median (ms).
     pub cpu_simd_ms: f64,
     /// The share of vertices whose GPU cut matches the CPU oracle's to 1e-3.
@@ -293,10 +300,18 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
     let results = (|| -> Result<Vec<SceneResult>, AppError> {
         let mut results = Vec::with_capacity(scenes.len() * settings.len());
         for (name, scene) in &scenes {
+            let first = results.len();
             for s in &settings {
                 s.check_device_limit(gpu.limits().max_image_dimension2_d)?;
                 eprintln!("bench --gather: {name}, a = {}°", s.angle);
                 results.push(bench_scene(&gpu, name.clone(), scene.clone(), s, args.runs)?);
+            }
+            for (row, s) in results[first + 1..].iter_mut().zip(&settings[1..]) {
+                eprintln!(
+                    "bench --gather: {name}, the cut at a = {}° and {}° in turns",
+                    settings[0].angle, s.angle
+                );
+                row.cut_growth = cut_growth(&gpu, scene, (&settings[0], s), args.runs)?;
             }
         }
         Ok(results)
@@ -429,6 +444,33 @@ fn gpu_samples(renderer: &mut Renderer, runs: u32) -> Result<Vec<f64>, AppError>
     (0..runs).map(|_| gather_ms(renderer)).collect()
 }
 
+/// One cut gather's time (ms): its GPU time and the host's choice of its cuts.
+fn cut_sample(renderer: &mut Renderer) -> Result<f64, AppError> {
+    Ok(gather_ms(renderer)? + renderer.cut_selection_ms())
+}
+
+/// The cut's time at `to` over its time at `from` on one scene: after a warm-up each,
+/// `runs` pairs timed in turns, so that both sides of each ratio see the machine alike;
+/// the median of the pairs' ratios.
+fn cut_growth(
+    gpu: &Gpu,
+    scene: &Scene,
+    (from, to): (&RenderSettings, &RenderSettings),
+    runs: u32,
+) -> Result<f64, AppError> {
+    let cut = |s: &RenderSettings| RenderSettings { gather: GatherMethod::Cut, ..s.clone() };
+    let mut base = checked_renderer(gpu, scene.clone(), &cut(from))?;
+    let mut other = checked_renderer(gpu, scene.clone(), &cut(to))?;
+    // The warm-ups.
+    cut_sample(&mut base)?;
+    cut_sample(&mut other)?;
+    let ratios = (0..runs)
+        .map(|_| Ok(cut_sample(&mut other)? / cut_sample(&mut base)?))
+        .collect::<Result<Vec<_>, AppError>>()?;
+    // Stats takes the middle of any samples, here ratios.
+    Ok(Stats::of(&ratios).median_ms)
+}
+
 /// The cut gather's figures on one scene: its timings, evaluations and irradiance, and
 /// the share of vertices that match its CPU oracle.
 struct CutRun {
@@ -543,6 +585,7 @@ fn bench_scene(
         rel_rmse: light_tree::relative_rmse(&cut.irradiance, &cpu_irradiance),
         cut_error: settings.cut_error,
         cut_oracle_share: cut.oracle_share,
+        cut_growth: 1.0,
         cpu_simd_ms: simd_stats.median_ms,
         cut: cut_stats,
         gpu: gpu_stats,
@@ -591,6 +634,7 @@ fn scene_table(scenes: &[SceneResult]) -> Table {
         "GPU median ms [min, max]",
         "cut median ms (GPU + host) [min, max]",
         "of it host ms",
+        "cut growth (in turns)",
         "cut speedup",
         "evaluations full / cut",
         "cut rel. RMSE",
@@ -618,6 +662,7 @@ fn scene_table(scenes: &[SceneResult]) -> Table {
             ms(&s.gpu),
             ms(&s.cut),
             Cell::text(format!("{:.2}", s.cut_host_ms)),
+            Cell::text(format!("{:.2}×", s.cut_growth)),
             Cell::text(format!("{:.2}×", s.speedup)),
             Cell::text(format!("{:.1}×", s.evaluations_ratio)),
             Cell::text(format!("{:.4}", s.rel_rmse)),
