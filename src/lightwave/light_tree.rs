@@ -50,9 +50,12 @@
 //!   VPLs change): on lavapipe a node the shader walks costs about four VPLs' work, so
 //!   walking the tree on the device (per subgroup, or once per tile in shared memory)
 //!   made the cut only 1.7–2× faster than the full gather, while the same walk in Rust
-//!   takes tens of milliseconds for 65k vertices and the device's loop over a list is
-//!   as plain as the full gather's (docs/performance.md). A tile whose cut would not fit
-//!   its words of the buffer reads the list of every leaf: the full gather, exactly.
+//!   takes about 90 ms for 65k vertices and the device's loop over a list is as plain
+//!   as the full gather's (docs/performance.md). A tile whose cut would not fit its
+//!   words of the buffer reads the list of every leaf: the full gather, exactly. The
+//!   walk reads each node's bound data from a [`NodeBound`] taken at build, decides a
+//!   bound from its cheapest factors first, and tests first the receiver that split
+//!   the node it split last ([`select_cut`]).
 //!
 //! [`cut_tile`] is the CPU oracle of what the GPU computes for a tile (`gather.glsl`),
 //! from the same choice of cut.
@@ -680,7 +683,8 @@ fn must_split(node: &NodeBound, blocks: &TileBlocks, d_min2: f32, hint: Option<u
 /// as itself, an inner node split when some receiver's bound says so (see
 /// [`TileBlocks`]), dropped when every bound is 0 (it gives no receiver anything), else
 /// taken. The list holds a header per tree and the nodes; the walk stops at the first
-/// word past `capacity`.
+/// word past `capacity`. The receiver that split the last node split is tested first
+/// for the next one (`must_split`'s hint).
 pub fn select_cut(tree: &LightTree, blocks: &TileBlocks, d_min2: f32, capacity: usize) -> TileCut {
     let (mut trees, mut used, mut bounds) = (Vec::new(), 0usize, 0u32);
     let (mut root, mut hint) = (0, None);
