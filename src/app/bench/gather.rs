@@ -306,12 +306,15 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
                 eprintln!("bench --gather: {name}, a = {}°", s.angle);
                 results.push(bench_scene(&gpu, name.clone(), scene.clone(), s, args.runs)?);
             }
-            for (row, s) in results[first + 1..].iter_mut().zip(&settings[1..]) {
-                eprintln!(
-                    "bench --gather: {name}, the cut at a = {}° and {}° in turns",
-                    settings[0].angle, s.angle
-                );
-                row.cut_growth = cut_growth(&gpu, scene, (&settings[0], s), args.runs)?;
+            if settings.len() > 1 {
+                let mut base = cut_renderer(&gpu, scene, &settings[0])?;
+                for (row, s) in results[first + 1..].iter_mut().zip(&settings[1..]) {
+                    eprintln!(
+                        "bench --gather: {name}, the cut at a = {}° and {}° in turns",
+                        settings[0].angle, s.angle
+                    );
+                    row.cut_growth = cut_growth(&mut base, cut_renderer(&gpu, scene, s)?, args.runs)?;
+                }
             }
         }
         Ok(results)
@@ -449,23 +452,20 @@ fn cut_sample(renderer: &mut Renderer) -> Result<f64, AppError> {
     Ok(gather_ms(renderer)? + renderer.cut_selection_ms())
 }
 
-/// The cut's time at `to` over its time at `from` on one scene: after a warm-up each,
+/// A renderer of `scene` with the cut gather and otherwise `settings`.
+fn cut_renderer(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) -> Result<Renderer, AppError> {
+    checked_renderer(gpu, scene.clone(), &RenderSettings { gather: GatherMethod::Cut, ..settings.clone() })
+}
+
+/// `other`'s cut time over `base`'s (one scene at two angles): after a warm-up each,
 /// `runs` pairs timed in turns, so that both sides of each ratio see the machine alike;
 /// the median of the pairs' ratios.
-fn cut_growth(
-    gpu: &Gpu,
-    scene: &Scene,
-    (from, to): (&RenderSettings, &RenderSettings),
-    runs: u32,
-) -> Result<f64, AppError> {
-    let cut = |s: &RenderSettings| RenderSettings { gather: GatherMethod::Cut, ..s.clone() };
-    let mut base = checked_renderer(gpu, scene.clone(), &cut(from))?;
-    let mut other = checked_renderer(gpu, scene.clone(), &cut(to))?;
+fn cut_growth(base: &mut Renderer, mut other: Renderer, runs: u32) -> Result<f64, AppError> {
     // The warm-ups.
-    cut_sample(&mut base)?;
+    cut_sample(base)?;
     cut_sample(&mut other)?;
     let ratios = (0..runs)
-        .map(|_| Ok(cut_sample(&mut other)? / cut_sample(&mut base)?))
+        .map(|_| Ok(cut_sample(&mut other)? / cut_sample(base)?))
         .collect::<Result<Vec<_>, AppError>>()?;
     // Stats takes the middle of any samples, here ratios.
     Ok(Stats::of(&ratios).median_ms)
@@ -482,8 +482,7 @@ struct CutRun {
 }
 
 fn bench_cut(gpu: &Gpu, scene: Scene, settings: &RenderSettings, runs: u32) -> Result<CutRun, AppError> {
-    let settings = RenderSettings { gather: GatherMethod::Cut, ..settings.clone() };
-    let mut renderer = checked_renderer(gpu, scene, &settings)?;
+    let mut renderer = cut_renderer(gpu, &scene, settings)?;
     gather_ms(&mut renderer)?;
     let samples = (0..runs)
         .map(|_| Ok((gather_ms(&mut renderer)?, renderer.cut_selection_ms())))
