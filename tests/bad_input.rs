@@ -113,3 +113,15 @@ fn no_vulkan_device_names_the_packages_to_install() {
     assert!(stderr.contains("mesa-vulkan-drivers"), "{stderr}");
     assert!(!std::path::Path::new("/tmp/lightwave-no-device.png").exists(), "no PNG is left behind");
 }
+
+#[test]
+fn a_cut_error_without_the_cut_gather_is_refused() {
+    // Nothing would read it: the full gather sums every VPL.
+    refused(&["--cut-error", "0.01"], "--cut-error applies to --gather cut only");
+    refused(&["--gather", "full", "--cut-error", "0.01"], "--cut-error applies to --gather cut only");
+    refused(&["--gather", "cut", "--cut-error", "0"], "--cut-error 0 is out of range");
+    let (code, _, stderr) = lightwave(&["compare", "--cut-error", "0.01", "--out", "/tmp/never-compare"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("--cut-error applies to --gather cut only"), "{stderr}");
+    assert!(!std::path::Path::new("/tmp/never-compare").exists(), "nothing half-written");
+}

@@ -80,9 +80,9 @@ pub struct FrameArgs {
     #[arg(long, value_enum, default_value_t = GatherMethod::Full)]
     pub gather: GatherMethod,
     /// With --gather cut: the error bound a cluster may keep, as a fraction of the
-    /// vertex's light, above 0 and at most 1.
-    #[arg(long, default_value_t = DEFAULT_CUT_ERROR)]
-    pub cut_error: f32,
+    /// vertex's light, above 0 and at most 1 [default: 0.006].
+    #[arg(long)]
+    pub cut_error: Option<f32>,
     /// What an indirect-shadow test outside its map's frustum counts as: lit (the thesis's
     /// clamp-to-border rule) or left out of the mean.
     #[arg(long, value_enum, default_value_t = OutsideMap::Lit)]
@@ -117,7 +117,7 @@ impl FrameArgs {
             gather_schedule: self.gather_schedule,
             outside_map: self.outside_map,
             gather: self.gather,
-            cut_error: self.cut_error,
+            cut_error: self.cut_error.unwrap_or(DEFAULT_CUT_ERROR),
         }
     }
 
@@ -136,6 +136,14 @@ impl FrameArgs {
                 mode.as_str()
             )));
         }
+        if self.cut_error.is_some() && self.gather != GatherMethod::Cut {
+            return Err(AppError::Input(cut_error_without_cut()));
+        }
         Ok(self.settings(mode))
     }
+}
+
+/// The refusal of `--cut-error` where no cut gather would read it.
+pub fn cut_error_without_cut() -> String {
+    "--cut-error applies to --gather cut only (add --gather cut, or remove --cut-error)".to_string()
 }

@@ -96,9 +96,9 @@ pub struct CompareArgs {
     #[arg(long, value_enum, default_value_t = GatherMethod::Full)]
     pub gather: GatherMethod,
     /// With --gather cut: the error bound a cluster may keep, as a fraction of the
-    /// vertex's light, above 0 and at most 1.
-    #[arg(long, default_value_t = DEFAULT_CUT_ERROR)]
-    pub cut_error: f32,
+    /// vertex's light, above 0 and at most 1 [default: 0.006].
+    #[arg(long)]
+    pub cut_error: Option<f32>,
     #[command(flatten)]
     pub gpu: GpuArgs,
     /// Fewer modes (N = 5, S = 2 and their clustered twins) and a smaller default frame.
@@ -142,7 +142,7 @@ impl CompareArgs {
             vpls_per_ray,
             seed: self.seed,
             gather: self.gather,
-            cut_error: self.cut_error,
+            cut_error: self.cut_error.unwrap_or(DEFAULT_CUT_ERROR),
             ..Default::default()
         }
     }
@@ -166,6 +166,9 @@ impl CompareArgs {
                 }
                 _ => {}
             }
+        }
+        if self.cut_error.is_some() && self.gather != GatherMethod::Cut {
+            return Err(AppError::Input(crate::app::flags::cut_error_without_cut()));
         }
         if self.truth == Truth::Path && self.wave.is_some() {
             return Err(AppError::Input(
