@@ -295,6 +295,52 @@ fn a_256mib_budget_refuses_accurate_and_every_suggestion_fits() {
     });
 }
 
+#[test]
+fn a_wave_too_large_for_the_budget_is_refused_with_the_full_gather_and_coarser_waves() {
+    // At a = 1°, K = 16 the VPLs, the light tree and the cut lists outweigh a small
+    // frame's maps by far: lowering the screen or the ratio cannot help, and the
+    // refusal must say what does.
+    let _large = large();
+    let scene = cornell();
+    let asked = RenderSettings {
+        width: 64,
+        height: 36,
+        mode: Mode::IndirectNoShadows,
+        angle: 1,
+        vpls_per_ray: 16,
+        gather: lightwave::lightwave::settings::GatherMethod::Cut,
+        ..Default::default()
+    };
+    let budget_bytes = 120 << 20;
+    on_gpu(Some(budget_bytes), |gpu| {
+        let Assessment::Refused(refusal) =
+            budget::assess(gpu, &scene, &asked, Budget::flag(budget_bytes)).expect("assess")
+        else {
+            panic!("a = 1°, K = 16 with the cut fits 120 MiB")
+        };
+        let changes: Vec<&str> = refusal.suggestions.iter().map(|s| s.change.as_str()).collect();
+        assert_eq!(changes[0], "the full gather", "{changes:?}");
+        assert!(
+            changes.contains(&"a coarser --angle") && changes.contains(&"fewer --vpls-per-ray"),
+            "{changes:?}"
+        );
+        for s in &refusal.suggestions {
+            let settings = s.candidate.settings(&asked);
+            let renderer =
+                Renderer::new(gpu, scene.clone(), settings).expect("the suggestion fits the budget");
+            assert_eq!(gpu.ledger().total_bytes, s.candidate.bytes, "{}", s.candidate.flags);
+            assert!(gpu.ledger().total_bytes <= budget_bytes);
+            drop(renderer);
+        }
+        let message = budget::check(gpu, &scene, &asked, Budget::flag(budget_bytes)).unwrap_err().to_string();
+        assert!(message.contains("--angle 1 --vpls-per-ray 16, --gather cut needs"), "{message}");
+        assert!(
+            message.contains("`--mode indirect-no-shadows --sm-ratio 3 --angle 1 --vpls-per-ray 16`"),
+            "{message}"
+        );
+    });
+}
+
 /// The flags between the first pair of backticks.
 fn first_suggestion(message: &str) -> Vec<String> {
     let start = message.find('`').expect("a suggestion in backticks") + 1;

@@ -1,6 +1,9 @@
 //! One configuration against a budget: it fits, or it is refused with the changes that
 //! would fit, in one message that names sizes in MiB and in bytes.
-use super::plan::{fitting, flags, largest_ratio_that_fits, most_maps_that_fit, plan, Candidate, PLAN_STEPS};
+use super::plan::{
+    coarser_waves_that_fit, fitting, flags, full_gather_if_it_fits, largest_ratio_that_fits,
+    most_maps_that_fit, plan, Candidate, PLAN_STEPS,
+};
 use super::Estimator;
 use crate::gpu::bytes::{grouped, mib};
 use crate::gpu::{Budget, Gpu, GpuError, GpuResult};
@@ -96,7 +99,11 @@ fn one_change_suggestions(
             let fewer = most_maps_that_fit(est, s, INTEGRATED_MAPS, available)?;
             push("accurate with fewer maps", fewer);
         }
-        _ => {} // only the ratio changes the memory of the other modes
+        _ => {} // only the ratio changes the other modes' maps
+    }
+    push("the full gather", full_gather_if_it_fits(est, s, available)?);
+    for (change, c) in coarser_waves_that_fit(est, s, available)? {
+        push(change, Some(c));
     }
     Ok(out)
 }
@@ -137,7 +144,7 @@ impl Refusal {
                     line += &format!("; or {other}");
                 }
             }
-            None => line += "; nothing fits this budget at this screen size: lower --width/--height",
+            None => line += "; nothing fits this budget at this screen size and wave: lower --width/--height, or coarsen the wave (a larger --angle, fewer --vpls-per-ray)",
         }
         line
     }

@@ -2,8 +2,10 @@
 //! them) and the search for the best ones that fit a number of bytes.
 use super::{Estimate, Estimator};
 use crate::gpu::GpuResult;
-use crate::lightwave::settings::{Mode, RenderSettings, SM_RATIOS};
+use crate::lightwave::settings::{GatherMethod, Mode, RenderSettings, SM_RATIOS};
+use crate::lightwave::vpl::{vpl_count, VALID_ANGLES};
 use serde::Serialize;
+use std::cmp::Reverse;
 
 /// A configuration with what it costs and what it gives.
 #[derive(Clone, Debug, Serialize)]
@@ -19,6 +21,10 @@ pub struct Candidate {
     pub shadow_maps: u32,
     /// Indirect shadows per vertex: N for accurate, (S + 2)·10 for integrated.
     pub indirect_shadows: u32,
+    /// The gather and the wave (a, K): what the VPLs' and the cut's buffers hold.
+    pub gather: GatherMethod,
+    pub angle: u32,
+    pub vpls_per_ray: u32,
     /// Device memory of the whole configuration once created (the ledger's total).
     pub bytes: u64,
     /// The most it holds at once while being created (= `bytes` unless staging buffers
@@ -41,15 +47,26 @@ impl Candidate {
             shadow_map_height: h,
             shadow_maps: settings.shadow_map_count(),
             indirect_shadows: settings.num_indirect_shadows(),
+            gather: settings.gather,
+            angle: settings.angle,
+            vpls_per_ray: settings.vpls_per_ray,
             bytes: estimate.bytes,
             peak_bytes: estimate.peak_bytes,
             flags: flags(settings),
         }
     }
 
-    /// `base` (screen, wave, scene choices) with this candidate's mode, maps and ratio.
+    /// `base` (screen and scene choices) with this candidate's mode, maps, ratio, gather
+    /// and wave.
     pub fn settings(&self, base: &RenderSettings) -> RenderSettings {
-        let mut s = RenderSettings { mode: self.mode, sm_ratio: self.sm_ratio, ..base.clone() };
+        let mut s = RenderSettings {
+            mode: self.mode,
+            sm_ratio: self.sm_ratio,
+            gather: self.gather,
+            angle: self.angle,
+            vpls_per_ray: self.vpls_per_ray,
+            ..base.clone()
+        };
         match self.mode {
             Mode::Accurate => s.indirect_shadow_maps = self.indirect_shadow_maps,
             Mode::Integrated => s.steps = self.steps.unwrap_or(PLAN_STEPS),
@@ -58,15 +75,24 @@ impl Candidate {
         s
     }
 
-    /// A short description: "accurate, 20 indirect maps, --sm-ratio 3 (21 maps of 3840x2160)".
+    /// A short description: "accurate, 20 indirect maps, --sm-ratio 3 (21 maps of 3840x2160)",
+    /// then the wave and the gather where they are not the defaults.
     pub fn describe(&self) -> String {
         let maps = match self.mode {
             Mode::Accurate => format!("{} indirect maps", self.indirect_shadow_maps),
             Mode::Integrated => format!("5 indirect maps, {} steps", self.steps.unwrap_or(0)),
             _ => "no indirect maps".into(),
         };
+        let defaults = RenderSettings::default();
+        let wave = if (self.angle, self.vpls_per_ray) != (defaults.angle, defaults.vpls_per_ray) {
+            format!(", --angle {} --vpls-per-ray {}", self.angle, self.vpls_per_ray)
+        } else {
+            String::new()
+        };
+        let gather = if self.gather == GatherMethod::Cut { ", --gather cut" } else { "" };
+        let plural = if self.shadow_maps == 1 { "" } else { "s" };
         format!(
-            "{}, {maps}, --sm-ratio {} ({} shadow maps of {}x{})",
+            "{}, {maps}, --sm-ratio {} ({} shadow map{plural} of {}x{}){wave}{gather}",
             self.mode.as_str(),
             self.sm_ratio,
             self.shadow_maps,
@@ -75,14 +101,33 @@ impl Candidate {
         )
     }
 
-    /// Better first: more indirect shadows, then larger shadow maps, then less memory.
-    pub(super) fn rank(&self) -> (std::cmp::Reverse<u32>, std::cmp::Reverse<u64>, u64) {
+    /// Better first: more indirect shadows, then larger shadow maps, then more VPLs,
+    /// then less memory.
+    pub(super) fn rank(&self) -> (Reverse<u32>, Reverse<u64>, Reverse<usize>, u64) {
         let pixels = self.shadow_map_width as u64 * self.shadow_map_height as u64;
-        (std::cmp::Reverse(self.indirect_shadows), std::cmp::Reverse(pixels), self.bytes)
+        let vpls = vpl_count(self.angle, self.vpls_per_ray);
+        (Reverse(self.indirect_shadows), Reverse(pixels), Reverse(vpls), self.bytes)
     }
 }
 
+/// The flags that select `s`'s mode, maps and ratio, and its gather and wave where they
+/// are not the defaults.
 pub(super) fn flags(s: &RenderSettings) -> String {
+    let defaults = RenderSettings::default();
+    let mut flags = mode_flags(s);
+    if s.gather == GatherMethod::Cut {
+        flags += " --gather cut";
+    }
+    if s.angle != defaults.angle {
+        flags += &format!(" --angle {}", s.angle);
+    }
+    if s.vpls_per_ray != defaults.vpls_per_ray {
+        flags += &format!(" --vpls-per-ray {}", s.vpls_per_ray);
+    }
+    flags
+}
+
+fn mode_flags(s: &RenderSettings) -> String {
     match s.mode {
         Mode::Accurate => {
             format!(
@@ -170,4 +215,41 @@ pub(super) fn most_maps_that_fit(
         }
     }
     Ok(None)
+}
+
+/// The gather that sums every VPL, which needs no light tree or cut lists, if `s` uses
+/// the cut and that fits.
+pub(super) fn full_gather_if_it_fits(
+    est: &mut Estimator,
+    s: &RenderSettings,
+    available: u64,
+) -> GpuResult<Option<Candidate>> {
+    if s.gather != GatherMethod::Cut {
+        return Ok(None);
+    }
+    fitting(est, &RenderSettings { gather: GatherMethod::Full, ..s.clone() }, available)
+}
+
+/// The finest wave coarser than `s`'s that fits: the next angle steps up, then fewer
+/// VPLs per ray at `s`'s angle. The VPLs' buffers (and the cut's, which grow with them)
+/// can outweigh every shadow map.
+pub(super) fn coarser_waves_that_fit(
+    est: &mut Estimator,
+    s: &RenderSettings,
+    available: u64,
+) -> GpuResult<Vec<(&'static str, Candidate)>> {
+    let mut out = Vec::new();
+    for angle in VALID_ANGLES.into_iter().filter(|&a| a > s.angle) {
+        if let Some(c) = fitting(est, &RenderSettings { angle, ..s.clone() }, available)? {
+            out.push(("a coarser --angle", c));
+            break;
+        }
+    }
+    for k in (1..s.vpls_per_ray).rev() {
+        if let Some(c) = fitting(est, &RenderSettings { vpls_per_ray: k, ..s.clone() }, available)? {
+            out.push(("fewer --vpls-per-ray", c));
+            break;
+        }
+    }
+    Ok(out)
 }
