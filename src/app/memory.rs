@@ -616,7 +616,8 @@ fn plan_table(configurations: &[Candidate]) -> Table {
     if configurations.is_empty() {
         let mut cells = vec![Cell::empty(); table.column_count()];
         cells[0] = Cell::text("nothing fits");
-        cells[table.column_count() - 1] = Cell::text("lower --width/--height, or coarsen the wave (--angle, --vpls-per-ray)");
+        cells[table.column_count() - 1] =
+            Cell::text("lower --width/--height, or coarsen the wave (--angle, --vpls-per-ray)");
         table.row(cells);
     }
     table
