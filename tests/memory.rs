@@ -261,6 +261,24 @@ fn beside_the_viewers_overlay_the_estimate_is_exact_and_the_budget_counts_it() {
     });
 }
 
+/// Builds each of `refusal`'s suggestions (on `asked`'s screen and scene): its ledger is
+/// exactly the estimate, within `budget_bytes`.
+fn every_suggestion_builds_within(
+    gpu: &Gpu,
+    scene: &Scene,
+    asked: &RenderSettings,
+    refusal: &budget::Refusal,
+    budget_bytes: u64,
+) {
+    for s in &refusal.suggestions {
+        let settings = s.candidate.settings(asked);
+        let renderer = Renderer::new(gpu, scene.clone(), settings).expect("the suggestion fits the budget");
+        assert_eq!(gpu.ledger().total_bytes, s.candidate.bytes, "{}", s.candidate.flags);
+        assert!(gpu.ledger().total_bytes <= budget_bytes);
+        drop(renderer);
+    }
+}
+
 #[test]
 fn a_256mib_budget_refuses_accurate_and_every_suggestion_fits() {
     let _large = large();
@@ -284,14 +302,7 @@ fn a_256mib_budget_refuses_accurate_and_every_suggestion_fits() {
         assert_eq!(refusal.over_bytes, refusal.asked.bytes - MIB_256);
         let first = &refusal.suggestions[0].candidate;
         assert_eq!((first.mode, first.indirect_shadows, first.sm_ratio), (Mode::Integrated, 40, 3.0));
-        for s in &refusal.suggestions {
-            let settings = s.candidate.settings(&asked);
-            let renderer =
-                Renderer::new(gpu, scene.clone(), settings).expect("the suggestion fits the budget");
-            assert_eq!(gpu.ledger().total_bytes, s.candidate.bytes, "{}", s.candidate.flags);
-            assert!(gpu.ledger().total_bytes <= MIB_256);
-            drop(renderer);
-        }
+        every_suggestion_builds_within(gpu, &scene, &asked, &refusal, MIB_256);
     });
 }
 
@@ -324,14 +335,7 @@ fn a_wave_too_large_for_the_budget_is_refused_with_the_full_gather_and_coarser_w
             changes.contains(&"a coarser --angle") && changes.contains(&"fewer --vpls-per-ray"),
             "{changes:?}"
         );
-        for s in &refusal.suggestions {
-            let settings = s.candidate.settings(&asked);
-            let renderer =
-                Renderer::new(gpu, scene.clone(), settings).expect("the suggestion fits the budget");
-            assert_eq!(gpu.ledger().total_bytes, s.candidate.bytes, "{}", s.candidate.flags);
-            assert!(gpu.ledger().total_bytes <= budget_bytes);
-            drop(renderer);
-        }
+        every_suggestion_builds_within(gpu, &scene, &asked, &refusal, budget_bytes);
         let message = budget::check(gpu, &scene, &asked, Budget::flag(budget_bytes)).unwrap_err().to_string();
         assert!(message.contains("--angle 1 --vpls-per-ray 16, --gather cut needs"), "{message}");
         assert!(
