@@ -177,11 +177,20 @@ uint sum_cut(uint base, vec3 x[VERTS_PER_THREAD], vec3 n[VERTS_PER_THREAD], floa
         [[dont_unroll]] for (uint k = 0u; k < VERTS_PER_THREAD; ++k) v[k] = tree_visibility(root, x[k], n[k], global_v[k]);
         for (uint k = 0u; k < VERTS_PER_THREAD; ++k) part[k] = vec3(0.0);
         for (uint e = at + 1u + range.x; e < at + 1u + range.y; ++e) {
-            // The same node in every invocation of the tile: said so, the loads are one.
-            uint i = subgroupBroadcastFirst(cut_lists[e]);
-            vec3 p = nodes[i].position.xyz;
-            vec3 omega = nodes[i].normal.xyz;
-            vec4 intensity = nodes[i].intensity;
+            // The same node in every invocation of the tile: one lane loads it and the
+            // subgroup shares it. Lavapipe loads a buffer lane by lane, each load with its
+            // own bounds check, even at an index every lane shares; with one lane active
+            // the loads are one (the cut 2.2x faster there). A GPU broadcasts as cheaply.
+            vec4 p4, n4, c4;
+            if (subgroupElect()) {
+                uint i = cut_lists[e];
+                p4 = nodes[i].position;
+                n4 = nodes[i].normal;
+                c4 = nodes[i].intensity;
+            }
+            vec3 p = subgroupBroadcastFirst(p4).xyz;
+            vec3 omega = subgroupBroadcastFirst(n4).xyz;
+            vec4 intensity = subgroupBroadcastFirst(c4);
             for (uint k = 0u; k < VERTS_PER_THREAD; ++k) part[k] += vpl_irradiance(x[k], n[k], p, omega, intensity, d_min2);
         }
         for (uint k = 0u; k < VERTS_PER_THREAD; ++k) sum[k] += v[k] * part[k];

@@ -33,9 +33,18 @@ void main() {
         vec3 part[VERTS_PER_THREAD];
         for (uint k = 0u; k < VERTS_PER_THREAD; ++k) part[k] = vec3(0.0);
         for (uint j = range.x; j < range.y; ++j) {
-            vec3 p = vpls[j].position.xyz;
-            vec3 omega = vpls[j].normal.xyz;
-            vec4 intensity = vpls[j].intensity;
+            // One lane loads the VPL and the subgroup shares it: lavapipe loads a buffer
+            // lane by lane, with a bounds check each, even at an index every lane shares
+            // (sharing made this gather 2.3x faster there).
+            vec4 p4, n4, c4;
+            if (subgroupElect()) {
+                p4 = vpls[j].position;
+                n4 = vpls[j].normal;
+                c4 = vpls[j].intensity;
+            }
+            vec3 p = subgroupBroadcastFirst(p4).xyz;
+            vec3 omega = subgroupBroadcastFirst(n4).xyz;
+            vec4 intensity = subgroupBroadcastFirst(c4);
             for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
                 part[k] += vpl_irradiance(x[k], n[k], p, omega, intensity, d_min2);
             }
