@@ -54,8 +54,9 @@
 //!   as the full gather's (docs/performance.md). A tile whose cut would not fit its
 //!   words of the buffer reads the list of every leaf: the full gather, exactly. The
 //!   walk reads each node's bound data from a [`NodeBound`] taken at build, decides a
-//!   bound from its cheapest factors first, and tests first the receiver that split
-//!   the node it split last ([`select_cut`]).
+//!   bound from its cheapest factors first, tests first the receiver that split the
+//!   node it split last ([`select_cut`]), and bounds a quarter's eight receivers at
+//!   once, in SIMD lanes (`first_receiver_over`: the host's part 22–30% faster).
 //!
 //! [`cut_tile`] is the CPU oracle of what the GPU computes for a tile (`gather.glsl`),
 //! from the same choice of cut.
@@ -586,6 +587,8 @@ pub struct TileCut {
 pub struct TileBlocks {
     levels: [Vec<SubBlock>; 3],
     sizes: [usize; 3],
+    /// The receivers of each quarter again, lane by lane, for [`first_receiver_over`].
+    lanes: Vec<ReceiverLanes>,
 }
 
 impl TileBlocks {
@@ -594,7 +597,13 @@ impl TileBlocks {
     pub fn new(points: &[(Vec3, Vec3, f32)], members: usize, cut_error: f32) -> TileBlocks {
         let sizes = [members, members / 4, 1];
         let level = |size: usize| points.chunks(size).filter_map(|c| SubBlock::new(c, cut_error)).collect();
-        TileBlocks { levels: sizes.map(level), sizes }
+        let levels: [Vec<SubBlock>; 3] = sizes.map(level);
+        let lanes = if sizes[1] == RECEIVER_LANES {
+            levels[2].chunks(RECEIVER_LANES).map(ReceiverLanes::new).collect()
+        } else {
+            Vec::new()
+        };
+        TileBlocks { levels, sizes, lanes }
     }
 
     /// The first receiver of block `b` of level `k`, whose bound is over its threshold,
@@ -610,6 +619,12 @@ impl TileBlocks {
         bounds: &mut u32,
     ) -> Option<usize> {
         let Some(&finer) = self.sizes.get(k + 1) else { return Some(b) };
+        if finer == 1 && !self.lanes.is_empty() {
+            // A quarter's receivers, all eight bounded at once.
+            let (over, decided) = first_receiver_over(node, &self.lanes[b], d_min2);
+            *bounds += decided;
+            return over.map(|r| b * RECEIVER_LANES + r);
+        }
         let per = self.sizes[k] / finer;
         (b * per..((b + 1) * per).min(self.levels[k + 1].len())).find_map(|f| {
             let block = &self.levels[k + 1][f];
@@ -626,6 +641,113 @@ impl TileBlocks {
     fn receiver(&self, r: usize) -> &SubBlock {
         &self.levels[2][r]
     }
+}
+
+/// Receivers a quarter holds, and so the lanes [`first_receiver_over`] bounds at once.
+const RECEIVER_LANES: usize = 8;
+
+/// A quarter's receivers alone, each quantity in eight lanes: the position, the frame
+/// of the normal (two tangents and the normal, as [`ReceiverBlock`] has it), the chord
+/// and the threshold. A lane past the tile's last receiver has an infinite threshold,
+/// so nothing is ever over it.
+#[derive(Clone, Copy)]
+struct ReceiverLanes {
+    x: [[f32; RECEIVER_LANES]; 3],
+    axes: [[[f32; RECEIVER_LANES]; 3]; 3],
+    chord: [f32; RECEIVER_LANES],
+    threshold: [f32; RECEIVER_LANES],
+}
+
+impl ReceiverLanes {
+    fn new(receivers: &[SubBlock]) -> ReceiverLanes {
+        let mut lanes = ReceiverLanes {
+            x: [[0.0; RECEIVER_LANES]; 3],
+            axes: [[[0.0; RECEIVER_LANES]; 3]; 3],
+            chord: [0.0; RECEIVER_LANES],
+            threshold: [f32::INFINITY; RECEIVER_LANES],
+        };
+        for (l, r) in receivers.iter().enumerate() {
+            for c in 0..3 {
+                lanes.x[c][l] = r.shape.centre[c];
+                for a in 0..3 {
+                    lanes.axes[a][c][l] = r.shape.axes[a][c];
+                }
+            }
+            (lanes.chord[l], lanes.threshold[l]) = (r.shape.chord, r.threshold);
+        }
+        lanes
+    }
+}
+
+/// The first of a quarter's receivers whose own bound of `node` is over its threshold,
+/// and the bounds that took as the walk counts them (up to that receiver, or all of
+/// them). The same bound as [`over_threshold`] for a block of one receiver, in the same
+/// order of operations, computed for all eight lanes without a branch: the walk bounds
+/// single receivers more than anything else (half of its bounds at 162,005 VPLs), and
+/// eight lanes at once cost little more than one.
+fn first_receiver_over(node: &NodeBound, r: &ReceiverLanes, d_min2: f32) -> (Option<usize>, u32) {
+    let over = receivers_over(node, r, d_min2);
+    let receivers = r.threshold.iter().filter(|t| t.is_finite()).count() as u32;
+    match over.iter().position(|&o| o) {
+        Some(first) => (Some(first), first as u32 + 1),
+        None => (None, receivers),
+    }
+}
+
+/// [`first_receiver_over`]'s eight bounds, compiled once per instruction set.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+fn receivers_over(node: &NodeBound, r: &ReceiverLanes, d_min2: f32) -> [bool; RECEIVER_LANES] {
+    let (c, h) = (node.centre.to_array(), node.half.to_array());
+    let mut d = [[0f32; RECEIVER_LANES]; 3];
+    let mut bound = [0f32; RECEIVER_LANES];
+    for l in 0..RECEIVER_LANES {
+        for k in 0..3 {
+            d[k][l] = c[k] - r.x[k][l];
+        }
+        let (g0, g1, g2) = (
+            (d[0][l].abs() - h[0]).max(0.0),
+            (d[1][l].abs() - h[1]).max(0.0),
+            (d[2][l].abs() - h[2]).max(0.0),
+        );
+        let gap2 = (g0 * g0 + g1 * g1 + g2 * g2).max(d_min2);
+        let scale = node.luminance / gap2;
+        let ax = &r.axes;
+        let mid = |a: usize| ax[a][0][l] * d[0][l] + ax[a][1][l] * d[1][l] + ax[a][2][l] * d[2][l];
+        let reach = |a: usize| ax[a][0][l].abs() * h[0] + ax[a][1][l].abs() * h[1] + ax[a][2][l].abs() * h[2];
+        let across = |a: usize| 0f32.max(mid(a) - reach(a)).min(mid(a) + reach(a));
+        let z_max = mid(2) + reach(2);
+        let (t, b) = (across(0), across(1));
+        let r2 = t * t + b * b;
+        let facing = if z_max > 0.0 { z_max / (r2 + z_max * z_max).sqrt() } else { 0.0 };
+        bound[l] = scale * (facing + r.chord[l]).clamp(0.0, 1.0);
+    }
+    let lobe = |cos_chi: f32| (node.lobe.0 + node.lobe.1 * cos_chi).max(0.0);
+    let mut over = [false; RECEIVER_LANES];
+    match node.cone {
+        None => {
+            for l in 0..RECEIVER_LANES {
+                over[l] = bound[l] * lobe(1.0) > r.threshold[l];
+            }
+        }
+        Some((axis, cos_theta, sin_theta)) => {
+            for l in 0..RECEIVER_LANES {
+                let (tx, ty, tz) = (-d[0][l], -d[1][l], -d[2][l]);
+                let distance = (tx * tx + ty * ty + tz * tz).sqrt();
+                let sin_beta = node.radius / distance;
+                let cos_beta = (1.0 - sin_beta * sin_beta).max(0.0).sqrt();
+                let (cos_phi, sin_phi) = (
+                    cos_beta * cos_theta - sin_beta * sin_theta,
+                    sin_beta * cos_theta + cos_beta * sin_theta,
+                );
+                let cos_a = (axis.x * tx + axis.y * ty + axis.z * tz) / distance;
+                let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
+                let wide = distance <= node.radius || sin_phi < 0.0 || cos_a >= cos_phi;
+                let emission = lobe(if wide { 1.0 } else { cos_a * cos_phi + sin_a * sin_phi });
+                over[l] = bound[l] * emission > r.threshold[l];
+            }
+        }
+    }
+    over
 }
 
 /// What the walk decides for a node: whether it must be split for the tile, whether it

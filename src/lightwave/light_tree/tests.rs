@@ -271,3 +271,38 @@ fn print_cut_figures() {
         }
     }
 }
+
+#[test]
+fn the_eight_lane_receiver_bound_decides_as_the_one_receiver_bound_does() {
+    // Both waves' lobes, on cornell's first tiles, against every node of the tree: the
+    // lanes must say "over" exactly where over_threshold says so for that receiver alone,
+    // and count the bounds the one-at-a-time search would have taken.
+    for lobe in [Lobe::Lambertian, Lobe::Obliquity] {
+        let (positions, normals, _, falloff) = scene_wave("cornell", 30, 2);
+        let tree = LightTree::build(&pseudo_random_vpls(300, lobe), &[(0, 300)]);
+        let coarse = CoarseCut::new(&tree);
+        let d_min2 = falloff.d_min * falloff.d_min;
+        for tile in (0..4).map(|t| t * 1000) {
+            let points: Vec<(Vec3, Vec3, f32)> = (tile..tile + 125)
+                .map(|v| {
+                    (positions[v], normals[v], coarse.estimate(positions[v], normals[v], falloff) * 30.0)
+                })
+                .collect();
+            let blocks = TileBlocks::new(&points, CUT_TILE / CUT_SUBS, 0.006);
+            let (mut overs, mut unders) = (0, 0);
+            for node in &tree.bounds {
+                for (q, lanes) in blocks.lanes.iter().enumerate() {
+                    let alone: Vec<bool> = blocks.levels[2][q * 8..(q * 8 + 8).min(points.len())]
+                        .iter()
+                        .map(|r| over_threshold(node, r, d_min2))
+                        .collect();
+                    let first = alone.iter().position(|&o| o);
+                    let taken = first.map_or(alone.len(), |f| f + 1) as u32;
+                    assert_eq!(first_receiver_over(node, lanes, d_min2), (first, taken), "quarter {q}");
+                    (overs, unders) = (overs + alone.iter().filter(|&&o| o).count(), unders + alone.len());
+                }
+            }
+            assert!(overs > 0 && overs < unders, "{lobe:?}: both answers occur ({overs} of {unders})");
+        }
+    }
+}
