@@ -656,6 +656,8 @@ struct ReceiverLanes {
     axes: [[[f32; RECEIVER_LANES]; 3]; 3],
     chord: [f32; RECEIVER_LANES],
     threshold: [f32; RECEIVER_LANES],
+    /// The lanes that hold a receiver.
+    count: u32,
 }
 
 impl ReceiverLanes {
@@ -665,6 +667,7 @@ impl ReceiverLanes {
             axes: [[[0.0; RECEIVER_LANES]; 3]; 3],
             chord: [0.0; RECEIVER_LANES],
             threshold: [f32::INFINITY; RECEIVER_LANES],
+            count: receivers.len() as u32,
         };
         for (l, r) in receivers.iter().enumerate() {
             for c in 0..3 {
@@ -687,10 +690,9 @@ impl ReceiverLanes {
 /// eight lanes at once cost little more than one.
 fn first_receiver_over(node: &NodeBound, r: &ReceiverLanes, d_min2: f32) -> (Option<usize>, u32) {
     let over = receivers_over(node, r, d_min2);
-    let receivers = r.threshold.iter().filter(|t| t.is_finite()).count() as u32;
     match over.iter().position(|&o| o) {
         Some(first) => (Some(first), first as u32 + 1),
-        None => (None, receivers),
+        None => (None, r.count),
     }
 }
 
