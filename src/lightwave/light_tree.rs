@@ -50,7 +50,7 @@
 //!   VPLs change): on lavapipe a node the shader walks costs about four VPLs' work, so
 //!   walking the tree on the device (per subgroup, or once per tile in shared memory)
 //!   made the cut only 1.7–2× faster than the full gather, while the same walk in Rust
-//!   takes about 90 ms for 65k vertices and the device's loop over a list is as plain
+//!   takes about 80 ms for 65k vertices and the device's loop over a list is as plain
 //!   as the full gather's (docs/performance.md). A tile whose cut would not fit its
 //!   words of the buffer reads the list of every leaf: the full gather, exactly. The
 //!   walk reads each node's bound data from a [`NodeBound`] taken at build, decides a
