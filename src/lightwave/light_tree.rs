@@ -55,8 +55,10 @@
 //!   words of the buffer reads the list of every leaf: the full gather, exactly. The
 //!   walk reads each node's bound data from a [`NodeBound`] taken at build, decides a
 //!   bound from its cheapest factors first, tests first the receiver that split the
-//!   node it split last ([`select_cut`]), and bounds a quarter's eight receivers at
-//!   once, in SIMD lanes (`first_receiver_over`: the host's part 22–30% faster).
+//!   node it split last ([`select_cut`]), and bounds each level's blocks at once, in
+//!   SIMD lanes: the tile's sub-blocks, a sub-block's quarters, a quarter's eight
+//!   receivers (`BlockLanes`; the lanes at the receivers alone made the host's part
+//!   22–30% faster, at every level another quarter to third).
 //!
 //! [`cut_tile`] is the CPU oracle of what the GPU computes for a tile (`gather.glsl`),
 //! from the same choice of cut.
@@ -581,175 +583,190 @@ pub struct TileCut {
     pub bounds: u32,
 }
 
-/// A tile's receivers as the walk bounds them, coarse to fine: its sub-blocks, each
-/// sub-block's quarters, and each receiver alone (a block of one). `levels[k]` holds
-/// blocks of `sizes[k]` consecutive receivers, in order.
+/// A tile's receivers as the walk bounds them, coarse to fine: its sub-blocks of
+/// `CUT_TILE / CUT_SUBS`, each sub-block's quarters, and each receiver alone (a block
+/// of one), every level in SIMD lanes ([`BlockLanes`]): the walk bounds a node against
+/// all the sub-blocks at once, then a sub-block's quarters at once, then a quarter's
+/// receivers at once.
 pub struct TileBlocks {
-    levels: [Vec<SubBlock>; 3],
-    sizes: [usize; 3],
-    /// The receivers of each quarter again, lane by lane, for [`first_receiver_over`].
-    lanes: Vec<ReceiverLanes>,
+    /// The sub-blocks, one to a lane.
+    subs: BlockLanes,
+    /// Per sub-block, its quarters.
+    quarters: Vec<BlockLanes>,
+    /// Per quarter (in the tile's order), its receivers.
+    receivers: Vec<BlockLanes>,
+    /// Each receiver alone, for the hint's single bound.
+    alone: Vec<SubBlock>,
 }
 
+/// Lanes a [`BlockLanes`] holds: a quarter's receivers, a sub-block's quarters or a
+/// tile's sub-blocks.
+const LANES: usize = 8;
+const QUARTER: usize = CUT_TILE / CUT_SUBS / 4;
+const _: () = assert!(QUARTER == LANES && CUT_SUBS <= LANES && (CUT_TILE / CUT_SUBS).is_multiple_of(4));
+
 impl TileBlocks {
-    /// The blocks of `points` (position, normal, estimated light), `members` to a
-    /// sub-block (a multiple of 4).
-    pub fn new(points: &[(Vec3, Vec3, f32)], members: usize, cut_error: f32) -> TileBlocks {
-        let sizes = [members, members / 4, 1];
-        let level = |size: usize| points.chunks(size).filter_map(|c| SubBlock::new(c, cut_error)).collect();
-        let levels: [Vec<SubBlock>; 3] = sizes.map(level);
-        let lanes = if sizes[1] == RECEIVER_LANES {
-            levels[2].chunks(RECEIVER_LANES).map(ReceiverLanes::new).collect()
-        } else {
-            Vec::new()
+    /// The blocks of `points` (position, normal, estimated light), at most [`CUT_TILE`].
+    pub fn new(points: &[(Vec3, Vec3, f32)], cut_error: f32) -> TileBlocks {
+        let blocks = |size: usize, of: &[(Vec3, Vec3, f32)]| -> Vec<SubBlock> {
+            of.chunks(size).filter_map(|c| SubBlock::new(c, cut_error)).collect()
         };
-        TileBlocks { levels, sizes, lanes }
+        let sub_size = CUT_TILE / CUT_SUBS;
+        let quarters = points.chunks(sub_size).map(|s| BlockLanes::new(&blocks(QUARTER, s))).collect();
+        let alone = blocks(1, points);
+        TileBlocks {
+            subs: BlockLanes::new(&blocks(sub_size, points)),
+            quarters,
+            receivers: alone.chunks(QUARTER).map(BlockLanes::new).collect(),
+            alone,
+        }
     }
 
-    /// The first receiver of block `b` of level `k`, whose bound is over its threshold,
-    /// that must see `node` split (its index in the tile), counting the bounds it took;
-    /// `None` when none must. A finer block under its threshold is within the error for
-    /// every receiver in it; one over it lets its own finer blocks decide, down to each
-    /// receiver's own bound.
-    fn split_within(
+    /// The first receiver of sub-block `b` that must see `node` split (its index in the
+    /// tile), counting the bounds that took as one block at a time would; `None` when
+    /// none must. A quarter under its threshold is within the error for every receiver
+    /// in it; one over it lets its receivers' own bounds decide.
+    fn receiver_over_within(
         &self,
         node: &NodeBound,
-        (k, b): (usize, usize),
+        b: usize,
         d_min2: f32,
         bounds: &mut u32,
     ) -> Option<usize> {
-        let Some(&finer) = self.sizes.get(k + 1) else { return Some(b) };
-        if finer == 1 && !self.lanes.is_empty() {
-            // A quarter's receivers, all eight bounded at once.
-            let (over, decided) = first_receiver_over(node, &self.lanes[b], d_min2);
-            *bounds += decided;
-            return over.map(|r| b * RECEIVER_LANES + r);
-        }
-        let per = self.sizes[k] / finer;
-        (b * per..((b + 1) * per).min(self.levels[k + 1].len())).find_map(|f| {
-            let block = &self.levels[k + 1][f];
+        let quarters = &self.quarters[b];
+        let over = quarters.over(node, d_min2).1;
+        (0..quarters.count as usize).find_map(|q| {
             *bounds += 1;
-            if over_threshold(node, block, d_min2) {
-                self.split_within(node, (k + 1, f), d_min2, bounds)
-            } else {
-                None
+            if !over[q] {
+                return None;
             }
+            let quarter = b * (CUT_TILE / CUT_SUBS / QUARTER) + q;
+            let (first, decided) = self.receivers[quarter].first_over(node, d_min2);
+            *bounds += decided;
+            first.map(|r| quarter * QUARTER + r)
         })
-    }
-
-    /// Receiver `r` alone.
-    fn receiver(&self, r: usize) -> &SubBlock {
-        &self.levels[2][r]
     }
 }
 
-/// Receivers a quarter holds, and so the lanes [`first_receiver_over`] bounds at once.
-const RECEIVER_LANES: usize = 8;
-
-/// A quarter's receivers alone, each quantity in eight lanes: the position, the frame
-/// of the normal (two tangents and the normal, as [`ReceiverBlock`] has it), the chord
-/// and the threshold. A lane past the tile's last receiver has an infinite threshold,
-/// so nothing is ever over it.
+/// Up to [`LANES`] blocks of a tile's receivers, each quantity lane by lane: the box's
+/// centre, half-size and bounding radius, the frame of the normals (two tangents and
+/// the axis, as [`ReceiverBlock`] has it), the chord and the threshold. A lane past the
+/// last block has an infinite threshold, so nothing is ever over it.
 #[derive(Clone, Copy)]
-struct ReceiverLanes {
-    x: [[f32; RECEIVER_LANES]; 3],
-    axes: [[[f32; RECEIVER_LANES]; 3]; 3],
-    chord: [f32; RECEIVER_LANES],
-    threshold: [f32; RECEIVER_LANES],
-    /// The lanes that hold a receiver.
+struct BlockLanes {
+    centre: [[f32; LANES]; 3],
+    half: [[f32; LANES]; 3],
+    radius: [f32; LANES],
+    axes: [[[f32; LANES]; 3]; 3],
+    chord: [f32; LANES],
+    threshold: [f32; LANES],
+    /// The lanes that hold a block.
     count: u32,
 }
 
-impl ReceiverLanes {
-    fn new(receivers: &[SubBlock]) -> ReceiverLanes {
-        let mut lanes = ReceiverLanes {
-            x: [[0.0; RECEIVER_LANES]; 3],
-            axes: [[[0.0; RECEIVER_LANES]; 3]; 3],
-            chord: [0.0; RECEIVER_LANES],
-            threshold: [f32::INFINITY; RECEIVER_LANES],
-            count: receivers.len() as u32,
+impl BlockLanes {
+    fn new(blocks: &[SubBlock]) -> BlockLanes {
+        assert!(blocks.len() <= LANES, "{} blocks for {LANES} lanes", blocks.len());
+        let mut lanes = BlockLanes {
+            centre: [[0.0; LANES]; 3],
+            half: [[0.0; LANES]; 3],
+            radius: [0.0; LANES],
+            axes: [[[0.0; LANES]; 3]; 3],
+            chord: [0.0; LANES],
+            threshold: [f32::INFINITY; LANES],
+            count: blocks.len() as u32,
         };
-        for (l, r) in receivers.iter().enumerate() {
+        for (l, block) in blocks.iter().enumerate() {
+            let shape = &block.shape;
             for c in 0..3 {
-                lanes.x[c][l] = r.shape.centre[c];
+                (lanes.centre[c][l], lanes.half[c][l]) = (shape.centre[c], shape.half[c]);
                 for a in 0..3 {
-                    lanes.axes[a][c][l] = r.shape.axes[a][c];
+                    lanes.axes[a][c][l] = shape.axes[a][c];
                 }
             }
-            (lanes.chord[l], lanes.threshold[l]) = (r.shape.chord, r.threshold);
+            (lanes.radius[l], lanes.chord[l], lanes.threshold[l]) =
+                (shape.radius, shape.chord, block.threshold);
         }
         lanes
     }
-}
 
-/// The first of a quarter's receivers whose own bound of `node` is over its threshold,
-/// and the bounds that took as the walk counts them (up to that receiver, or all of
-/// them). The same bound as [`over_threshold`] for a block of one receiver, in the same
-/// order of operations, computed for all eight lanes without a branch: the walk bounds
-/// single receivers more than anything else (half of its bounds at 162,005 VPLs), and
-/// eight lanes at once cost little more than one.
-fn first_receiver_over(node: &NodeBound, r: &ReceiverLanes, d_min2: f32) -> (Option<usize>, u32) {
-    let over = receivers_over(node, r, d_min2);
-    match over.iter().position(|&o| o) {
-        Some(first) => (Some(first), first as u32 + 1),
-        None => (None, r.count),
+    /// Per lane, [`sub_bound`] of `node` over that block, and whether
+    /// [`over_threshold`] says it is over the block's threshold.
+    fn over(&self, node: &NodeBound, d_min2: f32) -> ([f32; LANES], [bool; LANES]) {
+        bounds_in_lanes(node, self, d_min2)
+    }
+
+    /// The first block whose bound of `node` is over its threshold, and the bounds that
+    /// took as the walk counts them (up to that block, or all of them).
+    fn first_over(&self, node: &NodeBound, d_min2: f32) -> (Option<usize>, u32) {
+        match self.over(node, d_min2).1[..self.count as usize].iter().position(|&o| o) {
+            Some(first) => (Some(first), first as u32 + 1),
+            None => (None, self.count),
+        }
     }
 }
 
-/// [`first_receiver_over`]'s eight bounds, compiled once per instruction set.
+/// [`BlockLanes::over`]: the same bound as [`sub_bound`] and the same decision as
+/// [`over_threshold`], in the same order of operations, for all eight lanes without a
+/// branch, compiled once per instruction set. Eight lanes cost little more than one
+/// bound, and the walk's bounds were most of the host's time.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
-fn receivers_over(node: &NodeBound, r: &ReceiverLanes, d_min2: f32) -> [bool; RECEIVER_LANES] {
+fn bounds_in_lanes(node: &NodeBound, b: &BlockLanes, d_min2: f32) -> ([f32; LANES], [bool; LANES]) {
     let (c, h) = (node.centre.to_array(), node.half.to_array());
-    let mut d = [[0f32; RECEIVER_LANES]; 3];
-    let mut bound = [0f32; RECEIVER_LANES];
-    for l in 0..RECEIVER_LANES {
+    let mut d = [[0f32; LANES]; 3];
+    let (mut scale, mut bound) = ([0f32; LANES], [0f32; LANES]);
+    // No closures here: they would be compiled without the instruction set's features.
+    for l in 0..LANES {
+        let mut gap2 = 0f32;
+        let mut hh = [0f32; 3];
         for k in 0..3 {
-            d[k][l] = c[k] - r.x[k][l];
+            d[k][l] = c[k] - b.centre[k][l];
+            // NodeBound::gap2's gap along each axis, and the boxes' summed half-size.
+            let gap = (d[k][l].abs() - h[k] - b.half[k][l]).max(0.0);
+            gap2 += gap * gap;
+            hh[k] = h[k] + b.half[k][l];
         }
-        let (g0, g1, g2) = (
-            (d[0][l].abs() - h[0]).max(0.0),
-            (d[1][l].abs() - h[1]).max(0.0),
-            (d[2][l].abs() - h[2]).max(0.0),
-        );
-        let gap2 = (g0 * g0 + g1 * g1 + g2 * g2).max(d_min2);
-        let scale = node.luminance / gap2;
-        let ax = &r.axes;
-        let mid = |a: usize| ax[a][0][l] * d[0][l] + ax[a][1][l] * d[1][l] + ax[a][2][l] * d[2][l];
-        let reach = |a: usize| ax[a][0][l].abs() * h[0] + ax[a][1][l].abs() * h[1] + ax[a][2][l].abs() * h[2];
-        let across = |a: usize| 0f32.max(mid(a) - reach(a)).min(mid(a) + reach(a));
-        let z_max = mid(2) + reach(2);
-        let (t, b) = (across(0), across(1));
-        let r2 = t * t + b * b;
+        scale[l] = node.luminance / gap2.max(d_min2);
+        // receiver_cosine over the boxes' Minkowski difference.
+        let (mut mid, mut reach) = ([0f32; 3], [0f32; 3]);
+        for a in 0..3 {
+            let axis = &b.axes[a];
+            mid[a] = axis[0][l] * d[0][l] + axis[1][l] * d[1][l] + axis[2][l] * d[2][l];
+            reach[a] = axis[0][l].abs() * hh[0] + axis[1][l].abs() * hh[1] + axis[2][l].abs() * hh[2];
+        }
+        let z_max = mid[2] + reach[2];
+        let t = 0f32.max(mid[0] - reach[0]).min(mid[0] + reach[0]);
+        let u = 0f32.max(mid[1] - reach[1]).min(mid[1] + reach[1]);
+        let r2 = t * t + u * u;
         let facing = if z_max > 0.0 { z_max / (r2 + z_max * z_max).sqrt() } else { 0.0 };
-        bound[l] = scale * (facing + r.chord[l]).clamp(0.0, 1.0);
+        bound[l] = scale[l] * (facing + b.chord[l]).clamp(0.0, 1.0);
     }
-    let lobe = |cos_chi: f32| (node.lobe.0 + node.lobe.1 * cos_chi).max(0.0);
-    let mut over = [false; RECEIVER_LANES];
-    match node.cone {
-        None => {
-            for l in 0..RECEIVER_LANES {
-                over[l] = bound[l] * lobe(1.0) > r.threshold[l];
-            }
-        }
-        Some((axis, cos_theta, sin_theta)) => {
-            for l in 0..RECEIVER_LANES {
-                let (tx, ty, tz) = (-d[0][l], -d[1][l], -d[2][l]);
-                let distance = (tx * tx + ty * ty + tz * tz).sqrt();
-                let sin_beta = node.radius / distance;
-                let cos_beta = (1.0 - sin_beta * sin_beta).max(0.0).sqrt();
-                let (cos_phi, sin_phi) = (
-                    cos_beta * cos_theta - sin_beta * sin_theta,
-                    sin_beta * cos_theta + cos_beta * sin_theta,
-                );
-                let cos_a = (axis.x * tx + axis.y * ty + axis.z * tz) / distance;
-                let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
-                let wide = distance <= node.radius || sin_phi < 0.0 || cos_a >= cos_phi;
-                let emission = lobe(if wide { 1.0 } else { cos_a * cos_phi + sin_a * sin_phi });
-                over[l] = bound[l] * emission > r.threshold[l];
-            }
+    let (lobe_a, lobe_b) = node.lobe;
+    let mut emission = [(lobe_a + lobe_b).max(0.0); LANES];
+    if let Some((axis, cos_theta, sin_theta)) = node.cone {
+        // emission_bound, about each block's centre with its radius as the reach.
+        for l in 0..LANES {
+            let (tx, ty, tz) = (-d[0][l], -d[1][l], -d[2][l]);
+            let distance = (tx * tx + ty * ty + tz * tz).sqrt();
+            let radius = node.radius + b.radius[l];
+            let sin_beta = radius / distance;
+            let cos_beta = (1.0 - sin_beta * sin_beta).max(0.0).sqrt();
+            let (cos_phi, sin_phi) =
+                (cos_beta * cos_theta - sin_beta * sin_theta, sin_beta * cos_theta + cos_beta * sin_theta);
+            let cos_a = (axis.x * tx + axis.y * ty + axis.z * tz) / distance;
+            let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
+            let wide = distance <= radius || sin_phi < 0.0 || cos_a >= cos_phi;
+            let cos_chi = if wide { 1.0 } else { cos_a * cos_phi + sin_a * sin_phi };
+            emission[l] = (lobe_a + lobe_b * cos_chi).max(0.0);
         }
     }
-    over
+    let mut over = [false; LANES];
+    for l in 0..LANES {
+        let threshold = b.threshold[l];
+        over[l] = scale[l] > threshold && bound[l] > threshold && bound[l] * emission[l] > threshold;
+        bound[l] *= emission[l];
+    }
+    (bound, over)
 }
 
 /// What the walk decides for a node: whether it must be split for the tile, whether it
@@ -767,9 +784,9 @@ struct Verdict {
 /// keeps the cut's growth with the VPL count near each vertex's own cut's: on cornell
 /// from 6,485 to 162,005 VPLs a vertex's evaluations grow 1.9 times this way (966 to
 /// 1,859, `bench --gather`), 5.1 times with the sub-blocks' bounds alone (1,030 to
-/// 5,228, measured before the walk tested its hint first). Bounding the coarse blocks first spares most of the receivers' bounds. Until
-/// some sub-block's bound is above 0, each is computed whole, as whether the node gives
-/// any light depends on it.
+/// 5,228, measured before the walk tested its hint first). Bounding the coarse blocks
+/// first spares most of the receivers' bounds. The sub-blocks' bounds also say whether
+/// the node gives any receiver light at all.
 ///
 /// `hint` is the receiver that split the node the walk split last: the walk goes depth
 /// first, so that was this node's parent or a near relative, and the receiver whose
@@ -779,27 +796,27 @@ struct Verdict {
 /// over a larger box), so the hint splits what the search would: the cuts on cornell
 /// are the same with it. Where a receiver's own bound is the looser, it splits one node
 /// more, which never adds error (the oracle takes the same walk).
+///
+/// The bounds are counted as a search one block at a time would take them (what
+/// `bench --gather`'s evaluations report), though each level's lanes are bounded at once.
 fn must_split(node: &NodeBound, blocks: &TileBlocks, d_min2: f32, hint: Option<usize>) -> Verdict {
-    let (mut lit, mut bounds) = (false, 0u32);
+    let mut bounds = 0u32;
     if let Some(r) = hint {
         bounds += 1;
-        if over_threshold(node, blocks.receiver(r), d_min2) {
+        if over_threshold(node, &blocks.alone[r], d_min2) {
             return Verdict { split: true, lit: true, bounds, splitter: hint };
         }
     }
-    for (b, sub) in blocks.levels[0].iter().enumerate() {
+    let subs = blocks.subs.count as usize;
+    let (light, over) = blocks.subs.over(node, d_min2);
+    for (b, &over) in over[..subs].iter().enumerate() {
         bounds += 1;
-        let over = if lit {
-            over_threshold(node, sub, d_min2)
-        } else {
-            let bound = sub_bound(node, sub, d_min2);
-            lit = bound > 0.0;
-            bound > sub.threshold
-        };
-        if let Some(r) = over.then(|| blocks.split_within(node, (0, b), d_min2, &mut bounds)).flatten() {
-            return Verdict { split: true, lit: true, bounds, splitter: Some(r) };
+        let splitter = over.then(|| blocks.receiver_over_within(node, b, d_min2, &mut bounds)).flatten();
+        if splitter.is_some() {
+            return Verdict { split: true, lit: true, bounds, splitter };
         }
     }
+    let lit = light[..subs].iter().any(|&l| l > 0.0);
     Verdict { split: false, lit, bounds, splitter: None }
 }
 
@@ -862,7 +879,7 @@ fn choose_tile_cut(
 ) -> TileCut {
     let points: Vec<(Vec3, Vec3, f32)> =
         tile.iter().map(|&(x, n)| (x, n, coarse.estimate(x, n, falloff))).collect();
-    let blocks = TileBlocks::new(&points, CUT_TILE / CUT_SUBS, cut_error);
+    let blocks = TileBlocks::new(&points, cut_error);
     select_cut(tree, &blocks, falloff.d_min * falloff.d_min, capacity)
 }
 

@@ -273,10 +273,11 @@ fn print_cut_figures() {
 }
 
 #[test]
-fn the_eight_lane_receiver_bound_decides_as_the_one_receiver_bound_does() {
-    // Both waves' lobes, on cornell's first tiles, against every node of the tree: the
-    // lanes must say "over" exactly where over_threshold says so for that receiver alone,
-    // and count the bounds the one-at-a-time search would have taken.
+fn the_lanes_bound_and_decide_as_one_block_at_a_time_does() {
+    // Both waves' lobes, on cornell's first tiles, against every node of the tree, at
+    // every level (sub-blocks, quarters, receivers): the lanes must give sub_bound's
+    // bound exactly, say "over" exactly where over_threshold says so for that block
+    // alone, and count the bounds the one-at-a-time search would have taken.
     for lobe in [Lobe::Lambertian, Lobe::Obliquity] {
         let (positions, normals, _, falloff) = scene_wave("cornell", 30, 2);
         let tree = LightTree::build(&pseudo_random_vpls(300, lobe), &[(0, 300)]);
@@ -288,18 +289,31 @@ fn the_eight_lane_receiver_bound_decides_as_the_one_receiver_bound_does() {
                     (positions[v], normals[v], coarse.estimate(positions[v], normals[v], falloff) * 30.0)
                 })
                 .collect();
-            let blocks = TileBlocks::new(&points, CUT_TILE / CUT_SUBS, 0.006);
+            let blocks = TileBlocks::new(&points, 0.006);
+            let alone = |size: usize, of: &[(Vec3, Vec3, f32)]| -> Vec<SubBlock> {
+                of.chunks(size).filter_map(|c| SubBlock::new(c, 0.006)).collect()
+            };
+            let sub = CUT_TILE / CUT_SUBS;
+            let levels: Vec<(&BlockLanes, Vec<SubBlock>)> =
+                std::iter::once((&blocks.subs, alone(sub, &points)))
+                    .chain(blocks.quarters.iter().zip(points.chunks(sub)).map(|(l, s)| (l, alone(8, s))))
+                    .chain(blocks.receivers.iter().zip(points.chunks(8)).map(|(l, q)| (l, alone(1, q))))
+                    .collect();
+            assert_eq!(levels.len(), 1 + 4 + 16);
             let (mut overs, mut unders) = (0, 0);
             for node in &tree.bounds {
-                for (q, lanes) in blocks.lanes.iter().enumerate() {
-                    let alone: Vec<bool> = blocks.levels[2][q * 8..(q * 8 + 8).min(points.len())]
-                        .iter()
-                        .map(|r| over_threshold(node, r, d_min2))
-                        .collect();
-                    let first = alone.iter().position(|&o| o);
-                    let taken = first.map_or(alone.len(), |f| f + 1) as u32;
-                    assert_eq!(first_receiver_over(node, lanes, d_min2), (first, taken), "quarter {q}");
-                    (overs, unders) = (overs + alone.iter().filter(|&&o| o).count(), unders + alone.len());
+                for (level, (lanes, one_by_one)) in levels.iter().enumerate() {
+                    let (bound, over) = lanes.over(node, d_min2);
+                    let said: Vec<bool> =
+                        one_by_one.iter().map(|b| over_threshold(node, b, d_min2)).collect();
+                    for (l, b) in one_by_one.iter().enumerate() {
+                        assert_eq!(bound[l], sub_bound(node, b, d_min2), "level {level}, lane {l}");
+                    }
+                    assert_eq!(&over[..said.len()], &said[..], "level {level}");
+                    let first = said.iter().position(|&o| o);
+                    let taken = first.map_or(said.len(), |f| f + 1) as u32;
+                    assert_eq!(lanes.first_over(node, d_min2), (first, taken), "level {level}");
+                    (overs, unders) = (overs + said.iter().filter(|&&o| o).count(), unders + said.len());
                 }
             }
             assert!(overs > 0 && overs < unders, "{lobe:?}: both answers occur ({overs} of {unders})");
