@@ -123,7 +123,7 @@ vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
 }
 
 #ifdef CUT_TILE_SHADER
-// ---- The cut gather (src/lightwave/light_tree.rs, whose cut_tile is its CPU oracle) ----
+// ---- The cut gather (src/lightwave/light_tree.rs, whose gather_cut_tiles is its CPU oracle) ----
 //
 // A workgroup is a tile of CUT_TILE consecutive vertices that share one cut through the
 // light forest. The host chose each tile's cut when the VPLs changed (light_tree.rs,
@@ -138,10 +138,10 @@ vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
 // cone only the host's bounds read, so they stay on the host.
 struct LightNode { vec4 position; vec4 normal; vec4 intensity; };
 layout(std430, set = 0, binding = BINDING_FRAME_LIGHT_TREE) readonly buffer LightTree { LightNode nodes[]; };
-// Per tile, frame.cut_list_stride words: [0] where its list starts (its own words after
-// the header, or the list of every leaf after the last tile, where its cut did not
-// fit), [1] the nodes the coarse estimate took, [2] the bounds the walk took.
-// A list is, per tree of the forest, its count of nodes and their indices.
+// Per tile a header of frame.cut_list_stride words: [0] where its list starts (among the
+// tiles' lists, packed after the headers, or the list of every leaf after them, where
+// its cut did not fit), [1] the nodes the coarse estimate took, [2] the bounds the walk
+// took. A list is, per tree of the forest, its count of nodes and their indices.
 layout(std430, set = 0, binding = BINDING_FRAME_CUT_LISTS) readonly buffer CutLists { uint cut_lists[]; };
 
 // The first node after node i's subtree (its skip link).

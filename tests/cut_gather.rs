@@ -170,21 +170,25 @@ fn the_cut_is_within_two_percent_of_the_full_gather_and_shows_no_seam() {
 #[test]
 fn a_cut_allowed_no_error_is_the_full_gather_even_where_it_does_not_fit_its_list() {
     // 162,005 VPLs (a = 1°) and a cut error of 1e-6: every node in front of a tile is
-    // split down to its leaves, more than a tile's 65,536 words hold in most tiles,
-    // which then read the list of every leaf, in three ranges (lavapipe's loop limit).
-    // Either way the sum is every VPL's.
+    // split down to its leaves, more than a tile's 65,536 words hold in most tiles (or
+    // than what the tiles before it left of the packed lists), which then read the list
+    // of every leaf, in three ranges (lavapipe's loop limit). Either way the sum is every
+    // VPL's, and the frame's report counts those tiles.
     let s = RenderSettings { angle: 1, cut_error: 1e-6, ..settings(Wave::Volume, GatherSchedule::Auto) };
     let render = |gather| {
         with_renderer(builtin("cornell").unwrap(), RenderSettings { gather, ..s.clone() }, |r| {
-            r.render().expect("frame");
-            (r.read_irradiance().expect("irradiance"), r.read_gather_evaluations().expect("evaluations"))
+            let report = r.render().expect("frame");
+            let irradiance = r.read_irradiance().expect("irradiance");
+            (irradiance, r.read_gather_evaluations().expect("evaluations"), report.cut_fallback_tiles)
         })
     };
-    let (full, _) = render(GatherMethod::Full);
-    let (cut, evaluations) = render(GatherMethod::Cut);
-    let vpls = lightwave::lightwave::vpl::vpl_count(1, s.vpls_per_ray);
-    let every = evaluations.iter().filter(|&&e| e >= vpls as f32).count();
-    assert!(every >= CUT_TILE, "{every} vertices read every leaf: no tile overflowed");
+    let (full, _, none) = render(GatherMethod::Full);
+    assert_eq!(none, 0, "the full gather has no cut lists");
+    let (cut, evaluations, fallbacks) = render(GatherMethod::Cut);
+    let vpls = lightwave::lightwave::vpl::vpl_count(1, s.vpls_per_ray) as f32;
+    let every = evaluations.chunks(CUT_TILE).filter(|tile| tile.iter().all(|&e| e >= vpls)).count();
+    assert!(every >= 1, "no tile read every leaf: none overflowed");
+    assert_eq!(fallbacks, every, "the tiles the report counts are the tiles that read every leaf");
     let max = full.iter().map(|f| f.max_element()).fold(0.0, f32::max);
     for (v, (c, f)) in cut.iter().zip(&full).enumerate() {
         let err = (*c - *f).abs().max_element();

@@ -628,6 +628,13 @@ fn print_human(r: &ProfileReport) {
     if !skipped.is_empty() {
         println!("not run: {}", skipped.join(", "));
     }
+    let fallbacks = r.samples.last().map_or(0, |f| f.cut_fallback_tiles);
+    if fallbacks > 0 {
+        let tiles = r.vertices.div_ceil(crate::lightwave::light_tree::CUT_TILE);
+        println!(
+            "note: {fallbacks} of {tiles} tiles gathered every VPL: their cuts did not fit the cut-list buffer (a larger --cut-error shortens them)"
+        );
+    }
     println!(
         "GPU frame: median {:.3} ms = {:.2} FPS (FPS = 1000 / median GPU frame ms)",
         sum.gpu_frame.median_ms, sum.fps

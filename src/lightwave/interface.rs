@@ -77,7 +77,8 @@ pub mod specialization {
 pub const CUT_TILE: u32 = 128;
 pub const CUT_SUBS: u32 = 4;
 /// The most words a tile's cut takes in the cut-list buffer (its header, a count per
-/// tree and the nodes); a tile whose cut would be longer gathers every VPL instead.
+/// tree and the nodes); a tile whose cut would be longer gathers every VPL instead
+/// (as one does whose list no longer fits the packed lists: light_tree::CutListLayout).
 pub const CUT_LIST: u32 = 65536;
 /// A tile's header: where its list starts, the coarse estimate's nodes and the bounds
 /// the walk took.
@@ -199,7 +200,7 @@ pub const FRAME_UNIFORMS: &[UniformField] = &[
         "1: the gather takes a light-tree cut per vertex (its own pipeline; for reports)",
     ),
     field("float", "cut_error", "a cut's error bound per cluster, relative to the vertex's light"),
-    field("uint", "cut_list_stride", "words per tile in the cut-list buffer"),
+    field("uint", "cut_list_stride", "words of a tile's header in the cut-list buffer"),
     field("uint", "tree_nodes", "the light forest's nodes"),
     field("uint", "unused_0", "pads the block to a multiple of 16 bytes"),
     field("uint", "unused_1", ""),

@@ -60,7 +60,7 @@
 //!   receivers (`BlockLanes`; the lanes at the receivers alone made the host's part
 //!   22–30% faster, at every level another quarter to third).
 //!
-//! [`cut_tile`] is the CPU oracle of what the GPU computes for a tile (`gather.glsl`),
+//! [`gather_cut_tiles`] is the CPU oracle of what the GPU computes (`gather.glsl`),
 //! from the same choice of cut.
 use super::reference::Falloff;
 use super::vpl::Vpl;
@@ -438,27 +438,64 @@ pub const CUT_SUBS: usize = super::interface::CUT_SUBS as usize;
 pub const CUT_LIST: usize = super::interface::CUT_LIST as usize;
 const CUT_HEADER: usize = super::interface::CUT_HEADER as usize;
 
-/// Where things are in the cut-list buffer (gather.glsl's `cut_lists`): `stride` words
-/// per tile of [`CUT_TILE`] vertices, then the list of every leaf.
+/// The words the tiles' lists have in the cut-list buffer, per tile, where a tile's own
+/// list may take more ([`CutListLayout`]): a tile's cut at 162,005 VPLs on cornell
+/// takes 1,480 words on average and 3,792 at most, and a fixed stride of the most a list
+/// may take (65,536 words) made the buffer 133 MB per frame in flight on cornell-dense
+/// at a = 1°, nearly all of it never written.
+pub const CUT_SHARE: usize = 8192;
+
+/// Where things are in the cut-list buffer (gather.glsl's `cut_lists`): a header of
+/// `stride` words per tile of [`CUT_TILE`] vertices, then the tiles' lists packed in
+/// tile order into `tiles × share` words, then the list of every leaf. A tile's list
+/// takes at most `tile_words`; one that would take more, or that no longer fits in
+/// what the tiles before it left of the packed words, reads the list of every leaf.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CutListLayout {
     pub leaves_words: usize,
+    /// A tile's header words: the shader's stride from one tile's header to the next.
     pub stride: usize,
+    /// The most words one tile's list takes.
+    pub tile_words: usize,
+    /// The packed lists' words per tile.
+    share: usize,
 }
 
 impl CutListLayout {
     /// For a forest of at most `vpl_count` leaves in at most `trees` trees: the list of
-    /// every leaf holds a count per tree and every leaf; a tile's words its header and,
-    /// at most [`CUT_LIST`] in all, as much (a cut never takes more nodes than its
-    /// forest has leaves).
+    /// every leaf holds a count per tree and every leaf; a tile's list at most as much
+    /// (a cut never takes more nodes than its forest has leaves) and at most
+    /// [`CUT_LIST`] with its header, and the packed lists [`CUT_SHARE`] words a tile.
+    /// Below that every tile's list fits whatever the others take, as with a stride.
     pub fn new(vpl_count: usize, trees: usize) -> CutListLayout {
         let leaves_words = trees.max(1) + vpl_count.max(1);
-        CutListLayout { leaves_words, stride: (CUT_HEADER + leaves_words).min(CUT_LIST) }
+        let tile_words = leaves_words.min(CUT_LIST - CUT_HEADER);
+        CutListLayout { leaves_words, stride: CUT_HEADER, tile_words, share: tile_words.min(CUT_SHARE) }
+    }
+
+    /// The packed lists' words for `vertices`.
+    fn lists_words(&self, vertices: usize) -> usize {
+        vertices.div_ceil(CUT_TILE) * self.share
     }
 
     /// The buffer's words for `vertices`.
     pub fn words(&self, vertices: usize) -> usize {
-        self.leaves_words + vertices.div_ceil(CUT_TILE) * self.stride
+        vertices.div_ceil(CUT_TILE) * self.stride + self.lists_words(vertices) + self.leaves_words
+    }
+
+    /// Where each tile's list starts within the packed lists, given the words each
+    /// takes (`None`: its cut did not fit `tile_words`), in tile order: where the tiles
+    /// before it stopped, if the rest of the packed words holds it; else `None`, and the
+    /// tile reads the list of every leaf. Every place is the host's and the oracle's alike.
+    pub fn places(&self, lists: &[Option<usize>]) -> Vec<Option<usize>> {
+        let (mut next, end) = (0, lists.len() * self.share);
+        let mut places = Vec::with_capacity(lists.len());
+        for &words in lists {
+            let fits = words.filter(|&w| next + w <= end);
+            places.push(fits.map(|_| next));
+            next += fits.unwrap_or(0);
+        }
+        places
     }
 }
 
@@ -581,6 +618,13 @@ fn representative_light(node: &LightNode, x: Vec3, n: Vec3, falloff: Falloff) ->
 pub struct TileCut {
     pub trees: Option<Vec<Vec<usize>>>,
     pub bounds: u32,
+}
+
+impl TileCut {
+    /// The words its list takes (per tree a count and the nodes); `None` if it did not fit.
+    fn list_words(&self) -> Option<usize> {
+        self.trees.as_ref().map(|trees| trees.iter().map(|nodes| 1 + nodes.len()).sum())
+    }
 }
 
 /// A tile's receivers as the walk bounds them, coarse to fine: its sub-blocks of
@@ -883,19 +927,44 @@ fn choose_tile_cut(
     select_cut(tree, &blocks, falloff.d_min * falloff.d_min, capacity)
 }
 
+/// Each tile's cut as the host chooses them for a buffer laid out as `layout`, with
+/// where its list goes among the packed lists ([`CutListLayout::places`]): the cuts in
+/// parallel over tiles of [`CUT_TILE`] consecutive `points`, then the places in tile
+/// order. A cut whose list has no place is the list of every leaf (`trees: None`).
+fn choose_cuts(
+    tree: &LightTree,
+    coarse: &CoarseCut,
+    points: &[(Vec3, Vec3)],
+    falloff: Falloff,
+    cut_error: f32,
+    layout: CutListLayout,
+) -> Vec<(TileCut, Option<usize>)> {
+    let choose = |tile| choose_tile_cut(tree, coarse, tile, falloff, cut_error, layout.tile_words);
+    let mut cuts: Vec<TileCut> = points.par_chunks(CUT_TILE).map(choose).collect();
+    let words: Vec<Option<usize>> = cuts.iter().map(TileCut::list_words).collect();
+    let places = layout.places(&words);
+    for (cut, place) in cuts.iter_mut().zip(&places) {
+        if place.is_none() {
+            cut.trees = None;
+        }
+    }
+    cuts.into_iter().zip(places).collect()
+}
+
 /// The cut gather of one tile, as the GPU computes it from the host's cut: each
 /// receiver's sum of the tile's cut, tree by tree with its visibility factor.
-pub fn cut_tile(tree: &LightTree, tile: &[Receiver], falloff: Falloff, cut_error: f32) -> Vec<CutResult> {
-    let points: Vec<(Vec3, Vec3)> = tile.iter().map(|r| (r.x, r.n)).collect();
-    let vpls = (tree.nodes.len() + tree.roots) / 2;
-    let capacity = CutListLayout::new(vpls, tree.roots).stride - CUT_HEADER;
-    let coarse = CoarseCut::new(tree);
-    let cut = choose_tile_cut(tree, &coarse, &points, falloff, cut_error, capacity);
-    let share = cut.bounds as f32 / tile.len().max(1) as f32;
+fn sum_tile(
+    tree: &LightTree,
+    coarse: &CoarseCut,
+    cut: &TileCut,
+    tile: &[Receiver],
+    falloff: Falloff,
+) -> Vec<CutResult> {
+    let bounds_each = cut.bounds as f32 / tile.len().max(1) as f32;
     tile.iter()
         .map(|r| {
             let (irradiance, representatives) = sum_cut(tree, cut.trees.as_deref(), r, falloff);
-            let evaluations = coarse.len() as f32 + representatives as f32 + share;
+            let evaluations = coarse.len() as f32 + representatives as f32 + bounds_each;
             CutResult { irradiance, evaluations, representatives }
         })
         .collect()
@@ -904,40 +973,41 @@ pub fn cut_tile(tree: &LightTree, tile: &[Receiver], falloff: Falloff, cut_error
 /// Every tile's cut, as the shaders read them (gather.glsl's `cut_lists`, laid out as
 /// `layout` says), written into `words` (the mapped buffer itself: only the words the
 /// shaders read are written): per tile of [`CUT_TILE`] consecutive vertices its header
-/// (where its list starts: its own words, or the list of every leaf where its cut did
-/// not fit; the coarse cut's nodes; the bounds the walk took) and its list, per tree its
-/// count and its nodes; then the list of every leaf. Chosen on the host, in parallel
-/// over tiles, whenever the VPLs change. Returns the most entries (nodes) a tile's list
-/// has, which the gather's dispatches must cover.
+/// (where its list starts: among the packed lists, or the list of every leaf where its
+/// cut did not fit; the coarse cut's nodes; the bounds the walk took), then the lists,
+/// per tree a count and its nodes, then the list of every leaf. Chosen on the host, in
+/// parallel over tiles, whenever the VPLs change. Returns the most entries (nodes) a
+/// tile's list has, which the gather's dispatches must cover, and the tiles that read
+/// the list of every leaf.
 pub fn tile_cuts(
     tree: &LightTree,
     (positions, normals): (&[Vec3], &[Vec3]),
     falloff: Falloff,
     cut_error: f32,
     (layout, words): (CutListLayout, &mut [u32]),
-) -> u32 {
+) -> (u32, usize) {
     let points: Vec<(Vec3, Vec3)> = positions.iter().copied().zip(normals.iter().copied()).collect();
-    let leaves_at = points.len().div_ceil(CUT_TILE) * layout.stride;
-    let (tiles, leaves) = words[..layout.words(points.len())].split_at_mut(leaves_at);
-    write_list(leaves, &every_leaf(tree));
     let coarse = CoarseCut::new(tree);
-    let tiles = tiles.par_chunks_mut(layout.stride).enumerate();
+    let cuts = choose_cuts(tree, &coarse, &points, falloff, cut_error, layout);
+    let lists_at = points.len().div_ceil(CUT_TILE) * layout.stride;
+    let leaves_at = lists_at + layout.lists_words(points.len());
+    let (headers, rest) = words[..layout.words(points.len())].split_at_mut(lists_at);
+    let (lists, leaves) = rest.split_at_mut(leaves_at - lists_at);
+    write_list(leaves, &every_leaf(tree));
     let every = ((tree.nodes.len() + tree.roots) / 2) as u32;
-    let longest = tiles.zip(points.par_chunks(CUT_TILE)).map(|((t, out), tile)| {
-        let cut = choose_tile_cut(tree, &coarse, tile, falloff, cut_error, layout.stride - CUT_HEADER);
-        let own = t * layout.stride + CUT_HEADER;
-        out[0] = if cut.trees.is_some() { own } else { leaves_at } as u32;
-        out[1] = coarse.len();
-        out[2] = cut.bounds;
-        match cut.trees {
-            Some(trees) => {
-                write_list(&mut out[CUT_HEADER..], &trees);
-                trees.iter().map(Vec::len).sum::<usize>() as u32
+    let mut longest = 0;
+    for (header, (cut, place)) in headers.chunks_mut(layout.stride).zip(&cuts) {
+        let (start, entries) = match (&cut.trees, place) {
+            (Some(trees), Some(at)) => {
+                write_list(&mut lists[*at..], trees);
+                (lists_at + at, trees.iter().map(Vec::len).sum::<usize>() as u32)
             }
-            None => every,
-        }
-    });
-    longest.max().unwrap_or(0)
+            _ => (leaves_at, every),
+        };
+        header[..CUT_HEADER].copy_from_slice(&[start as u32, coarse.len(), cut.bounds]);
+        longest = longest.max(entries);
+    }
+    (longest, cuts.iter().filter(|(cut, _)| cut.trees.is_none()).count())
 }
 
 /// Every leaf of each tree, in depth-first order.
@@ -989,18 +1059,25 @@ pub fn cut_vertex(
     visibility: &[f32],
     cut_error: f32,
 ) -> CutResult {
-    cut_tile(tree, &[Receiver { x, n, visibility }], falloff, cut_error)[0]
+    gather_cut_tiles(&[Receiver { x, n, visibility }], tree, falloff, cut_error)[0]
 }
 
-/// The cut gather at every receiver, in the GPU's tiles of [`CUT_TILE`] consecutive
-/// vertices, in parallel over tiles.
+/// The cut gather at every receiver, the CPU oracle of what the GPU computes
+/// (`gather.glsl`): in the GPU's tiles of [`CUT_TILE`] consecutive vertices, each
+/// tile's cut chosen as the host chooses it for the GPU, with the packed lists of a
+/// buffer laid out for this forest's VPLs and trees, then summed at each receiver.
 pub fn gather_cut_tiles(
     receivers: &[Receiver],
     tree: &LightTree,
     falloff: Falloff,
     cut_error: f32,
 ) -> Vec<CutResult> {
-    receivers.par_chunks(CUT_TILE).flat_map_iter(|tile| cut_tile(tree, tile, falloff, cut_error)).collect()
+    let layout = CutListLayout::new((tree.nodes.len() + tree.roots) / 2, tree.roots);
+    let coarse = CoarseCut::new(tree);
+    let points: Vec<(Vec3, Vec3)> = receivers.iter().map(|r| (r.x, r.n)).collect();
+    let cuts = choose_cuts(tree, &coarse, &points, falloff, cut_error, layout);
+    let tiles = receivers.par_chunks(CUT_TILE).zip(cuts.par_iter());
+    tiles.flat_map_iter(|(tile, (cut, _))| sum_tile(tree, &coarse, cut, tile, falloff)).collect()
 }
 
 /// The cut gather at every vertex, global visibility (all factors 1).

@@ -75,6 +75,9 @@ pub struct FrameReport {
     /// Of `cpu_ms`, the time spent tracing the near field (0 when it was reused: it is
     /// traced again only when an object moved).
     pub near_field_cpu_ms: f64,
+    /// With the cut gather, the tiles of `CUT_TILE` vertices whose cut, as last chosen,
+    /// did not fit the cut-list buffer and which gather every VPL instead; else 0.
+    pub cut_fallback_tiles: usize,
     pub recomputed: Recomputed,
 }
 
@@ -119,6 +122,8 @@ pub struct Renderer {
     /// entries a tile's list has (the cut gather's dispatches cover them).
     cut_selection_ms: f64,
     cut_entries: u32,
+    /// The tiles that gather every VPL, as the cuts were last chosen.
+    cut_fallback_tiles: usize,
     /// The integrated method's in-between VPLs of the last recomputed frame (see
     /// [`in_between_eyes`]); empty in the other modes.
     in_between: Vec<Vpl>,
@@ -192,6 +197,7 @@ impl Renderer {
             light_tree: LightTree::default(),
             cut_selection_ms: 0.0,
             cut_entries: 0,
+            cut_fallback_tiles: 0,
             cluster_count: 0,
             in_between: Vec::new(),
             next_slot: 0,
@@ -286,6 +292,7 @@ impl Renderer {
             cpu_ms: done.cpu_ms,
             vpl_cpu_ms: done.vpl_cpu_ms,
             near_field_cpu_ms: done.near_field_cpu_ms,
+            cut_fallback_tiles: self.cut_fallback_tiles,
             recomputed: done.recomputed,
         }))
     }
@@ -407,21 +414,21 @@ impl Renderer {
     /// it took is [`Renderer::cut_selection_ms`].
     fn write_tile_cuts(&mut self, index: usize) {
         if self.light_tree.nodes.is_empty() {
-            self.cut_selection_ms = 0.0;
+            (self.cut_selection_ms, self.cut_fallback_tiles) = (0.0, 0);
             return;
         }
         let started = std::time::Instant::now();
         let (positions, normals) = (self.scene.world_positions(), self.scene.world_normals());
         let layout = self.cut_list_layout();
         let words = self.slots[index].cut_lists.mapped_mut::<u32>();
-        let longest = super::light_tree::tile_cuts(
+        let (longest, fallbacks) = super::light_tree::tile_cuts(
             &self.light_tree,
             (&positions, &normals),
             self.falloff,
             self.settings.cut_error,
             (layout, words),
         );
-        self.cut_entries = longest;
+        (self.cut_entries, self.cut_fallback_tiles) = (longest, fallbacks);
         self.cut_selection_ms = started.elapsed().as_secs_f64() * 1e3;
     }
 

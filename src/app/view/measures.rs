@@ -95,6 +95,7 @@ mod tests {
             cpu_ms: 0.5,
             vpl_cpu_ms: 0.0,
             near_field_cpu_ms: 0.0,
+            cut_fallback_tiles: 0,
             recomputed: Recomputed::default(),
             passes,
         }

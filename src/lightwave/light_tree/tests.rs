@@ -320,3 +320,57 @@ fn the_lanes_bound_and_decide_as_one_block_at_a_time_does() {
         }
     }
 }
+
+#[test]
+fn the_packed_lists_place_each_tile_where_the_tiles_before_it_stopped_while_they_fit() {
+    // Under CUT_SHARE words a tile, each list fits whatever the others take, as with a
+    // stride of the most one takes.
+    let small = CutListLayout::new(1000, 1);
+    assert_eq!((small.stride, small.tile_words), (CUT_HEADER, 1001));
+    assert_eq!(
+        small.places(&[Some(1001), Some(1001), None, Some(5)]),
+        [Some(0), Some(1001), None, Some(2002)]
+    );
+    assert_eq!(small.words(3 * CUT_TILE), 3 * CUT_HEADER + 3 * 1001 + 1001);
+    // Over it, the tiles share CUT_SHARE words each: what a long list takes, a later
+    // long one finds gone, and a later short one may still fit.
+    let large = CutListLayout::new(50_000, 1);
+    assert_eq!(large.tile_words, 50_001);
+    let places = large.places(&[Some(20_000), Some(100), Some(20_000), Some(100)]);
+    assert_eq!(4 * CUT_SHARE, 32_768, "the packed words of 4 tiles");
+    assert_eq!(places, [Some(0), Some(20_000), None, Some(20_100)]);
+    assert_eq!(large.words(4 * CUT_TILE), 4 * CUT_HEADER + 4 * CUT_SHARE + 50_001);
+}
+
+#[test]
+fn a_tile_whose_list_finds_the_packed_words_gone_reads_the_list_of_every_leaf() {
+    // 10,000 VPLs and no error allowed: every tile's list is every leaf, 10,001 words, so
+    // the packed words of 4 tiles (4 × CUT_SHARE) hold three of them and the fourth
+    // tile's header points at the list of every leaf after them.
+    let vpls = pseudo_random_vpls(10_000, Lobe::Obliquity);
+    let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
+    let points = 4 * CUT_TILE;
+    let positions: Vec<Vec3> =
+        (0..points).map(|v| Vec3::new(v as f32 / points as f32 - 0.5, -0.5, 0.0)).collect();
+    let normals = vec![Vec3::Y; points];
+    let layout = CutListLayout::new(vpls.len(), 1);
+    let mut words = vec![u32::MAX; layout.words(points)];
+    let falloff = Falloff::clamped(0.05);
+    let (longest, every_vpl) = tile_cuts(&tree, (&positions, &normals), falloff, 0.0, (layout, &mut words));
+    assert_eq!((longest as usize, every_vpl), (vpls.len(), 1));
+    let lists_at = 4 * CUT_HEADER;
+    let leaves_at = lists_at + 4 * CUT_SHARE;
+    let starts: Vec<u32> = (0..4).map(|t| words[t * CUT_HEADER]).collect();
+    let expected = [lists_at, lists_at + 10_001, lists_at + 20_002, leaves_at].map(|w| w as u32);
+    assert_eq!(starts, expected);
+    let every: Vec<u32> =
+        std::iter::once(10_000).chain(every_leaf(&tree)[0].iter().map(|&i| i as u32)).collect();
+    for start in starts {
+        assert_eq!(words[start as usize..start as usize + 10_001], every[..], "a list at {start}");
+    }
+    // The oracle takes the same places: the fourth tile sums every VPL as well.
+    let receivers: Vec<Receiver> =
+        positions.iter().zip(&normals).map(|(&x, &n)| Receiver { x, n, visibility: &[1.0] }).collect();
+    let cut = gather_cut_tiles(&receivers, &tree, falloff, 0.0);
+    assert!(cut.iter().all(|c| c.representatives as usize == vpls.len()));
+}

@@ -164,9 +164,9 @@ pub(crate) fn light_tree_capacity(settings: &RenderSettings, vpl_count: usize) -
     }
 }
 
-/// Words of the cut-list buffer: the list of every leaf and a stride per tile of
-/// `CUT_TILE` vertices with the cut gather ([`cut_list_layout`]); one otherwise, as a
-/// storage buffer cannot be empty.
+/// Words of the cut-list buffer with the cut gather: per tile of `CUT_TILE` vertices a
+/// header and a share of the packed lists, and the list of every leaf
+/// ([`cut_list_layout`]); one otherwise, as a storage buffer cannot be empty.
 pub(crate) fn cut_list_words(settings: &RenderSettings, vertices: usize, vpl_count: usize) -> u64 {
     match settings.gather {
         GatherMethod::Cut if settings.mode.has_indirect() => {
