@@ -629,7 +629,7 @@ impl TileCut {
 
 /// A tile's receivers as the walk bounds them, coarse to fine: its sub-blocks of
 /// `CUT_TILE / CUT_SUBS`, each sub-block's quarters, and each receiver alone (a block
-/// of one), every level in SIMD lanes ([`BlockLanes`]): the walk bounds a node against
+/// of one), every level in SIMD lanes (`BlockLanes`): the walk bounds a node against
 /// all the sub-blocks at once, then a sub-block's quarters at once, then a quarter's
 /// receivers at once.
 pub struct TileBlocks {
