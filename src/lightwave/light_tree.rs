@@ -129,7 +129,7 @@ impl LightTree {
         // it is built, and subtrees build in parallel into their own parts of `nodes`.
         let total = trees.iter().map(|t| 2 * t.2 - 1).sum();
         let (mut nodes, mut bounds) = (vec![LightNode::default(); total], vec![NodeBound::default(); total]);
-        let mut order: Vec<usize> = (0..vpls.len()).collect();
+        let mut order: Vec<u64> = (0..vpls.len() as u64).collect();
         let (mut rest, mut at) = ((&mut nodes[..], &mut bounds[..]), 0);
         for &(cluster, start, count) in &trees {
             let (own, after) = (rest.0.split_at_mut(2 * count - 1), rest.1.split_at_mut(2 * count - 1));
@@ -154,7 +154,7 @@ type Part<'a> = ((&'a mut [LightNode], &'a mut [NodeBound]), usize);
 /// Writes the subtree of `indices` (reordered) in depth-first order into its part of
 /// the forest: the node, its left subtree, its right subtree, the node's skip link past
 /// them, and each node's bound.
-fn build_node(vpls: &[Vpl], indices: &mut [usize], cluster: usize, ((nodes, bounds), at): Part) {
+fn build_node(vpls: &[Vpl], indices: &mut [u64], cluster: usize, ((nodes, bounds), at): Part) {
     (nodes[0], bounds[0]) = summarise(vpls, indices, cluster);
     if indices.len() > 1 {
         let extent = bounds[0].half;
@@ -167,12 +167,16 @@ fn build_node(vpls: &[Vpl], indices: &mut [usize], cluster: usize, ((nodes, boun
         };
         // A median split needs only the partition, not the order: selecting the median
         // is linear, where sorting each level made the build O(n log² n) (340 ms for
-        // 162,005 VPLs). Ties break on the index, so the halves are the same sets as a
-        // sort's.
+        // 162,005 VPLs). Each entry carries its VPL's coordinate along the axis above
+        // its index (sort_key), so the selection compares integers it holds instead of
+        // reading VPLs scattered through memory; ties break on the index, so the halves
+        // are the same sets as a sort's.
+        for entry in indices.iter_mut() {
+            let i = vpl_of(*entry);
+            *entry = sort_key(vpls[i].position[axis]) << 32 | i as u64;
+        }
         let half = indices.len() / 2;
-        indices.select_nth_unstable_by(half, |&a, &b| {
-            vpls[a].position[axis].total_cmp(&vpls[b].position[axis]).then(a.cmp(&b))
-        });
+        indices.select_nth_unstable(half);
         let (low, high) = indices.split_at_mut(half);
         let (left_nodes, right_nodes) = nodes[1..].split_at_mut(2 * half - 1);
         let (left_bounds, right_bounds) = bounds[1..].split_at_mut(2 * half - 1);
@@ -188,13 +192,24 @@ fn build_node(vpls: &[Vpl], indices: &mut [usize], cluster: usize, ((nodes, boun
     nodes[0].position[3] = f32::from_bits((at + nodes.len()) as u32);
 }
 
+/// The VPL a build entry stands for (its low 32 bits).
+fn vpl_of(entry: u64) -> usize {
+    (entry & u64::from(u32::MAX)) as usize
+}
+
+/// A coordinate's bits, ordered as `f32::total_cmp` orders the coordinates.
+fn sort_key(x: f32) -> u64 {
+    let bits = x.to_bits();
+    u64::from(if bits >> 31 == 1 { !bits } else { bits | 1 << 31 })
+}
+
 /// The representative of a set of VPLs (a leaf: the VPL itself), and its bound.
-fn summarise(vpls: &[Vpl], indices: &[usize], cluster: usize) -> (LightNode, NodeBound) {
+fn summarise(vpls: &[Vpl], indices: &[u64], cluster: usize) -> (LightNode, NodeBound) {
     let (mut lower, mut upper) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     let (mut intensity, mut weight) = (Vec3::ZERO, 0.0f32);
     let (mut centroid, mut normal) = (Vec3::ZERO, Vec3::ZERO);
-    for &i in indices {
-        let v = &vpls[i];
+    for &entry in indices {
+        let v = &vpls[vpl_of(entry)];
         let p = v.position();
         (lower, upper) = (lower.min(p), upper.max(p));
         let w = luminance(v.radiant_intensity()).max(0.0);
@@ -203,7 +218,7 @@ fn summarise(vpls: &[Vpl], indices: &[usize], cluster: usize) -> (LightNode, Nod
         centroid += p * w;
         normal += v.direction() * w;
     }
-    let first = &vpls[indices[0]];
+    let first = &vpls[vpl_of(indices[0])];
     let (position, normal) = if indices.len() == 1 || weight <= 0.0 {
         (first.position(), first.direction())
     } else {
@@ -211,7 +226,7 @@ fn summarise(vpls: &[Vpl], indices: &[usize], cluster: usize) -> (LightNode, Nod
     };
     // The cone about the mean normal's direction that holds every VPL's normal.
     let cone = match normal.try_normalize() {
-        Some(axis) => indices.iter().map(|&i| axis.dot(vpls[i].direction())).fold(1.0f32, f32::min),
+        Some(axis) => indices.iter().map(|&e| axis.dot(vpls[vpl_of(e)].direction())).fold(1.0f32, f32::min),
         None => -1.0,
     };
     let node = LightNode {

@@ -374,3 +374,29 @@ fn a_tile_whose_list_finds_the_packed_words_gone_reads_the_list_of_every_leaf() 
     let cut = gather_cut_tiles(&receivers, &tree, falloff, 0.0);
     assert!(cut.iter().all(|c| c.representatives as usize == vpls.len()));
 }
+
+#[test]
+fn the_builds_sort_keys_order_coordinates_as_total_cmp_does() {
+    let values = [
+        f32::NEG_INFINITY,
+        -3.5e38,
+        -1.0,
+        -1e-40,
+        -0.0,
+        0.0,
+        1e-40,
+        1.0,
+        2.0,
+        3.5e38,
+        f32::INFINITY,
+        f32::NAN,
+    ];
+    for a in values {
+        for b in values {
+            assert_eq!(sort_key(a).cmp(&sort_key(b)), a.total_cmp(&b), "{a} against {b}");
+        }
+    }
+    // The index below the key breaks ties, and is what the entry stands for.
+    let entry = sort_key(0.5) << 32 | 7;
+    assert_eq!(vpl_of(entry), 7);
+}
