@@ -379,7 +379,7 @@ fn a_tile_whose_list_finds_the_packed_words_gone_reads_the_list_of_every_leaf() 
 fn the_builds_sort_keys_order_coordinates_as_total_cmp_does() {
     let values = [
         f32::NEG_INFINITY,
-        -3.5e38,
+        -3.0e38,
         -1.0,
         -1e-40,
         -0.0,
@@ -387,7 +387,7 @@ fn the_builds_sort_keys_order_coordinates_as_total_cmp_does() {
         1e-40,
         1.0,
         2.0,
-        3.5e38,
+        3.0e38,
         f32::INFINITY,
         f32::NAN,
     ];
