@@ -76,9 +76,10 @@ pub mod specialization {
 /// loose their quarters' and vertices' bounds (see light_tree.rs).
 pub const CUT_TILE: u32 = 128;
 pub const CUT_SUBS: u32 = 4;
-/// The most words a tile's cut takes in the cut-list buffer (its header, a count per
-/// tree and the nodes); a tile whose cut would be longer gathers every VPL instead
-/// (as one does whose list no longer fits the packed lists: light_tree::CutListLayout).
+/// The most words a tile's cut takes in the cut-list buffer, its header (CUT_HEADER)
+/// and its list (a count per tree and the nodes) together, though the two lie apart; a
+/// tile whose cut would be longer gathers every VPL instead (as one does whose list no
+/// longer fits the packed lists: light_tree::CutListLayout).
 pub const CUT_LIST: u32 = 65536;
 /// A tile's header: where its list starts, the coarse estimate's nodes and the bounds
 /// the walk took.

@@ -50,9 +50,11 @@
 //!   VPLs change): on lavapipe a node the shader walks costs about four VPLs' work, so
 //!   walking the tree on the device (per subgroup, or once per tile in shared memory)
 //!   made the cut only 1.7–2× faster than the full gather, while the same walk in Rust
-//!   takes about 80 ms for 65k vertices and the device's loop over a list is as plain
-//!   as the full gather's (docs/performance.md). A tile whose cut would not fit its
-//!   words of the buffer reads the list of every leaf: the full gather, exactly. The
+//!   takes about 70 ms for 65k vertices and the device's loop over a list is as plain
+//!   as the full gather's (docs/performance.md). The tiles' lists are packed one after
+//!   another ([`CutListLayout`]); a tile whose cut would be too long, or whose list no
+//!   longer fits what the tiles before it left, reads the list of every leaf: the full
+//!   gather, exactly. The
 //!   walk reads each node's bound data from a [`NodeBound`] taken at build, decides a
 //!   bound from its cheapest factors first, tests first the receiver that split the
 //!   node it split last ([`select_cut`]), and bounds each level's blocks at once, in
@@ -129,6 +131,8 @@ impl LightTree {
         // it is built, and subtrees build in parallel into their own parts of `nodes`.
         let total = trees.iter().map(|t| 2 * t.2 - 1).sum();
         let (mut nodes, mut bounds) = (vec![LightNode::default(); total], vec![NodeBound::default(); total]);
+        // A build entry holds its VPL's index in 32 bits (vpl_of), as the shader's do.
+        assert!(u32::try_from(vpls.len()).is_ok(), "{} VPLs: more than 32-bit indices hold", vpls.len());
         let mut order: Vec<u64> = (0..vpls.len() as u64).collect();
         let (mut rest, mut at) = ((&mut nodes[..], &mut bounds[..]), 0);
         for &(cluster, start, count) in &trees {
@@ -173,7 +177,7 @@ fn build_node(vpls: &[Vpl], indices: &mut [u64], cluster: usize, ((nodes, bounds
         // are the same sets as a sort's.
         for entry in indices.iter_mut() {
             let i = vpl_of(*entry);
-            *entry = sort_key(vpls[i].position[axis]) << 32 | i as u64;
+            *entry = (sort_key(vpls[i].position[axis]) << 32) | i as u64;
         }
         let half = indices.len() / 2;
         indices.select_nth_unstable(half);
@@ -488,9 +492,14 @@ impl CutListLayout {
         CutListLayout { leaves_words, stride: CUT_HEADER, tile_words, share: tile_words.min(CUT_SHARE) }
     }
 
-    /// The packed lists' words for `vertices`.
+    /// The packed lists' words for `vertices`: the tiles' shares, and never less than one
+    /// tile's longest list, so that a few tiles (a small mesh) still hold one such list.
     fn lists_words(&self, vertices: usize) -> usize {
-        vertices.div_ceil(CUT_TILE) * self.share
+        self.packed_words(vertices.div_ceil(CUT_TILE))
+    }
+
+    fn packed_words(&self, tiles: usize) -> usize {
+        (tiles * self.share).max(self.tile_words)
     }
 
     /// The buffer's words for `vertices`.
@@ -503,7 +512,7 @@ impl CutListLayout {
     /// before it stopped, if the rest of the packed words holds it; else `None`, and the
     /// tile reads the list of every leaf. Every place is the host's and the oracle's alike.
     pub fn places(&self, lists: &[Option<usize>]) -> Vec<Option<usize>> {
-        let (mut next, end) = (0, lists.len() * self.share);
+        let (mut next, end) = (0, self.packed_words(lists.len()));
         let mut places = Vec::with_capacity(lists.len());
         for &words in lists {
             let fits = words.filter(|&w| next + w <= end);
@@ -643,7 +652,7 @@ impl TileCut {
 }
 
 /// A tile's receivers as the walk bounds them, coarse to fine: its sub-blocks of
-/// `CUT_TILE / CUT_SUBS`, each sub-block's quarters, and each receiver alone (a block
+/// `CUT_TILE / CUT_SUBS` receivers, each sub-block's quarters, and each receiver alone (a block
 /// of one), every level in SIMD lanes (`BlockLanes`): the walk bounds a node against
 /// all the sub-blocks at once, then a sub-block's quarters at once, then a quarter's
 /// receivers at once.
@@ -661,8 +670,11 @@ pub struct TileBlocks {
 /// Lanes a [`BlockLanes`] holds: a quarter's receivers, a sub-block's quarters or a
 /// tile's sub-blocks.
 const LANES: usize = 8;
-const QUARTER: usize = CUT_TILE / CUT_SUBS / 4;
-const _: () = assert!(QUARTER == LANES && CUT_SUBS <= LANES && (CUT_TILE / CUT_SUBS).is_multiple_of(4));
+/// A sub-block's receivers, a quarter's, and a sub-block's quarters.
+const SUB_SIZE: usize = CUT_TILE / CUT_SUBS;
+const QUARTER_SIZE: usize = SUB_SIZE / 4;
+const QUARTERS: usize = SUB_SIZE / QUARTER_SIZE;
+const _: () = assert!(QUARTER_SIZE == LANES && CUT_SUBS <= LANES && SUB_SIZE.is_multiple_of(4));
 
 impl TileBlocks {
     /// The blocks of `points` (position, normal, estimated light), at most [`CUT_TILE`].
@@ -670,13 +682,12 @@ impl TileBlocks {
         let blocks = |size: usize, of: &[(Vec3, Vec3, f32)]| -> Vec<SubBlock> {
             of.chunks(size).filter_map(|c| SubBlock::new(c, cut_error)).collect()
         };
-        let sub_size = CUT_TILE / CUT_SUBS;
-        let quarters = points.chunks(sub_size).map(|s| BlockLanes::new(&blocks(QUARTER, s))).collect();
+        let quarters = points.chunks(SUB_SIZE).map(|s| BlockLanes::new(&blocks(QUARTER_SIZE, s))).collect();
         let alone = blocks(1, points);
         TileBlocks {
-            subs: BlockLanes::new(&blocks(sub_size, points)),
+            subs: BlockLanes::new(&blocks(SUB_SIZE, points)),
             quarters,
-            receivers: alone.chunks(QUARTER).map(BlockLanes::new).collect(),
+            receivers: alone.chunks(QUARTER_SIZE).map(BlockLanes::new).collect(),
             alone,
         }
     }
@@ -693,16 +704,16 @@ impl TileBlocks {
         bounds: &mut u32,
     ) -> Option<usize> {
         let quarters = &self.quarters[b];
-        let over = quarters.over(node, d_min2).1;
+        let over = quarters.bounds_and_over(node, d_min2).1;
         (0..quarters.count as usize).find_map(|q| {
             *bounds += 1;
             if !over[q] {
                 return None;
             }
-            let quarter = b * (CUT_TILE / CUT_SUBS / QUARTER) + q;
+            let quarter = b * QUARTERS + q;
             let (first, decided) = self.receivers[quarter].first_over(node, d_min2);
             *bounds += decided;
-            first.map(|r| quarter * QUARTER + r)
+            first.map(|r| quarter * QUARTER_SIZE + r)
         })
     }
 }
@@ -751,21 +762,21 @@ impl BlockLanes {
 
     /// Per lane, [`sub_bound`] of `node` over that block, and whether
     /// [`over_threshold`] says it is over the block's threshold.
-    fn over(&self, node: &NodeBound, d_min2: f32) -> ([f32; LANES], [bool; LANES]) {
+    fn bounds_and_over(&self, node: &NodeBound, d_min2: f32) -> ([f32; LANES], [bool; LANES]) {
         bounds_in_lanes(node, self, d_min2)
     }
 
     /// The first block whose bound of `node` is over its threshold, and the bounds that
     /// took as the walk counts them (up to that block, or all of them).
     fn first_over(&self, node: &NodeBound, d_min2: f32) -> (Option<usize>, u32) {
-        match self.over(node, d_min2).1[..self.count as usize].iter().position(|&o| o) {
+        match self.bounds_and_over(node, d_min2).1[..self.count as usize].iter().position(|&o| o) {
             Some(first) => (Some(first), first as u32 + 1),
             None => (None, self.count),
         }
     }
 }
 
-/// [`BlockLanes::over`]: the same bound as [`sub_bound`] and the same decision as
+/// [`BlockLanes::bounds_and_over`]: the same bound as [`sub_bound`] and the same decision as
 /// [`over_threshold`], in the same order of operations, for all eight lanes without a
 /// branch, compiled once per instruction set. Eight lanes cost little more than one
 /// bound, and the walk's bounds were most of the host's time.
@@ -867,7 +878,7 @@ fn must_split(node: &NodeBound, blocks: &TileBlocks, d_min2: f32, hint: Option<u
         }
     }
     let subs = blocks.subs.count as usize;
-    let (light, over) = blocks.subs.over(node, d_min2);
+    let (light, over) = blocks.subs.bounds_and_over(node, d_min2);
     for (b, &over) in over[..subs].iter().enumerate() {
         bounds += 1;
         let splitter = over.then(|| blocks.receiver_over_within(node, b, d_min2, &mut bounds)).flatten();
@@ -1019,7 +1030,8 @@ pub fn tile_cuts(
             }
             _ => (leaves_at, every),
         };
-        header[..CUT_HEADER].copy_from_slice(&[start as u32, coarse.len(), cut.bounds]);
+        let start = u32::try_from(start).expect("the cut-list buffer's words have 32-bit offsets");
+        header[..CUT_HEADER].copy_from_slice(&[start, coarse.len(), cut.bounds]);
         longest = longest.max(entries);
     }
     (longest, cuts.iter().filter(|(cut, _)| cut.trees.is_none()).count())

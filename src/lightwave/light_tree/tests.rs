@@ -274,8 +274,8 @@ fn print_cut_figures() {
 
 #[test]
 fn the_lanes_bound_and_decide_as_one_block_at_a_time_does() {
-    // Both waves' lobes, on cornell's first tiles, against every node of the tree, at
-    // every level (sub-blocks, quarters, receivers): the lanes must give sub_bound's
+    // Both waves' lobes, on four tiles of cornell's vertices, against every node of the
+    // tree, at every level (sub-blocks, quarters, receivers): the lanes must give sub_bound's
     // bound exactly, say "over" exactly where over_threshold says so for that block
     // alone, and count the bounds the one-at-a-time search would have taken.
     for lobe in [Lobe::Lambertian, Lobe::Obliquity] {
@@ -290,20 +290,18 @@ fn the_lanes_bound_and_decide_as_one_block_at_a_time_does() {
                 })
                 .collect();
             let blocks = TileBlocks::new(&points, 0.006);
-            let alone = |size: usize, of: &[(Vec3, Vec3, f32)]| -> Vec<SubBlock> {
-                of.chunks(size).filter_map(|c| SubBlock::new(c, 0.006)).collect()
-            };
-            let sub = CUT_TILE / CUT_SUBS;
+            let quarters = blocks.quarters.iter().zip(points.chunks(SUB_SIZE));
+            let receivers = blocks.receivers.iter().zip(points.chunks(QUARTER_SIZE));
             let levels: Vec<(&BlockLanes, Vec<SubBlock>)> =
-                std::iter::once((&blocks.subs, alone(sub, &points)))
-                    .chain(blocks.quarters.iter().zip(points.chunks(sub)).map(|(l, s)| (l, alone(8, s))))
-                    .chain(blocks.receivers.iter().zip(points.chunks(8)).map(|(l, q)| (l, alone(1, q))))
+                std::iter::once((&blocks.subs, blocks_of(SUB_SIZE, &points)))
+                    .chain(quarters.map(|(l, s)| (l, blocks_of(QUARTER_SIZE, s))))
+                    .chain(receivers.map(|(l, q)| (l, blocks_of(1, q))))
                     .collect();
             assert_eq!(levels.len(), 1 + 4 + 16);
             let (mut overs, mut unders) = (0, 0);
             for node in &tree.bounds {
                 for (level, (lanes, one_by_one)) in levels.iter().enumerate() {
-                    let (bound, over) = lanes.over(node, d_min2);
+                    let (bound, over) = lanes.bounds_and_over(node, d_min2);
                     let said: Vec<bool> =
                         one_by_one.iter().map(|b| over_threshold(node, b, d_min2)).collect();
                     for (l, b) in one_by_one.iter().enumerate() {
@@ -334,12 +332,16 @@ fn the_packed_lists_place_each_tile_where_the_tiles_before_it_stopped_while_they
     assert_eq!(small.words(3 * CUT_TILE), 3 * CUT_HEADER + 3 * 1001 + 1001);
     // Over it, the tiles share CUT_SHARE words each: what a long list takes, a later
     // long one finds gone, and a later short one may still fit.
-    let large = CutListLayout::new(50_000, 1);
-    assert_eq!(large.tile_words, 50_001);
-    let places = large.places(&[Some(20_000), Some(100), Some(20_000), Some(100)]);
-    assert_eq!(4 * CUT_SHARE, 32_768, "the packed words of 4 tiles");
-    assert_eq!(places, [Some(0), Some(20_000), None, Some(20_100)]);
-    assert_eq!(large.words(4 * CUT_TILE), 4 * CUT_HEADER + 4 * CUT_SHARE + 50_001);
+    let long = 2 * CUT_SHARE + 1;
+    let large = CutListLayout::new(long - 1, 1);
+    assert_eq!(large.tile_words, long);
+    let places = large.places(&[Some(long), Some(100), Some(long), Some(100)]);
+    assert_eq!(places, [Some(0), Some(long), None, Some(long + 100)], "in {} words", 4 * CUT_SHARE);
+    assert_eq!(large.words(4 * CUT_TILE), 4 * CUT_HEADER + 4 * CUT_SHARE + long);
+    // A mesh of fewer tiles than one longest list needs shares still holds one.
+    let one = CutListLayout::new(5 * CUT_SHARE, 1);
+    assert_eq!(one.places(&[Some(one.tile_words)]), [Some(0)]);
+    assert_eq!(one.words(CUT_TILE), CUT_HEADER + 2 * one.tile_words);
 }
 
 #[test]
@@ -368,11 +370,12 @@ fn a_tile_whose_list_finds_the_packed_words_gone_reads_the_list_of_every_leaf() 
     for start in starts {
         assert_eq!(words[start as usize..start as usize + 10_001], every[..], "a list at {start}");
     }
-    // The oracle takes the same places: the fourth tile sums every VPL as well.
-    let receivers: Vec<Receiver> =
-        positions.iter().zip(&normals).map(|(&x, &n)| Receiver { x, n, visibility: &[1.0] }).collect();
-    let cut = gather_cut_tiles(&receivers, &tree, falloff, 0.0);
-    assert!(cut.iter().all(|c| c.representatives as usize == vpls.len()));
+    // The oracle (gather_cut_tiles) chooses its cuts with the same places.
+    let points: Vec<(Vec3, Vec3)> = positions.iter().copied().zip(normals.iter().copied()).collect();
+    let cuts = choose_cuts(&tree, &CoarseCut::new(&tree), &points, falloff, 0.0, layout);
+    let places: Vec<Option<usize>> = cuts.iter().map(|c| c.1).collect();
+    assert_eq!(places, [Some(0), Some(10_001), Some(20_002), None]);
+    assert!(cuts[..3].iter().all(|c| c.0.trees.is_some()) && cuts[3].0.trees.is_none());
 }
 
 #[test]
@@ -390,6 +393,7 @@ fn the_builds_sort_keys_order_coordinates_as_total_cmp_does() {
         3.0e38,
         f32::INFINITY,
         f32::NAN,
+        -f32::NAN,
     ];
     for a in values {
         for b in values {
@@ -399,4 +403,91 @@ fn the_builds_sort_keys_order_coordinates_as_total_cmp_does() {
     // The index below the key breaks ties, and is what the entry stands for.
     let entry = sort_key(0.5) << 32 | 7;
     assert_eq!(vpl_of(entry), 7);
+}
+
+/// `points` in blocks of `size` consecutive ones, as the walk's levels have them.
+fn blocks_of(size: usize, points: &[(Vec3, Vec3, f32)]) -> Vec<SubBlock> {
+    points.chunks(size).filter_map(|c| SubBlock::new(c, 0.006)).collect()
+}
+
+/// must_split's verdict by the search it replaced, one block at a time: the hint, then
+/// each sub-block (its bound whole until one is above 0), an over one's quarters, an
+/// over quarter's receivers; (split, lit, bounds, splitter).
+fn verdict_one_at_a_time(
+    node: &NodeBound,
+    points: &[(Vec3, Vec3, f32)],
+    d_min2: f32,
+    hint: Option<usize>,
+) -> (bool, bool, u32, Option<usize>) {
+    let receivers = blocks_of(1, points);
+    let mut bounds = 0;
+    if let Some(r) = hint {
+        bounds += 1;
+        if over_threshold(node, &receivers[r], d_min2) {
+            return (true, true, bounds, hint);
+        }
+    }
+    let mut lit = false;
+    for (b, sub) in blocks_of(SUB_SIZE, points).iter().enumerate() {
+        bounds += 1;
+        let over = if lit {
+            over_threshold(node, sub, d_min2)
+        } else {
+            let bound = sub_bound(node, sub, d_min2);
+            lit = bound > 0.0;
+            bound > sub.threshold
+        };
+        if !over {
+            continue;
+        }
+        let sub_points = &points[b * SUB_SIZE..((b + 1) * SUB_SIZE).min(points.len())];
+        for (q, quarter) in blocks_of(QUARTER_SIZE, sub_points).iter().enumerate() {
+            bounds += 1;
+            if !over_threshold(node, quarter, d_min2) {
+                continue;
+            }
+            let first = b * SUB_SIZE + q * QUARTER_SIZE;
+            for (r, receiver) in receivers.iter().enumerate().skip(first).take(QUARTER_SIZE) {
+                bounds += 1;
+                if over_threshold(node, receiver, d_min2) {
+                    return (true, true, bounds, Some(r));
+                }
+            }
+        }
+    }
+    (false, lit, bounds, None)
+}
+
+#[test]
+fn the_walks_verdict_is_the_one_at_a_time_searchs() {
+    // Every node of a tree against a whole tile and a partial one (40 receivers: a
+    // sub-block of 8), with no hint, the first receiver and the last as hints.
+    for lobe in [Lobe::Lambertian, Lobe::Obliquity] {
+        let (positions, normals, _, falloff) = scene_wave("cornell", 30, 2);
+        let tree = LightTree::build(&pseudo_random_vpls(300, lobe), &[(0, 300)]);
+        let coarse = CoarseCut::new(&tree);
+        let d_min2 = falloff.d_min * falloff.d_min;
+        for (first, count) in [(0, CUT_TILE), (2000, 40)] {
+            let points: Vec<(Vec3, Vec3, f32)> = (first..first + count)
+                .map(|v| {
+                    (positions[v], normals[v], coarse.estimate(positions[v], normals[v], falloff) * 30.0)
+                })
+                .collect();
+            let blocks = TileBlocks::new(&points, 0.006);
+            let mut splits = 0;
+            for node in &tree.bounds {
+                for hint in [None, Some(0), Some(count - 1)] {
+                    let v = must_split(node, &blocks, d_min2, hint);
+                    let expected = verdict_one_at_a_time(node, &points, d_min2, hint);
+                    assert_eq!(
+                        (v.split, v.lit, v.bounds, v.splitter),
+                        expected,
+                        "{count} receivers, hint {hint:?}"
+                    );
+                    splits += usize::from(v.split);
+                }
+            }
+            assert!(splits > 0 && splits < 3 * tree.bounds.len(), "{lobe:?}: both verdicts occur");
+        }
+    }
 }
