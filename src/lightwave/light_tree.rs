@@ -492,14 +492,21 @@ impl CutListLayout {
         CutListLayout { leaves_words, stride: CUT_HEADER, tile_words, share: tile_words.min(CUT_SHARE) }
     }
 
-    /// The packed lists' words for `vertices`: the tiles' shares, and never less than one
-    /// tile's longest list, so that a few tiles (a small mesh) still hold one such list.
+    /// The packed lists' words for `vertices` ([`CutListLayout::packed_words`]).
     fn lists_words(&self, vertices: usize) -> usize {
         self.packed_words(vertices.div_ceil(CUT_TILE))
     }
 
+    /// The packed lists' words for `tiles`: their shares, and where a share is
+    /// [`CUT_SHARE`] never fewer than the longest list [`CUT_LIST`] allows, so that a
+    /// mesh of a few tiles still holds one such list. The floor is a constant, not the
+    /// forest's own longest list, so that the renderer's buffer (laid out for the most
+    /// VPLs and trees its settings allow) and the oracle's (for the forest's own) place
+    /// every list alike: lists never pass the forest's own VPLs and trees, and where a
+    /// share is less than CUT_SHARE it is that many words, so every list fits either way.
     fn packed_words(&self, tiles: usize) -> usize {
-        (tiles * self.share).max(self.tile_words)
+        let floor = if self.share == CUT_SHARE { CUT_LIST - CUT_HEADER } else { 0 };
+        (tiles * self.share).max(floor)
     }
 
     /// The buffer's words for `vertices`.

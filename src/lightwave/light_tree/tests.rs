@@ -330,26 +330,31 @@ fn the_packed_lists_place_each_tile_where_the_tiles_before_it_stopped_while_they
         [Some(0), Some(1001), None, Some(2002)]
     );
     assert_eq!(small.words(3 * CUT_TILE), 3 * CUT_HEADER + 3 * 1001 + 1001);
-    // Over it, the tiles share CUT_SHARE words each: what a long list takes, a later
-    // long one finds gone, and a later short one may still fit.
-    let long = 2 * CUT_SHARE + 1;
+    // Over it, the tiles share CUT_SHARE words each: what long lists take, a later long
+    // one finds gone, and a later short one may still fit.
+    let long = 20_000;
     let large = CutListLayout::new(long - 1, 1);
     assert_eq!(large.tile_words, long);
-    let places = large.places(&[Some(long), Some(100), Some(long), Some(100)]);
-    assert_eq!(places, [Some(0), Some(long), None, Some(long + 100)], "in {} words", 4 * CUT_SHARE);
-    assert_eq!(large.words(4 * CUT_TILE), 4 * CUT_HEADER + 4 * CUT_SHARE + long);
-    // A mesh of fewer tiles than one longest list needs shares still holds one.
+    let tiles = 9;
+    assert!(tiles * CUT_SHARE > CUT_LIST - CUT_HEADER && tiles * CUT_SHARE < 4 * long);
+    let lists =
+        [Some(long), Some(long), Some(long), Some(100), Some(long), Some(100), None, Some(5), Some(5)];
+    let three = 3 * long;
+    let expected = [Some(0), Some(long), Some(2 * long), Some(three), None, Some(three + 100), None];
+    assert_eq!(large.places(&lists), [&expected[..], &[Some(three + 200), Some(three + 205)]].concat());
+    assert_eq!(large.words(tiles * CUT_TILE), tiles * CUT_HEADER + tiles * CUT_SHARE + long);
+    // A mesh of fewer tiles than the longest list needs shares still holds one.
     let one = CutListLayout::new(5 * CUT_SHARE, 1);
     assert_eq!(one.places(&[Some(one.tile_words)]), [Some(0)]);
-    assert_eq!(one.words(CUT_TILE), CUT_HEADER + 2 * one.tile_words);
+    assert_eq!(one.words(CUT_TILE), CUT_HEADER + (CUT_LIST - CUT_HEADER) + one.leaves_words);
 }
 
 #[test]
 fn a_tile_whose_list_finds_the_packed_words_gone_reads_the_list_of_every_leaf() {
-    // 10,000 VPLs and no error allowed: every tile's list is every leaf, 10,001 words, so
-    // the packed words of 4 tiles (4 × CUT_SHARE) hold three of them and the fourth
-    // tile's header points at the list of every leaf after them.
-    let vpls = pseudo_random_vpls(10_000, Lobe::Obliquity);
+    // 20,000 VPLs and no error allowed: every tile's list is every leaf, 20,001 words, so
+    // the packed words of 4 tiles (at least a longest list's, 65,533) hold three of them
+    // and the fourth tile's header points at the list of every leaf after them.
+    let vpls = pseudo_random_vpls(20_000, Lobe::Obliquity);
     let tree = LightTree::build(&vpls, &[(0, vpls.len())]);
     let points = 4 * CUT_TILE;
     let positions: Vec<Vec3> =
@@ -360,21 +365,23 @@ fn a_tile_whose_list_finds_the_packed_words_gone_reads_the_list_of_every_leaf() 
     let falloff = Falloff::clamped(0.05);
     let (longest, every_vpl) = tile_cuts(&tree, (&positions, &normals), falloff, 0.0, (layout, &mut words));
     assert_eq!((longest as usize, every_vpl), (vpls.len(), 1));
+    let list = vpls.len() + 1;
+    let packed = CUT_LIST - CUT_HEADER;
+    assert!(3 * list <= packed && 4 * list > packed && 4 * CUT_SHARE < packed);
     let lists_at = 4 * CUT_HEADER;
-    let leaves_at = lists_at + 4 * CUT_SHARE;
     let starts: Vec<u32> = (0..4).map(|t| words[t * CUT_HEADER]).collect();
-    let expected = [lists_at, lists_at + 10_001, lists_at + 20_002, leaves_at].map(|w| w as u32);
+    let expected = [lists_at, lists_at + list, lists_at + 2 * list, lists_at + packed].map(|w| w as u32);
     assert_eq!(starts, expected);
     let every: Vec<u32> =
-        std::iter::once(10_000).chain(every_leaf(&tree)[0].iter().map(|&i| i as u32)).collect();
+        std::iter::once(vpls.len() as u32).chain(every_leaf(&tree)[0].iter().map(|&i| i as u32)).collect();
     for start in starts {
-        assert_eq!(words[start as usize..start as usize + 10_001], every[..], "a list at {start}");
+        assert_eq!(words[start as usize..start as usize + list], every[..], "a list at {start}");
     }
     // The oracle (gather_cut_tiles) chooses its cuts with the same places.
     let points: Vec<(Vec3, Vec3)> = positions.iter().copied().zip(normals.iter().copied()).collect();
     let cuts = choose_cuts(&tree, &CoarseCut::new(&tree), &points, falloff, 0.0, layout);
     let places: Vec<Option<usize>> = cuts.iter().map(|c| c.1).collect();
-    assert_eq!(places, [Some(0), Some(10_001), Some(20_002), None]);
+    assert_eq!(places, [Some(0), Some(list), Some(2 * list), None]);
     assert!(cuts[..3].iter().all(|c| c.0.trees.is_some()) && cuts[3].0.trees.is_none());
 }
 
