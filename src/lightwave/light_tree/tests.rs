@@ -272,6 +272,24 @@ fn print_cut_figures() {
     }
 }
 
+/// A receiver as a tile's blocks take it: position, normal, estimated light.
+type TilePoint = (Vec3, Vec3, f32);
+
+/// The lanes' tests' case: a tree of 300 pseudo-random VPLs of `lobe`, a tile of
+/// cornell's vertices from (first, count) with their coarse estimates × 30 (so that the
+/// bounds fall on both sides of the thresholds), and d_min².
+fn lanes_case(lobe: Lobe) -> (LightTree, impl Fn(usize, usize) -> Vec<TilePoint>, f32) {
+    let (positions, normals, _, falloff) = scene_wave("cornell", 30, 2);
+    let tree = LightTree::build(&pseudo_random_vpls(300, lobe), &[(0, 300)]);
+    let coarse = CoarseCut::new(&tree);
+    let tile_of = move |first: usize, count: usize| {
+        (first..first + count)
+            .map(|v| (positions[v], normals[v], coarse.estimate(positions[v], normals[v], falloff) * 30.0))
+            .collect()
+    };
+    (tree, tile_of, falloff.d_min * falloff.d_min)
+}
+
 #[test]
 fn the_lanes_bound_and_decide_as_one_block_at_a_time_does() {
     // Both waves' lobes, on four tiles of cornell's vertices, against every node of the
@@ -279,16 +297,9 @@ fn the_lanes_bound_and_decide_as_one_block_at_a_time_does() {
     // bound exactly, say "over" exactly where over_threshold says so for that block
     // alone, and count the bounds the one-at-a-time search would have taken.
     for lobe in [Lobe::Lambertian, Lobe::Obliquity] {
-        let (positions, normals, _, falloff) = scene_wave("cornell", 30, 2);
-        let tree = LightTree::build(&pseudo_random_vpls(300, lobe), &[(0, 300)]);
-        let coarse = CoarseCut::new(&tree);
-        let d_min2 = falloff.d_min * falloff.d_min;
+        let (tree, tile_of, d_min2) = lanes_case(lobe);
         for tile in (0..4).map(|t| t * 1000) {
-            let points: Vec<(Vec3, Vec3, f32)> = (tile..tile + 125)
-                .map(|v| {
-                    (positions[v], normals[v], coarse.estimate(positions[v], normals[v], falloff) * 30.0)
-                })
-                .collect();
+            let points = tile_of(tile, 125);
             let blocks = TileBlocks::new(&points, 0.006);
             let quarters = blocks.quarters.iter().zip(points.chunks(SUB_SIZE));
             let receivers = blocks.receivers.iter().zip(points.chunks(QUARTER_SIZE));
@@ -470,16 +481,9 @@ fn the_walks_verdict_is_the_one_at_a_time_searchs() {
     // Every node of a tree against a whole tile and a partial one (40 receivers: a
     // sub-block of 8), with no hint, the first receiver and the last as hints.
     for lobe in [Lobe::Lambertian, Lobe::Obliquity] {
-        let (positions, normals, _, falloff) = scene_wave("cornell", 30, 2);
-        let tree = LightTree::build(&pseudo_random_vpls(300, lobe), &[(0, 300)]);
-        let coarse = CoarseCut::new(&tree);
-        let d_min2 = falloff.d_min * falloff.d_min;
+        let (tree, tile_of, d_min2) = lanes_case(lobe);
         for (first, count) in [(0, CUT_TILE), (2000, 40)] {
-            let points: Vec<(Vec3, Vec3, f32)> = (first..first + count)
-                .map(|v| {
-                    (positions[v], normals[v], coarse.estimate(positions[v], normals[v], falloff) * 30.0)
-                })
-                .collect();
+            let points = tile_of(first, count);
             let blocks = TileBlocks::new(&points, 0.006);
             let mut splits = 0;
             for node in &tree.bounds {
