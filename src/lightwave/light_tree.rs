@@ -591,7 +591,7 @@ impl SubBlock {
 /// taken once per forest), with each one's luminance, as the estimate needs no colour.
 pub struct CoarseCut {
     /// Per node: position, normal (unnormalised mean), intensity's luminance, lobe code.
-    lights: Vec<(Vec3, Vec3, f32, f32)>,
+    lights: Vec<CoarseLight>,
 }
 
 impl CoarseCut {
@@ -637,6 +637,42 @@ impl CoarseCut {
         }
         sum
     }
+
+    /// [`CoarseCut::estimate`] at eight receivers at once, one to a lane, each lane's
+    /// sum in the same order of operations (a skipped node adds 0), so each is the same
+    /// number: a tile's estimates were a fifth of the host's walk at 6,485 VPLs.
+    pub fn estimate_lanes(&self, x: &[Vec3; LANES], n: &[Vec3; LANES], falloff: Falloff) -> [f32; LANES] {
+        let (d_min2, near_cut2) = (falloff.d_min * falloff.d_min, falloff.cut2());
+        let lanes = |v: &[Vec3; LANES]| [0, 1, 2].map(|c| v.map(|p| p[c]));
+        estimate_in_lanes(&self.lights, (&lanes(x), &lanes(n)), (d_min2, near_cut2))
+    }
+}
+
+/// The coarse cut's lights: position, normal (unnormalised mean), luminance, lobe code.
+type CoarseLight = (Vec3, Vec3, f32, f32);
+
+/// [`CoarseCut::estimate_lanes`], compiled once per instruction set, with the receivers'
+/// coordinates lane by lane. No closures: they would lose the instruction set.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+fn estimate_in_lanes(
+    lights: &[CoarseLight],
+    (x, n): (&[[f32; LANES]; 3], &[[f32; LANES]; 3]),
+    (d_min2, near_cut2): (f32, f32),
+) -> [f32; LANES] {
+    let mut sum = [0f32; LANES];
+    for &(p, omega, lum, w) in lights {
+        let (a, b) = (0.5 - 0.5 * w, 0.5 + 0.5 * w);
+        for l in 0..LANES {
+            let d = [p.x - x[0][l], p.y - x[1][l], p.z - x[2][l]];
+            let nd = n[0][l] * d[0] + n[1][l] * d[1] + n[2][l] * d[2];
+            let dist2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            let inv = 1.0 / dist2.sqrt();
+            let emission = (a - b * (omega.x * d[0] + omega.y * d[1] + omega.z * d[2]) * inv).max(0.0);
+            let light = lum * (nd * inv * emission / dist2.max(d_min2));
+            sum[l] += if nd <= 0.0 || dist2 < near_cut2 { 0.0 } else { light };
+        }
+    }
+    sum
 }
 
 fn representative_light(node: &LightNode, x: Vec3, n: Vec3, falloff: Falloff) -> Vec3 {
@@ -955,7 +991,7 @@ fn choose_tile_cut(
     capacity: usize,
 ) -> TileCut {
     let points: Vec<(Vec3, Vec3, f32)> =
-        tile.iter().map(|&(x, n)| (x, n, coarse.estimate(x, n, falloff))).collect();
+        tile.chunks(LANES).flat_map(|eight| coarse_estimates(coarse, eight, falloff)).collect();
     let blocks = TileBlocks::new(&points, cut_error);
     select_cut(tree, &blocks, falloff.d_min * falloff.d_min, capacity)
 }
@@ -982,6 +1018,19 @@ fn choose_cuts(
         }
     }
     cuts.into_iter().zip(places).collect()
+}
+
+/// Up to [`LANES`] receivers with their coarse estimates, in lanes ([`CoarseCut::estimate_lanes`]).
+fn coarse_estimates(
+    coarse: &CoarseCut,
+    receivers: &[(Vec3, Vec3)],
+    falloff: Falloff,
+) -> Vec<(Vec3, Vec3, f32)> {
+    // Lanes past the receivers repeat the first, and are dropped.
+    let lane = |l: usize| *receivers.get(l).unwrap_or(&receivers[0]);
+    let (x, n) = (std::array::from_fn(|l| lane(l).0), std::array::from_fn(|l| lane(l).1));
+    let estimates = coarse.estimate_lanes(&x, &n, falloff);
+    receivers.iter().zip(estimates).map(|(&(x, n), e)| (x, n, e)).collect()
 }
 
 /// The cut gather of one tile, as the GPU computes it from the host's cut: each

@@ -502,3 +502,39 @@ fn the_walks_verdict_is_the_one_at_a_time_searchs() {
         }
     }
 }
+
+#[test]
+fn the_coarse_estimate_in_lanes_is_the_one_at_a_time_estimate_exactly() {
+    // Both lobes, with and without the near field's cut, at cornell's vertices eight at
+    // a time: every lane must be the scalar estimate bit for bit (the walk's thresholds
+    // come from it). The near field's cut must leave nodes out somewhere, so that both
+    // sides of the lanes' skip are taken.
+    for lobe in [Lobe::Lambertian, Lobe::Obliquity] {
+        let (positions, normals, _, clamped) = scene_wave("cornell", 30, 2);
+        let tree = LightTree::build(&pseudo_random_vpls(3000, lobe), &[(0, 3000)]);
+        let coarse = CoarseCut::new(&tree);
+        let mut estimates = Vec::new();
+        for falloff in [clamped, Falloff::with_near_field(clamped.d_min)] {
+            let mut these = Vec::new();
+            for first in (0..positions.len() - LANES).step_by(37) {
+                let x: [Vec3; LANES] = std::array::from_fn(|l| positions[first + l]);
+                let n: [Vec3; LANES] = std::array::from_fn(|l| normals[first + l]);
+                let lanes = coarse.estimate_lanes(&x, &n, falloff);
+                for l in 0..LANES {
+                    let one = coarse.estimate(x[l], n[l], falloff);
+                    assert_eq!(
+                        lanes[l].to_bits(),
+                        one.to_bits(),
+                        "vertex {}: {} vs {one}",
+                        first + l,
+                        lanes[l]
+                    );
+                    these.push(one);
+                }
+            }
+            estimates.push(these);
+        }
+        let cut = estimates[0].iter().zip(&estimates[1]).filter(|(a, b)| a != b).count();
+        assert!(cut > 0, "{lobe:?}: the near field's cut left no node out");
+    }
+}
