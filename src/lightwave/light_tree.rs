@@ -50,7 +50,7 @@
 //!   VPLs change): on lavapipe a node the shader walks costs about four VPLs' work, so
 //!   walking the tree on the device (per subgroup, or once per tile in shared memory)
 //!   made the cut only 1.7–2× faster than the full gather, while the same walk in Rust
-//!   takes about 70 ms for 65k vertices and the device's loop over a list is as plain
+//!   takes about 40 ms for 65k vertices and the device's loop over a list is as plain
 //!   as the full gather's (docs/performance.md). The tiles' lists are packed one after
 //!   another ([`CutListLayout`]); a tile whose cut would be too long, or whose list no
 //!   longer fits what the tiles before it left, reads the list of every leaf: the full
