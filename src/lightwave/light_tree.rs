@@ -621,7 +621,8 @@ impl CoarseCut {
     }
 
     /// The luminance of its light at `x` (normal `n`): the gather's formula per node
-    /// (gather.glsl's `vpl_irradiance`), on each node's luminance.
+    /// (gather.glsl's `vpl_irradiance`), on each node's luminance. The walk takes it in
+    /// lanes ([`CoarseCut::estimate_lanes`]); this one-vertex form is what they must equal.
     pub fn estimate(&self, x: Vec3, n: Vec3, falloff: Falloff) -> f32 {
         let (d_min2, near_cut2) = (falloff.d_min * falloff.d_min, falloff.cut2());
         let mut sum = 0.0;

@@ -260,7 +260,8 @@ impl Renderer {
         let cpu_ms = started.elapsed().as_secs_f64() * 1e3;
         let vpl_cpu_ms = if recomputed.vpls { self.wave.last_cpu_ms } else { 0.0 };
         let near_field_cpu_ms = if recomputed.near_field { self.near.last_cpu_ms } else { 0.0 };
-        let done = Submitted { frame, cpu_ms, vpl_cpu_ms, near_field_cpu_ms, recomputed };
+        let cut_fallback_tiles = self.cut_fallback_tiles;
+        let done = Submitted { frame, cpu_ms, vpl_cpu_ms, near_field_cpu_ms, cut_fallback_tiles, recomputed };
         self.slots[index].submitted = Some(done);
         Ok(earlier)
     }
@@ -292,7 +293,7 @@ impl Renderer {
             cpu_ms: done.cpu_ms,
             vpl_cpu_ms: done.vpl_cpu_ms,
             near_field_cpu_ms: done.near_field_cpu_ms,
-            cut_fallback_tiles: self.cut_fallback_tiles,
+            cut_fallback_tiles: done.cut_fallback_tiles,
             recomputed: done.recomputed,
         }))
     }

@@ -23,6 +23,8 @@ pub(super) struct Submitted {
     pub(super) cpu_ms: f64,
     pub(super) vpl_cpu_ms: f64,
     pub(super) near_field_cpu_ms: f64,
+    /// The cut's tiles that gather every VPL, as chosen for this frame.
+    pub(super) cut_fallback_tiles: usize,
     pub(super) recomputed: Recomputed,
 }
 
