@@ -125,9 +125,8 @@ vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
 #ifdef CUT_TILE_SHADER
 // ---- The cut gather (src/lightwave/light_tree.rs, whose gather_cut_tiles is its CPU oracle) ----
 //
-// A workgroup is a tile of CUT_TILE vertices that share one cut through the light
-// forest: consecutive in the tile order, which the host sorts by surface and then along
-// a Morton curve (light_tree::tile_order), so that a tile's vertices lie together. The host chose each tile's cut when the VPLs changed (light_tree.rs,
+// A workgroup is a tile of CUT_TILE consecutive vertices that share one cut through the
+// light forest. The host chose each tile's cut when the VPLs changed (light_tree.rs,
 // tile_cuts: a coarse estimate of each vertex's light, then one walk of the forest per
 // tile, bounded over its sub-blocks); here every vertex sums its tile's list, a loop as
 // plain as the full gather's. Walking the tree in the shader instead (per subgroup or
@@ -140,10 +139,9 @@ vec3 clustered_sum(vec3 x, vec3 n, float global_v, float d_min2) {
 struct LightNode { vec4 position; vec4 normal; vec4 intensity; };
 layout(std430, set = 0, binding = BINDING_FRAME_LIGHT_TREE) readonly buffer LightTree { LightNode nodes[]; };
 // Per tile a header of frame.cut_list_stride words: [0] where its list starts (among the
-// tiles' lists, packed after the tile order, or the list of every leaf after them, where
+// tiles' lists, packed after the headers, or the list of every leaf after them, where
 // its cut did not fit), [1] the nodes the coarse estimate took, [2] the bounds the walk
-// took. After the headers, the tile order: each place's vertex. A list is, per tree of
-// the forest, its count of nodes and their indices.
+// took. A list is, per tree of the forest, its count of nodes and their indices.
 layout(std430, set = 0, binding = BINDING_FRAME_CUT_LISTS) readonly buffer CutLists { uint cut_lists[]; };
 
 // The first node after node i's subtree (its skip link).

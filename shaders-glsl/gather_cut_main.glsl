@@ -1,22 +1,19 @@
 // The cut gather's entry point, for either schedule (VERTS_PER_THREAD consecutive
-// places of the tile order per invocation, CUT_TILE per workgroup): each vertex sums its
-// tile's cut (gather.glsl's cut section).
+// vertices per invocation, CUT_TILE per workgroup): each vertex sums its tile's cut
+// (gather.glsl's cut section).
 void main() {
     uint tile = gl_WorkGroupID.x;
     uint first = tile * CUT_TILE + gl_LocalInvocationID.x * VERTS_PER_THREAD;
     uint vertex_count = frame.vertex_count;
     float d_min2 = frame.d_min2;
-    // The tile order (light_tree::tile_order) follows the tiles' headers.
-    uint order_at = ((vertex_count + CUT_TILE - 1u) / CUT_TILE) * frame.cut_list_stride;
-    uint vertex[VERTS_PER_THREAD];
     vec3 x[VERTS_PER_THREAD], n[VERTS_PER_THREAD];
     vec2 vis[VERTS_PER_THREAD];
     float global_v[VERTS_PER_THREAD];
     for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
-        // Past the end, repeat the last place (its result is not stored).
-        vertex[k] = cut_lists[order_at + min(first + k, vertex_count - 1u)];
-        x[k] = world_position(vertex[k]);
-        n[k] = world_normal(vertex[k]);
+        // Past the end, repeat the last vertex (its result is not stored).
+        uint v = min(first + k, vertex_count - 1u);
+        x[k] = world_position(v);
+        n[k] = world_normal(v);
     }
     // Not unrolled (gather.glsl, VISIBILITY_LOOP).
     [[dont_unroll]] for (uint k = 0u; k < VERTS_PER_THREAD; ++k) {
@@ -34,9 +31,9 @@ void main() {
         if (first + k >= vertex_count) continue;
         // The first range writes both outputs, each later one adds its light.
         if (vpl_range.first == 0u) {
-            store_vertex_counted(vertex[k], vis[k], sum[k], evaluations, tile);
+            store_vertex_counted(first + k, vis[k], sum[k], evaluations, tile);
         } else {
-            irradiance[vertex[k]].xyz += clustered() ? sum[k] : sum[k] * vis[k].x;
+            irradiance[first + k].xyz += clustered() ? sum[k] : sum[k] * vis[k].x;
         }
     }
 }

@@ -12,7 +12,7 @@ mod common;
 
 use common::with_renderer;
 use glam::Vec3;
-use lightwave::lightwave::light_tree::{gather_cut_tiles, relative_rmse, tile_order, Receiver, CUT_TILE};
+use lightwave::lightwave::light_tree::{gather_cut_tiles, relative_rmse, Receiver, CUT_TILE};
 use lightwave::lightwave::renderer::Renderer;
 use lightwave::lightwave::settings::{
     GatherMethod, GatherSchedule, Mode, NearField, RenderSettings, Visibility, Wave,
@@ -51,12 +51,11 @@ fn gpu_and_oracle(
         let irradiance = r.read_irradiance().expect("irradiance");
         let evaluations = r.read_gather_evaluations().expect("evaluations");
         let tiles = r.read_gather_tiles().expect("tiles");
-        let (p, n) = (r.scene.world_positions(), r.scene.world_normals());
-        let order = tile_order(&p.iter().copied().zip(n.iter().copied()).collect::<Vec<_>>());
         assert!(
-            order.iter().enumerate().all(|(place, &v)| tiles[v as usize] as usize == place / CUT_TILE),
-            "each vertex's cut comes from its tile of {CUT_TILE} in the tile order"
+            tiles.iter().enumerate().all(|(v, &t)| t as usize == v / CUT_TILE),
+            "each vertex's cut comes from its tile of {CUT_TILE}"
         );
+        let (p, n) = (r.scene.world_positions(), r.scene.world_normals());
         let factors: Vec<Vec<f32>> = (0..p.len()).map(|v| visibility(r, v)).collect();
         let receivers: Vec<Receiver> =
             (0..p.len()).map(|v| Receiver { x: p[v], n: n[v], visibility: &factors[v] }).collect();
@@ -180,22 +179,14 @@ fn a_cut_allowed_no_error_is_the_full_gather_even_where_it_does_not_fit_its_list
         with_renderer(builtin("cornell").unwrap(), RenderSettings { gather, ..s.clone() }, |r| {
             let report = r.render().expect("frame");
             let irradiance = r.read_irradiance().expect("irradiance");
-            let evaluations = r.read_gather_evaluations().expect("evaluations");
-            // Each tile's evaluations, its vertices taken in the tile order.
-            let (p, n) = (r.scene.world_positions(), r.scene.world_normals());
-            let order = tile_order(&p.iter().copied().zip(n.iter().copied()).collect::<Vec<_>>());
-            let tiles: Vec<Vec<f32>> = order
-                .chunks(CUT_TILE)
-                .map(|t| t.iter().map(|&v| evaluations[v as usize]).collect())
-                .collect();
-            (irradiance, tiles, report.cut_fallback_tiles)
+            (irradiance, r.read_gather_evaluations().expect("evaluations"), report.cut_fallback_tiles)
         })
     };
     let (full, _, none) = render(GatherMethod::Full);
     assert_eq!(none, 0, "the full gather has no cut lists");
-    let (cut, tiles, fallbacks) = render(GatherMethod::Cut);
+    let (cut, evaluations, fallbacks) = render(GatherMethod::Cut);
     let vpls = lightwave::lightwave::vpl::vpl_count(1, s.vpls_per_ray) as f32;
-    let every = tiles.iter().filter(|tile| tile.iter().all(|&e| e >= vpls)).count();
+    let every = evaluations.chunks(CUT_TILE).filter(|tile| tile.iter().all(|&e| e >= vpls)).count();
     assert!(every >= 1, "no tile read every leaf: none overflowed");
     assert_eq!(fallbacks, every, "the tiles the report counts are the tiles that read every leaf");
     let max = full.iter().map(|f| f.max_element()).fold(0.0, f32::max);

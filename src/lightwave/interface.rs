@@ -71,8 +71,7 @@ pub mod specialization {
     pub const NEAR_FIELD: u32 = 2;
 }
 
-/// The cut gather's tile: vertices consecutive in the tile order (light_tree::tile_order)
-/// that share one cut (one workgroup), in
+/// The cut gather's tile: consecutive vertices that share one cut (one workgroup), in
 /// sub-blocks of `CUT_TILE / CUT_SUBS` whose bounds decide it, or where they are too
 /// loose their quarters' and vertices' bounds (see light_tree.rs).
 pub const CUT_TILE: u32 = 128;

@@ -30,14 +30,12 @@
 //!   radius from the receiver), and the clamped inverse square (to the box's nearest
 //!   point). A box wholly behind the receiver's plane, or whose VPLs all face away,
 //!   bounds to 0 and is skipped.
-//! - **A tile of receivers shares one cut**: [`CUT_TILE`] vertices (a GPU workgroup),
-//!   consecutive in the [`tile_order`], which sorts them by surface and then along a
-//!   Morton curve, whatever order the mesh has them in; in [`CUT_SUBS`] sub-blocks. A
-//!   node's bound over a block of receivers is its receiver cosine and lobe over the
-//!   box of their positions and the cone of their normals ([`direction_bound`]), over
-//!   the clamped squared distance between the two boxes ([`sub_bound`]). A tile's
-//!   vertices lie together on one surface, so its cut is the union of cuts that differ
-//!   little, and it is chosen once for 128 vertices.
+//! - **A tile of receivers shares one cut**: [`CUT_TILE`] consecutive vertices (a GPU
+//!   workgroup), in [`CUT_SUBS`] sub-blocks. A node's bound over a block of receivers
+//!   is its receiver cosine and lobe over the box of their positions and the cone of
+//!   their normals ([`direction_bound`]), over the clamped squared distance between the
+//!   two boxes ([`sub_bound`]). Consecutive vertices mostly share a wall, so a tile's
+//!   cut is the union of cuts that differ little, and it is chosen once for 128 vertices.
 //! - **The threshold** is lightcuts' relative one: a node is accepted when, for every
 //!   receiver of the tile, its bound is at most `cut_error` × that receiver's light. A
 //!   sub-block's bound under its least receiver's threshold settles it for all of them;
@@ -461,14 +459,13 @@ const CUT_HEADER: usize = super::interface::CUT_HEADER as usize;
 
 /// The words the tiles' lists have in the cut-list buffer, per tile, where a tile's own
 /// list may take more ([`CutListLayout`]): a tile's cut at 162,005 VPLs on cornell
-/// takes 1,411 words on average and 3,678 at most, and a fixed stride of the most a list
+/// takes 1,480 words on average and 3,792 at most, and a fixed stride of the most a list
 /// may take (65,536 words) made the buffer 133 MB per frame in flight on cornell-dense
 /// at a = 1°, nearly all of it never written.
 pub const CUT_SHARE: usize = 8192;
 
 /// Where things are in the cut-list buffer (gather.glsl's `cut_lists`): a header of
-/// `stride` words per tile of [`CUT_TILE`] vertices, then the tile order (each vertex in
-/// the order the tiles take them, [`tile_order`]), then the tiles' lists packed in
+/// `stride` words per tile of [`CUT_TILE`] vertices, then the tiles' lists packed in
 /// tile order into `tiles × share` words, then the list of every leaf. A tile's list
 /// takes at most `tile_words`; one that would take more, or that no longer fits in
 /// what the tiles before it left of the packed words, reads the list of every leaf.
@@ -512,19 +509,9 @@ impl CutListLayout {
         (tiles * self.share).max(floor)
     }
 
-    /// Where the tile order starts for `vertices`: after the tiles' headers.
-    pub fn order_at(&self, vertices: usize) -> usize {
-        vertices.div_ceil(CUT_TILE) * self.stride
-    }
-
-    /// Where the packed lists start for `vertices`: after the tile order.
-    fn lists_at(&self, vertices: usize) -> usize {
-        self.order_at(vertices) + vertices
-    }
-
     /// The buffer's words for `vertices`.
     pub fn words(&self, vertices: usize) -> usize {
-        self.lists_at(vertices) + self.lists_words(vertices) + self.leaves_words
+        vertices.div_ceil(CUT_TILE) * self.stride + self.lists_words(vertices) + self.leaves_words
     }
 
     /// Where each tile's list starts within the packed lists, given the words each
@@ -993,9 +980,9 @@ pub fn select_cut(tree: &LightTree, blocks: &TileBlocks, d_min2: f32, capacity: 
     TileCut { trees: Some(trees), bounds }
 }
 
-/// A tile's cut as the host chooses it (at most [`CUT_TILE`] receivers, consecutive in
-/// the tile order): each receiver's coarse estimate, the sub-blocks of
-/// `CUT_TILE / CUT_SUBS` receivers, then one walk for the tile ([`select_cut`]).
+/// A tile's cut as the host chooses it (at most [`CUT_TILE`] receivers, consecutive):
+/// each receiver's coarse estimate, the sub-blocks of `CUT_TILE / CUT_SUBS` receivers,
+/// then one walk for the tile ([`select_cut`]).
 fn choose_tile_cut(
     tree: &LightTree,
     coarse: &CoarseCut,
@@ -1012,8 +999,8 @@ fn choose_tile_cut(
 
 /// Each tile's cut as the host chooses them for a buffer laid out as `layout`, with
 /// where its list goes among the packed lists ([`CutListLayout::places`]): the cuts in
-/// parallel over tiles of [`CUT_TILE`] consecutive `points` (already in the tile
-/// order), then the places in tile order. A cut whose list has no place is the list of every leaf (`trees: None`).
+/// parallel over tiles of [`CUT_TILE`] consecutive `points`, then the places in tile
+/// order. A cut whose list has no place is the list of every leaf (`trees: None`).
 fn choose_cuts(
     tree: &LightTree,
     coarse: &CoarseCut,
@@ -1068,31 +1055,26 @@ fn sum_tile(
 
 /// Every tile's cut, as the shaders read them (gather.glsl's `cut_lists`, laid out as
 /// `layout` says), written into `words` (the mapped buffer itself: only the words the
-/// shaders read are written): per tile of [`CUT_TILE`] vertices, consecutive in
-/// `order` (the [`tile_order`] of these vertices), its header (where its list starts:
-/// among the packed lists, or the list of every leaf where its cut did not fit; the
-/// coarse cut's nodes; the bounds the walk took), then the order, then the lists, per
-/// tree a count and its nodes, then the list of every leaf. Chosen on the host, in
+/// shaders read are written): per tile of [`CUT_TILE`] consecutive vertices its header
+/// (where its list starts: among the packed lists, or the list of every leaf where its
+/// cut did not fit; the coarse cut's nodes; the bounds the walk took), then the lists,
+/// per tree a count and its nodes, then the list of every leaf. Chosen on the host, in
 /// parallel over tiles, whenever the VPLs change. Returns the most entries (nodes) a
 /// tile's list has, which the gather's dispatches must cover, and the tiles that read
 /// the list of every leaf.
 pub fn tile_cuts(
     tree: &LightTree,
-    (positions, normals, order): (&[Vec3], &[Vec3], &[u32]),
+    (positions, normals): (&[Vec3], &[Vec3]),
     falloff: Falloff,
     cut_error: f32,
     (layout, words): (CutListLayout, &mut [u32]),
 ) -> (u32, usize) {
-    assert_eq!(order.len(), positions.len(), "a tile order of every vertex");
-    let points: Vec<(Vec3, Vec3)> =
-        order.iter().map(|&v| (positions[v as usize], normals[v as usize])).collect();
+    let points: Vec<(Vec3, Vec3)> = positions.iter().copied().zip(normals.iter().copied()).collect();
     let coarse = CoarseCut::new(tree);
     let cuts = choose_cuts(tree, &coarse, &points, falloff, cut_error, layout);
-    let (order_at, lists_at) = (layout.order_at(points.len()), layout.lists_at(points.len()));
+    let lists_at = points.len().div_ceil(CUT_TILE) * layout.stride;
     let leaves_at = lists_at + layout.lists_words(points.len());
-    let (headers, rest) = words[..layout.words(points.len())].split_at_mut(order_at);
-    let (order_words, rest) = rest.split_at_mut(lists_at - order_at);
-    order_words.copy_from_slice(order);
+    let (headers, rest) = words[..layout.words(points.len())].split_at_mut(lists_at);
     let (lists, leaves) = rest.split_at_mut(leaves_at - lists_at);
     write_list(leaves, &every_leaf(tree));
     let every = ((tree.nodes.len() + tree.roots) / 2) as u32;
@@ -1165,10 +1147,9 @@ pub fn cut_vertex(
 }
 
 /// The cut gather at every receiver, the CPU oracle of what the GPU computes
-/// (`gather.glsl`): in the GPU's tiles of [`CUT_TILE`] vertices consecutive in the
-/// receivers' [`tile_order`], each tile's cut chosen as the host chooses it for the
-/// GPU, with the packed lists of a buffer laid out for this forest's VPLs and trees,
-/// then summed at each receiver. The results are in the receivers' own order.
+/// (`gather.glsl`): in the GPU's tiles of [`CUT_TILE`] consecutive vertices, each
+/// tile's cut chosen as the host chooses it for the GPU, with the packed lists of a
+/// buffer laid out for this forest's VPLs and trees, then summed at each receiver.
 pub fn gather_cut_tiles(
     receivers: &[Receiver],
     tree: &LightTree,
@@ -1177,84 +1158,10 @@ pub fn gather_cut_tiles(
 ) -> Vec<CutResult> {
     let layout = CutListLayout::new((tree.nodes.len() + tree.roots) / 2, tree.roots);
     let coarse = CoarseCut::new(tree);
-    let order = tile_order(&receivers.iter().map(|r| (r.x, r.n)).collect::<Vec<_>>());
-    let ordered: Vec<Receiver> = order.iter().map(|&v| receivers[v as usize]).collect();
-    let points: Vec<(Vec3, Vec3)> = ordered.iter().map(|r| (r.x, r.n)).collect();
+    let points: Vec<(Vec3, Vec3)> = receivers.iter().map(|r| (r.x, r.n)).collect();
     let cuts = choose_cuts(tree, &coarse, &points, falloff, cut_error, layout);
-    let tiles = ordered.par_chunks(CUT_TILE).zip(cuts.par_iter());
-    let in_order: Vec<CutResult> =
-        tiles.flat_map_iter(|(tile, (cut, _))| sum_tile(tree, &coarse, cut, tile, falloff)).collect();
-    let mut results = in_order.clone();
-    for (&v, result) in order.iter().zip(in_order) {
-        results[v as usize] = result;
-    }
-    results
-}
-
-/// The order in which the cut's tiles take the vertices (`points`: position, normal):
-/// each vertex's index, sorted by the axis its normal points most along (with its
-/// sign), then by a band of its plane's offset, n·(x − the box's lower corner), an
-/// eighth of the box's diagonal wide, then along a Morton curve through the points'
-/// box; ties in the points' own order.
-///
-/// *Why:* a tile's cut is the union of what its receivers need, so it grows with the
-/// tile's extent. In the mesh's own order a tile of 128 vertices can be a strip across
-/// a whole wall (the built-in scenes' rows of quads), and in a mesh whose vertices come
-/// in no spatial order it spans the scene: on cornell with its vertices shuffled, a
-/// tile's list took 3.0 times the entries at 6,485 VPLs and 4.8 times at 162,005. Sorted
-/// this way every order of the same mesh gives the same tiles, and the lists are shorter
-/// than in the built-in scenes' own order: on cornell 736 against 788 entries at 6,485
-/// VPLs and 1,411 against 1,482 at 162,005, on cornell-dense 477 against 615
-/// (docs/performance.md). The normal's axis and the
-/// plane's band keep a tile on one side of one surface, where a Morton curve alone
-/// would jump between the walls it passes and makes the lists longer than the mesh's
-/// order does.
-pub fn tile_order(points: &[(Vec3, Vec3)]) -> Vec<u32> {
-    assert!(u32::try_from(points.len()).is_ok(), "{} vertices: more than 32-bit indices hold", points.len());
-    let (mut lower, mut upper) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for &(x, _) in points {
-        (lower, upper) = (lower.min(x), upper.max(x));
-    }
-    let extent = (upper - lower).max(Vec3::splat(f32::MIN_POSITIVE));
-    let diagonal = extent.length();
-    let key = |&(x, n): &(Vec3, Vec3)| -> u64 {
-        let a = n.abs();
-        let axis = if a.x >= a.y && a.x >= a.z {
-            0
-        } else if a.y >= a.z {
-            1
-        } else {
-            2
-        };
-        let side = 2 * axis + u64::from(n[axis as usize] < 0.0);
-        // n·(x − lower) lies within ±diagonal: bands −8..=8, shifted to 0..=16.
-        let band = (n.dot(x - lower) / diagonal * PLANE_BANDS).floor().clamp(-PLANE_BANDS, PLANE_BANDS);
-        let cell = ((x - lower) / extent * MORTON_CELLS).clamp(Vec3::ZERO, Vec3::splat(MORTON_CELLS - 1.0));
-        let morton =
-            spread_bits(cell.x as u64) | spread_bits(cell.y as u64) << 1 | spread_bits(cell.z as u64) << 2;
-        side << 59 | ((band + PLANE_BANDS) as u64) << 54 | morton
-    };
-    let keys: Vec<u64> = points.iter().map(key).collect();
-    let mut order: Vec<u32> = (0..points.len() as u32).collect();
-    order.sort_unstable_by_key(|&v| (keys[v as usize], v));
-    order
-}
-
-/// [`tile_order`]'s bands of a plane's offset on each side of 0, per box diagonal, and
-/// its Morton curve's cells along each axis of the box (18 bits each, so the key's 54
-/// bits of curve, 5 of band and 3 of side fill 62 bits).
-const PLANE_BANDS: f32 = 8.0;
-const MORTON_CELLS: f32 = (1u32 << 18) as f32;
-
-/// The low 21 bits of `v`, two zero bits after each: one coordinate of a 3D Morton code.
-fn spread_bits(v: u64) -> u64 {
-    let mut x = v & 0x1f_ffff;
-    x = (x | x << 32) & 0x1f_0000_0000_ffff;
-    x = (x | x << 16) & 0x1f_0000_ff00_00ff;
-    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
-    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
-    x = (x | x << 2) & 0x1249_2492_4924_9249;
-    x
+    let tiles = receivers.par_chunks(CUT_TILE).zip(cuts.par_iter());
+    tiles.flat_map_iter(|(tile, (cut, _))| sum_tile(tree, &coarse, cut, tile, falloff)).collect()
 }
 
 /// The cut gather at every vertex, global visibility (all factors 1).

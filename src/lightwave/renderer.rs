@@ -124,9 +124,6 @@ pub struct Renderer {
     cut_entries: u32,
     /// The tiles that gather every VPL, as the cuts were last chosen.
     cut_fallback_tiles: usize,
-    /// The order the cut's tiles take the vertices in (light_tree::tile_order), and the
-    /// objects' transforms it was sorted for: the vertices move only with them.
-    tile_order: (Vec<Mat4>, Vec<u32>),
     /// The integrated method's in-between VPLs of the last recomputed frame (see
     /// [`in_between_eyes`]); empty in the other modes.
     in_between: Vec<Vpl>,
@@ -201,7 +198,6 @@ impl Renderer {
             cut_selection_ms: 0.0,
             cut_entries: 0,
             cut_fallback_tiles: 0,
-            tile_order: (Vec::new(), Vec::new()),
             cluster_count: 0,
             in_between: Vec::new(),
             next_slot: 0,
@@ -424,16 +420,11 @@ impl Renderer {
         }
         let started = std::time::Instant::now();
         let (positions, normals) = (self.scene.world_positions(), self.scene.world_normals());
-        let transforms = self.object_transforms();
-        if self.tile_order.0 != transforms || self.tile_order.1.len() != positions.len() {
-            let points: Vec<(Vec3, Vec3)> = positions.iter().copied().zip(normals.iter().copied()).collect();
-            self.tile_order = (transforms, super::light_tree::tile_order(&points));
-        }
         let layout = self.cut_list_layout();
         let words = self.slots[index].cut_lists.mapped_mut::<u32>();
         let (longest, fallbacks) = super::light_tree::tile_cuts(
             &self.light_tree,
-            (&positions, &normals, &self.tile_order.1),
+            (&positions, &normals),
             self.falloff,
             self.settings.cut_error,
             (layout, words),
@@ -661,8 +652,8 @@ impl Renderer {
     }
 
     /// The tile each vertex's cut was shared in (the cut gather's workgroup, of
-    /// `CUT_TILE` vertices consecutive in `light_tree::tile_order`, as the oracle,
-    /// `light_tree::gather_cut_tiles`, takes them).
+    /// `CUT_TILE` consecutive vertices, as the oracle, `light_tree::gather_cut_tiles`,
+    /// takes them).
     pub fn read_gather_tiles(&self) -> GpuResult<Vec<u32>> {
         let raw = self.read_visibility_buffer()?;
         Ok(raw.iter().map(|v| v[3] as u32).collect())

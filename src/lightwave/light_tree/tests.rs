@@ -340,7 +340,7 @@ fn the_packed_lists_place_each_tile_where_the_tiles_before_it_stopped_while_they
         small.places(&[Some(1001), Some(1001), None, Some(5)]),
         [Some(0), Some(1001), None, Some(2002)]
     );
-    assert_eq!(small.words(3 * CUT_TILE), 3 * CUT_HEADER + 3 * CUT_TILE + 3 * 1001 + 1001);
+    assert_eq!(small.words(3 * CUT_TILE), 3 * CUT_HEADER + 3 * 1001 + 1001);
     // Over it, the tiles share CUT_SHARE words each: what long lists take, a later long
     // one finds gone, and a later short one may still fit.
     let long = 20_000;
@@ -353,11 +353,11 @@ fn the_packed_lists_place_each_tile_where_the_tiles_before_it_stopped_while_they
     let three = 3 * long;
     let expected = [Some(0), Some(long), Some(2 * long), Some(three), None, Some(three + 100), None];
     assert_eq!(large.places(&lists), [&expected[..], &[Some(three + 200), Some(three + 205)]].concat());
-    assert_eq!(large.words(tiles * CUT_TILE), tiles * (CUT_HEADER + CUT_TILE + CUT_SHARE) + long);
+    assert_eq!(large.words(tiles * CUT_TILE), tiles * CUT_HEADER + tiles * CUT_SHARE + long);
     // A mesh of fewer tiles than the longest list needs shares still holds one.
     let one = CutListLayout::new(5 * CUT_SHARE, 1);
     assert_eq!(one.places(&[Some(one.tile_words)]), [Some(0)]);
-    assert_eq!(one.words(CUT_TILE), CUT_HEADER + CUT_TILE + (CUT_LIST - CUT_HEADER) + one.leaves_words);
+    assert_eq!(one.words(CUT_TILE), CUT_HEADER + (CUT_LIST - CUT_HEADER) + one.leaves_words);
 }
 
 #[test]
@@ -374,18 +374,12 @@ fn a_tile_whose_list_finds_the_packed_words_gone_reads_the_list_of_every_leaf() 
     let layout = CutListLayout::new(vpls.len(), 1);
     let mut words = vec![u32::MAX; layout.words(points)];
     let falloff = Falloff::clamped(0.05);
-    // Along one line on one plane the tile order is the mesh's.
-    let order: Vec<u32> = (0..points as u32).collect();
-    let ordered: Vec<(Vec3, Vec3)> = positions.iter().copied().zip(normals.iter().copied()).collect();
-    assert_eq!(tile_order(&ordered), order);
-    let (longest, every_vpl) =
-        tile_cuts(&tree, (&positions, &normals, &order), falloff, 0.0, (layout, &mut words));
+    let (longest, every_vpl) = tile_cuts(&tree, (&positions, &normals), falloff, 0.0, (layout, &mut words));
     assert_eq!((longest as usize, every_vpl), (vpls.len(), 1));
     let list = vpls.len() + 1;
     let packed = CUT_LIST - CUT_HEADER;
     assert!(3 * list <= packed && 4 * list > packed && 4 * CUT_SHARE < packed);
-    assert_eq!(words[4 * CUT_HEADER..4 * CUT_HEADER + points], order[..], "the tile order after the headers");
-    let lists_at = 4 * CUT_HEADER + points;
+    let lists_at = 4 * CUT_HEADER;
     let starts: Vec<u32> = (0..4).map(|t| words[t * CUT_HEADER]).collect();
     let expected = [lists_at, lists_at + list, lists_at + 2 * list, lists_at + packed].map(|w| w as u32);
     assert_eq!(starts, expected);
@@ -543,69 +537,4 @@ fn the_coarse_estimate_in_lanes_is_the_one_at_a_time_estimate_exactly() {
         let cut = estimates[0].iter().zip(&estimates[1]).filter(|(a, b)| a != b).count();
         assert!(cut > 0, "{lobe:?}: the near field's cut left no node out");
     }
-}
-
-#[test]
-fn a_morton_coordinates_bits_are_spread_two_apart() {
-    // Against the bit-by-bit definition: bit b of the coordinate lands at bit 3b.
-    let naive = |v: u64| (0..21).fold(0u64, |acc, b| acc | ((v >> b) & 1) << (3 * b));
-    let mut v = 0x9e37_79b9_7f4a_7c15u64;
-    for _ in 0..1000 {
-        v = v.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-        let coordinate = v >> 43;
-        assert_eq!(spread_bits(coordinate), naive(coordinate), "{coordinate:#x}");
-    }
-    assert_eq!(spread_bits(0x1f_ffff), 0x1249_2492_4924_9249);
-}
-
-#[test]
-fn the_tile_order_is_the_same_tiles_whatever_order_the_mesh_has() {
-    let scene = builtin("cornell").expect("cornell");
-    let points: Vec<(Vec3, Vec3)> =
-        scene.mesh.positions.iter().copied().zip(scene.mesh.normals.iter().copied()).collect();
-    let order = tile_order(&points);
-    let mut seen = vec![false; points.len()];
-    order.iter().for_each(|&v| seen[v as usize] = true);
-    assert!(seen.iter().all(|&s| s), "a permutation of the vertices");
-    // Shuffled, the same points come out in the same sequence (no two cornell vertices
-    // share both position and normal, so the sequence is the points').
-    let mut shuffled: Vec<usize> = (0..points.len()).collect();
-    let mut random = crate::lightwave::visibility::SplitMix64(7);
-    for i in (1..shuffled.len()).rev() {
-        shuffled.swap(i, (random.next_u64() % (i as u64 + 1)) as usize);
-    }
-    let mixed: Vec<(Vec3, Vec3)> = shuffled.iter().map(|&v| points[v]).collect();
-    let sequence = |pts: &[(Vec3, Vec3)], order: &[u32]| -> Vec<(Vec3, Vec3)> {
-        order.iter().map(|&v| pts[v as usize]).collect()
-    };
-    assert_eq!(sequence(&mixed, &tile_order(&mixed)), sequence(&points, &order));
-    // Every tile lies on one side of one plane but where a side's vertices run out, and
-    // the median tile's box is smaller than the mesh's order's strips of two rows of
-    // quads across a wall (a Morton curve's runs are not all compact: 1.41 against 2.02).
-    let span = |tile: &[(Vec3, Vec3)]| {
-        let (lo, hi) =
-            tile.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), p| (l.min(p.0), h.max(p.0)));
-        (hi - lo).length()
-    };
-    let median_span = |seq: &[(Vec3, Vec3)]| {
-        let mut spans: Vec<f32> = seq.chunks(CUT_TILE).map(span).collect();
-        spans.sort_by(f32::total_cmp);
-        spans[spans.len() / 2]
-    };
-    let (sorted_span, mesh_span) = (median_span(&sequence(&points, &order)), median_span(&points));
-    assert!(
-        sorted_span < 0.75 * mesh_span,
-        "median tile diagonal {sorted_span} against the mesh order's {mesh_span}"
-    );
-    // A tile that mixes planes straddles where one plane's run ends: at most one per
-    // plane but the last.
-    let plane = |&(x, n): &(Vec3, Vec3)| {
-        ((n * 1000.0).round().to_array().map(|c| c as i32), (n.dot(x) * 1000.0).round() as i32)
-    };
-    let planes: std::collections::BTreeSet<_> = points.iter().map(plane).collect();
-    let mixed = sequence(&points, &order)
-        .chunks(CUT_TILE)
-        .filter(|t| t.iter().any(|p| plane(p) != plane(&t[0])))
-        .count();
-    assert!(mixed < planes.len(), "{mixed} tiles mix the {} planes", planes.len());
 }
