@@ -49,7 +49,7 @@ fn a_tiny_sweep_gives_the_seeds_rows_and_parseable_files() {
     let labels: Vec<&str> = result.rows.iter().map(|r| r.label.as_str()).collect();
     assert_eq!(labels, ["2", "6", "10"]);
     for (row, seed_row) in result.rows.iter().zip(table.rows) {
-        assert_eq!((row.width, row.height, row.vpls, row.seed_fps), (80, 45, 185, seed_row.fps));
+        assert_eq!((row.width, row.height, row.vpls, row.thesis_fps), (80, 45, 185, seed_row.fps));
         assert!(row.fps > 0.0 && row.gpu_frame_ms > 0.0 && row.cpu_frame_ms > 0.0, "{row:?}");
         assert_eq!(row.pass_ms.len(), 5);
         assert!(row.pass_ms.iter().all(|p| p.is_some_and(|ms| ms >= 0.0)), "{row:?}");
@@ -91,7 +91,7 @@ fn the_shape_table_derives_its_ratios_in_one_run() {
     assert_eq!(r.measurements.len(), 11, "2 methods (accurate three times), 5 more K, 2 more scenes");
     assert!(r.measurements.iter().all(|m| m.gpu_frame_ms > 0.0 && m.fps > 0.0));
     let (ia, sd) = (&r.integrated_over_accurate, &r.static_over_dynamic);
-    assert!(ia.ratio > 0.0 && ia.ratio.is_finite() && (ia.seed.unwrap() - 55.0 / 34.0).abs() < 1e-12);
+    assert!(ia.ratio > 0.0 && ia.ratio.is_finite() && (ia.thesis.unwrap() - 55.0 / 34.0).abs() < 1e-12);
     assert!(sd.ratio > 0.0 && sd.ratio < 1.0, "a static frame is cheaper: {sd:?}");
     let cd = &r.camera_over_dynamic;
     assert!(cd.ratio > sd.ratio && cd.ratio < 1.0, "the raster costs more than nothing: {cd:?}");

@@ -65,7 +65,7 @@ pub struct BenchArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Measure the gather's throughput against the CPU reference instead (its flags:
-    /// --scenes, --runs, --angle, --vpls-per-ray).
+    /// --scenes, --runs, --angles, --vpls-per-ray, --cut-error, --plot).
     #[arg(long)]
     pub gather: bool,
     #[command(flatten)]

@@ -11,7 +11,8 @@ use std::path::Path;
 /// The scene flags every command shares.
 #[derive(clap::Args, Debug, Clone)]
 pub struct SceneArgs {
-    /// A built-in scene (cornell: 6.5k vertices; cornell-dense: 65k) or a .gltf/.glb file.
+    /// A built-in scene (cornell: 6.5k vertices; cornell-dense: 65k; cornell-textured:
+    /// cornell with a checker texture on its tall box) or a .gltf/.glb file.
     #[arg(long, default_value = "cornell")]
     pub scene: String,
     /// glTF: subdivide triangles until no edge is longer than this (metres); default from

@@ -15,12 +15,12 @@ use serde::Serialize;
 pub struct RowResult {
     /// The thesis's label of the row.
     pub label: String,
-    pub seed_scene: String,
+    pub thesis_scene: String,
     pub scene: String,
     pub vertices: usize,
     pub mode: Mode,
-    pub seed_width: u32,
-    pub seed_height: u32,
+    pub thesis_width: u32,
+    pub thesis_height: u32,
     /// The screen it ran at (the thesis's unless --quick).
     pub width: u32,
     pub height: u32,
@@ -32,11 +32,11 @@ pub struct RowResult {
     pub steps: Option<u32>,
     /// Indirect shadows per vertex.
     pub shadows: u32,
-    pub seed_fps: f64,
+    pub thesis_fps: f64,
     /// 1000 / the median GPU frame ms.
     pub fps: f64,
     /// This row's FPS over the first row's, the thesis's and ours.
-    pub seed_rel: f64,
+    pub thesis_rel: f64,
     pub rel: f64,
     pub gpu_frame_ms: f64,
     pub cpu_frame_ms: f64,
@@ -95,9 +95,9 @@ pub fn run_table(bench: &mut Bench, table: &SeedTable) -> Result<TableResult, Ap
     for (i, row) in table.rows.iter().enumerate() {
         rows.push(run_row(bench, table, i, row)?);
     }
-    let (seed0, fps0) = (rows[0].seed_fps, rows[0].fps);
+    let (seed0, fps0) = (rows[0].thesis_fps, rows[0].fps);
     for r in &mut rows {
-        r.seed_rel = r.seed_fps / seed0;
+        r.thesis_rel = r.thesis_fps / seed0;
         r.rel = r.fps / fps0;
     }
     Ok(TableResult {
@@ -117,12 +117,12 @@ fn run_row(bench: &mut Bench, table: &SeedTable, index: usize, row: &SeedRow) ->
     let median = |p: &str| summary.pass(p).map(|p| p.stats.median_ms);
     Ok(RowResult {
         label: row.label.to_owned(),
-        seed_scene: row.scene.seed_label().to_owned(),
+        thesis_scene: row.scene.seed_label().to_owned(),
         scene: row.scene.builtin().to_owned(),
         vertices: scene.mesh.vertex_count(),
         mode: row.mode,
-        seed_width: row.width,
-        seed_height: row.height,
+        thesis_width: row.width,
+        thesis_height: row.height,
         width: settings.width,
         height: settings.height,
         angle: row.angle,
@@ -135,9 +135,9 @@ fn run_row(bench: &mut Bench, table: &SeedTable, index: usize, row: &SeedRow) ->
         indirect_maps: settings.indirect_map_count(),
         steps: (row.mode == Mode::Integrated).then_some(row.steps),
         shadows: settings.num_indirect_shadows(),
-        seed_fps: row.fps,
+        thesis_fps: row.fps,
         fps: summary.fps,
-        seed_rel: 1.0,
+        thesis_rel: 1.0,
         rel: 1.0,
         gpu_frame_ms: summary.gpu_frame.median_ms,
         cpu_frame_ms: summary.cpu_frame_ms,
@@ -180,13 +180,13 @@ fn seed_table(t: &TableResult) -> Table {
         .column("#", "row", Right)
         .column("thesis row", "label", Left)
         .markdown_column("scene", Left)
-        .csv_column("seed_scene")
+        .csv_column("thesis_scene")
         .csv_column("scene")
         .csv_column("vertices")
         .column("method", "mode", Left)
         .markdown_column("resolution", Left)
-        .csv_column("seed_width")
-        .csv_column("seed_height")
+        .csv_column("thesis_width")
+        .csv_column("thesis_height")
         .csv_column("width")
         .csv_column("height")
         .column("angle", "angle", Right)
@@ -195,9 +195,9 @@ fn seed_table(t: &TableResult) -> Table {
         .column("ISMs", "indirect_maps", Right)
         .column("steps", "steps", Right)
         .column("shadows", "shadows", Right)
-        .column("thesis GTX 465 FPS", "seed_fps", Right)
+        .column("thesis GTX 465 FPS", "thesis_fps", Right)
         .column("FPS here", "fps", Right)
-        .column("thesis rel.", "seed_rel", Right)
+        .column("thesis rel.", "thesis_rel", Right)
         .column("rel. here", "rel", Right)
         .column("GPU frame ms", "gpu_frame_ms", Right)
         .column("CPU frame ms", "cpu_frame_ms", Right);
@@ -209,14 +209,14 @@ fn seed_table(t: &TableResult) -> Table {
             Cell::text(&t.id),
             Cell::text(i + 1),
             Cell::text(&r.label),
-            Cell::text(format!("{} ({}, {} v)", r.seed_scene, r.scene, r.vertices)),
-            Cell::text(&r.seed_scene),
+            Cell::text(format!("{} ({}, {} v)", r.thesis_scene, r.scene, r.vertices)),
+            Cell::text(&r.thesis_scene),
             Cell::text(&r.scene),
             Cell::text(r.vertices),
             Cell::text(r.mode.as_str()),
             Cell::text(resolution_cell(r)),
-            Cell::text(r.seed_width),
-            Cell::text(r.seed_height),
+            Cell::text(r.thesis_width),
+            Cell::text(r.thesis_height),
             Cell::text(r.width),
             Cell::text(r.height),
             Cell::text(r.angle),
@@ -225,9 +225,9 @@ fn seed_table(t: &TableResult) -> Table {
             Cell::text(r.indirect_maps),
             Cell::text_or_nothing(r.steps),
             Cell::text(r.shadows),
-            Cell::text(r.seed_fps),
+            Cell::text(r.thesis_fps),
             Cell::fixed(r.fps, 2, 4),
-            Cell::fixed(r.seed_rel, 2, 4),
+            Cell::fixed(r.thesis_rel, 2, 4),
             Cell::fixed(r.rel, 2, 4),
             Cell::fixed(r.gpu_frame_ms, 1, 4),
             Cell::fixed(r.cpu_frame_ms, 1, 4),
@@ -238,8 +238,8 @@ fn seed_table(t: &TableResult) -> Table {
 }
 
 fn resolution_cell(r: &RowResult) -> String {
-    let seed = format!("{}x{}", r.seed_width, r.seed_height);
-    if (r.width, r.height) == (r.seed_width, r.seed_height) {
+    let seed = format!("{}x{}", r.thesis_width, r.thesis_height);
+    if (r.width, r.height) == (r.thesis_width, r.thesis_height) {
         seed
     } else {
         format!("{seed} (ran {}x{})", r.width, r.height)
@@ -259,9 +259,9 @@ pub fn table_csv(t: &TableResult) -> String {
 
 /// The plot of a seed table: measured FPS, and the thesis's scaled to the first row.
 pub fn table_chart(t: &TableResult, param: Param) -> plot::Chart {
-    let scale = t.rows[0].fps / t.rows[0].seed_fps;
+    let scale = t.rows[0].fps / t.rows[0].thesis_fps;
     let measured = t.rows.iter().map(|r| (r.x, r.fps)).collect();
-    let seed = t.rows.iter().map(|r| (r.x, r.seed_fps * scale)).collect();
+    let seed = t.rows.iter().map(|r| (r.x, r.thesis_fps * scale)).collect();
     let quick = if t.options.screen_divisor > 1 { " (quick)" } else { "" };
     let complexity = param == Param::Row;
     plot::Chart {

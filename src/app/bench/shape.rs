@@ -123,16 +123,16 @@ pub struct Ratio {
     pub numerator_ms: f64,
     pub denominator_ms: f64,
     pub ratio: f64,
-    pub seed: Option<f64>,
+    pub thesis: Option<f64>,
     /// Met when the ratio is at most this.
     pub target: f64,
     pub met: bool,
 }
 
 impl Ratio {
-    fn new(numerator_ms: f64, denominator_ms: f64, seed: Option<f64>, target: f64) -> Ratio {
+    fn new(numerator_ms: f64, denominator_ms: f64, thesis: Option<f64>, target: f64) -> Ratio {
         let ratio = numerator_ms / denominator_ms;
-        Ratio { numerator_ms, denominator_ms, ratio, seed, target, met: ratio <= target }
+        Ratio { numerator_ms, denominator_ms, ratio, thesis, target, met: ratio <= target }
     }
 }
 
@@ -178,13 +178,13 @@ pub struct Scaling {
     pub time_ratio: f64,
     pub count_ratio: f64,
     /// The thesis's (count, frame ms = 1000 / FPS), and its line if it has 3 points or more.
-    pub seed_points: Vec<(f64, f64)>,
-    pub seed_fit: Option<Fit>,
+    pub thesis_points: Vec<(f64, f64)>,
+    pub thesis_fit: Option<Fit>,
     pub near_linear: bool,
 }
 
 impl Scaling {
-    fn new(mut points: Vec<(f64, f64, Option<f64>)>, seed_points: Vec<(f64, f64)>) -> Scaling {
+    fn new(mut points: Vec<(f64, f64, Option<f64>)>, thesis_points: Vec<(f64, f64)>) -> Scaling {
         points.sort_by(|a, b| a.0.total_cmp(&b.0));
         let frame_fit = Fit::of(&points.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>());
         let gathers: Option<Vec<(f64, f64)>> = points.iter().map(|p| p.2.map(|g| (p.0, g))).collect();
@@ -194,8 +194,8 @@ impl Scaling {
             gather_fit: gathers.map(|g| Fit::of(&g)),
             time_ratio: last.1 / first.1,
             count_ratio: last.0 / first.0,
-            seed_fit: (seed_points.len() >= 3).then(|| Fit::of(&seed_points)),
-            seed_points,
+            thesis_fit: (thesis_points.len() >= 3).then(|| Fit::of(&thesis_points)),
+            thesis_points,
             near_linear: frame_fit.r2 >= NEAR_LINEAR_R2,
             points,
         }
@@ -357,7 +357,7 @@ fn figures(r: &ShapeResult) -> Table {
     table.row([
         Cell::text("integrated 10 steps / accurate 20 maps, GPU frame time"),
         Cell::text(format!("{:.2}× ({:.1} / {:.1} ms)", ia.ratio, ia.numerator_ms, ia.denominator_ms)),
-        Cell::text(format!("{:.2}× (55 / 34 FPS)", ia.seed.unwrap_or(f64::NAN))),
+        Cell::text(format!("{:.2}× (55 / 34 FPS)", ia.thesis.unwrap_or(f64::NAN))),
         Cell::text(format!("≤ {}×", ia.target)),
         Cell::text(yes(ia.met)),
     ]);
@@ -382,10 +382,10 @@ fn percent_row(what: &str, r: &Ratio) -> [Cell; 5] {
 }
 
 fn scaling_row(what: &str, s: &Scaling, per: f64, unit: &str) -> [Cell; 5] {
-    let seed = match &s.seed_fit {
+    let seed = match &s.thesis_fit {
         Some(f) => fit_cell(f, per, unit),
         None => {
-            let (a, b) = (s.seed_points[0], s.seed_points[s.seed_points.len() - 1]);
+            let (a, b) = (s.thesis_points[0], s.thesis_points[s.thesis_points.len() - 1]);
             format!(
                 "×{:.1} time for ×{:.1} {unit} ({:.0} → {:.0} FPS)",
                 b.1 / a.1,
@@ -487,8 +487,8 @@ pub fn charts(r: &ShapeResult) -> Vec<(&'static str, plot::Chart)> {
 fn scaling_chart(title: &str, x_label: &str, s: &Scaling) -> plot::Chart {
     let measured: Vec<(f64, f64)> = s.points.iter().map(|p| (p.0, p.1)).collect();
     let fit = measured.iter().map(|p| (p.0, s.frame_fit.at(p.0))).collect();
-    let scale = measured[0].1 / s.seed_points[0].1;
-    let seed = s.seed_points.iter().map(|p| (p.0, p.1 * scale)).collect();
+    let scale = measured[0].1 / s.thesis_points[0].1;
+    let seed = s.thesis_points.iter().map(|p| (p.0, p.1 * scale)).collect();
     plot::Chart {
         title: title.to_owned(),
         x_label: x_label.to_owned(),
