@@ -92,6 +92,14 @@ fn the_shape_table_derives_its_ratios_in_one_run() {
     assert!(r.measurements.iter().all(|m| m.gpu_frame_ms > 0.0 && m.fps > 0.0));
     let (ia, sd) = (&r.integrated_over_accurate, &r.static_over_dynamic);
     assert!(ia.ratio > 0.0 && ia.ratio.is_finite() && (ia.thesis.unwrap() - 55.0 / 34.0).abs() < 1e-12);
+    // In turns: one ratio per round, the median of them the figure (5 rounds: the third).
+    let turns = &r.integrated_over_accurate_in_turns;
+    assert_eq!(turns.rounds.len(), shape::TURN_ROUNDS);
+    let mut ratios: Vec<f64> = turns.rounds.iter().map(|(n, d)| n / d).collect();
+    assert!(ratios.iter().all(|x| *x > 0.0 && x.is_finite()), "{turns:?}");
+    ratios.sort_by(f64::total_cmp);
+    assert_eq!(turns.ratio, ratios[2]);
+    assert_eq!(turns.met, turns.ratio <= shape::TARGET_INTEGRATED_OVER_ACCURATE);
     assert!(sd.ratio > 0.0 && sd.ratio < 1.0, "a static frame is cheaper: {sd:?}");
     let cd = &r.camera_over_dynamic;
     assert!(cd.ratio > sd.ratio && cd.ratio < 1.0, "the raster costs more than nothing: {cd:?}");
@@ -99,7 +107,7 @@ fn the_shape_table_derives_its_ratios_in_one_run() {
     assert_eq!(r.vertices.points.len(), 3);
     assert!(r.vpls.frame_fit.r2 <= 1.0 + 1e-12 && r.vertices.count_ratio > 9.0);
     let rows = markdown_rows(&shape::markdown(&r));
-    assert_eq!(rows.len(), 2 + 5 + 2 + 11, "the figures, then every measurement");
+    assert_eq!(rows.len(), 2 + 6 + 2 + 11, "the figures, then every measurement");
     let csv = shape::csv(&r);
     let lines: Vec<usize> = csv.lines().map(|l| l.split(',').count()).collect();
     assert!(lines.iter().all(|&n| n == lines[0]), "{csv}");

@@ -1,7 +1,8 @@
 //! `bench --table shape`: the figures docs/performance.md reports, measured side by side in one
 //! run on one device, so their ratios compare like with like:
 //! * integrated at 10 steps (120 shadows) against accurate with 20 maps (the thesis: 1.6×
-//!   slower for integrated, 55 against 34 FPS; the target: ≤ 0.6×);
+//!   slower for integrated, 55 against 34 FPS; the target: ≤ 0.6×), from their rows and
+//!   again timed in turns ([`InTurns`]);
 //! * a static frame against a dynamic one, accurate with 20 maps (target: ≤ 5%), and a
 //!   frame in which only the camera moved (the lighting reused, the raster re-run);
 //! * the frame time against the VPL count (K = 1..6 VPLs per ray, a = 5°) and against the
@@ -12,7 +13,7 @@
 //! screens scaled as `--quick` says.
 use super::seed::{self, SeedTable};
 use super::{estimate_ms as row_estimate_ms, markdown_preamble, plot, Bench, BenchOptions};
-use crate::app::profile::{Motion, Summary};
+use crate::app::profile::{Motion, Stats, Summary};
 use crate::app::table::{Align, Cell, Table, NOTHING};
 use crate::app::AppError;
 use crate::lightwave::renderer::pass;
@@ -27,6 +28,8 @@ pub const REFINED: &str = "cornell-refined";
 pub const REFINE_MAX_EDGE: f32 = 0.1;
 /// A sweep whose least-squares line explains this much of the variance is near-linear.
 pub const NEAR_LINEAR_R2: f64 = 0.95;
+/// Rounds of integrated against accurate timed in turns ([`InTurns`]).
+pub const TURN_ROUNDS: usize = 5;
 /// The targets docs/performance.md states.
 pub const TARGET_INTEGRATED_OVER_ACCURATE: f64 = 0.6;
 pub const TARGET_STATIC_OVER_DYNAMIC: f64 = 0.05;
@@ -87,11 +90,13 @@ fn plan(options: &BenchOptions) -> Vec<Step> {
     steps
 }
 
-/// The estimated cost of the whole plan, for the progress bar.
+/// The estimated cost of the whole plan, for the progress bar: its rows, and the rounds
+/// in turns, about one more row of each method.
 pub fn estimate_ms(bench: &mut Bench) -> Result<u64, AppError> {
     let mut total = 0;
     for s in plan(&bench.options) {
-        total += row_estimate_ms(&bench.scene(s.scene)?, &s.settings, &bench.options, s.motions);
+        let row = row_estimate_ms(&bench.scene(s.scene)?, &s.settings, &bench.options, s.motions);
+        total += if s.group == "methods" { 2 * row } else { row };
     }
     Ok(total)
 }
@@ -202,6 +207,38 @@ impl Scaling {
     }
 }
 
+/// One frame time over another, the two timed in turns: both renderers built once, then
+/// [`TURN_ROUNDS`] rounds, each a block of frames of the numerator's and then of the
+/// denominator's; the ratio is the median of the rounds' ratios of their median GPU
+/// frames. Rows timed one after the other see this machine's speed drift (lavapipe on a
+/// shared host: up to 2× within minutes); in turns both sides of each ratio see it alike,
+/// as `bench --gather`'s cut growth does.
+#[derive(Clone, Debug, Serialize)]
+pub struct InTurns {
+    /// Per round, the numerator's and the denominator's median GPU frame ms.
+    pub rounds: Vec<(f64, f64)>,
+    pub ratio: f64,
+    pub target: f64,
+    pub met: bool,
+}
+
+impl InTurns {
+    fn new(rounds: Vec<(f64, f64)>, target: f64) -> InTurns {
+        let ratios: Vec<f64> = rounds.iter().map(|(n, d)| n / d).collect();
+        let ratio = Stats::of(&ratios).map_or(f64::NAN, |s| s.median_ms);
+        InTurns { rounds, ratio, target, met: ratio <= target }
+    }
+}
+
+/// Integrated's and accurate's methods rows, timed in turns ([`InTurns`]).
+fn in_turns(bench: &mut Bench, numerator: &Step, denominator: &Step) -> Result<InTurns, AppError> {
+    let scene = bench.scene(denominator.scene)?;
+    let what = "table shape: integrated and accurate in turns";
+    let medians =
+        bench.measure_in_turns(&scene, &[&numerator.settings, &denominator.settings], TURN_ROUNDS, what)?;
+    Ok(InTurns::new(medians.iter().map(|m| (m[0], m[1])).collect(), TARGET_INTEGRATED_OVER_ACCURATE))
+}
+
 /// Everything `--table shape` measured and derived.
 #[derive(Clone, Debug, Serialize)]
 pub struct ShapeResult {
@@ -209,6 +246,7 @@ pub struct ShapeResult {
     pub options: BenchOptions,
     pub measurements: Vec<Measurement>,
     pub integrated_over_accurate: Ratio,
+    pub integrated_over_accurate_in_turns: InTurns,
     pub static_over_dynamic: Ratio,
     /// Held to the same target, though the raster it re-runs is the frame's whole cost.
     pub camera_over_dynamic: Ratio,
@@ -227,7 +265,8 @@ pub fn run(bench: &mut Bench) -> Result<ShapeResult, AppError> {
             measurements.push(measurement(step, &scene, *motion, summary));
         }
     }
-    derive(bench, measurements)
+    let in_turns = in_turns(bench, &steps[1], &steps[0])?;
+    derive(bench, measurements, in_turns)
 }
 
 fn measurement(step: &Step, scene: &Scene, motion: Motion, summary: &Summary) -> Measurement {
@@ -257,7 +296,7 @@ fn seed_ms(table: &SeedTable, rows: &[usize], count: impl Fn(&seed::SeedRow) -> 
     rows.iter().map(|&i| &table.rows[i]).map(|r| (count(r), 1000.0 / r.fps)).collect()
 }
 
-fn derive(bench: &Bench, m: Vec<Measurement>) -> Result<ShapeResult, AppError> {
+fn derive(bench: &Bench, m: Vec<Measurement>, in_turns: InTurns) -> Result<ShapeResult, AppError> {
     let find = |label: &str, motion: Motion| {
         m.iter().find(|x| x.label == label && x.motion == motion).ok_or_else(|| {
             AppError::Runtime(format!("the shape plan lost its '{label}' {motion:?} measurement"))
@@ -289,6 +328,7 @@ fn derive(bench: &Bench, m: Vec<Measurement>) -> Result<ShapeResult, AppError> {
             Some(seed_55_over_34),
             TARGET_INTEGRATED_OVER_ACCURATE,
         ),
+        integrated_over_accurate_in_turns: in_turns,
         static_over_dynamic: Ratio::new(
             still.gpu_frame_ms,
             accurate.gpu_frame_ms,
@@ -360,6 +400,17 @@ fn figures(r: &ShapeResult) -> Table {
         Cell::text(format!("{:.2}× (55 / 34 FPS)", ia.thesis.unwrap_or(f64::NAN))),
         Cell::text(format!("≤ {}×", ia.target)),
         Cell::text(yes(ia.met)),
+    ]);
+    let turns = &r.integrated_over_accurate_in_turns;
+    let ratios: Vec<f64> = turns.rounds.iter().map(|(n, d)| n / d).collect();
+    let (low, high) =
+        ratios.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
+    table.row([
+        Cell::text(format!("the same, timed in turns ({} rounds)", turns.rounds.len())),
+        Cell::text(format!("{:.2}× (median of the rounds; {low:.2}–{high:.2}×)", turns.ratio)),
+        Cell::text(format!("{:.2}× (55 / 34 FPS)", ia.thesis.unwrap_or(f64::NAN))),
+        Cell::text(format!("≤ {}×", turns.target)),
+        Cell::text(yes(turns.met)),
     ]);
     table.row(percent_row("static / dynamic frame (nothing moved: readback only)", &r.static_over_dynamic));
     table.row(percent_row(
@@ -455,6 +506,7 @@ fn measurements(r: &ShapeResult) -> Table {
     }
     let ratios = [
         ("integrated_over_accurate", r.integrated_over_accurate.ratio),
+        ("integrated_over_accurate_in_turns", r.integrated_over_accurate_in_turns.ratio),
         ("static_over_dynamic", r.static_over_dynamic.ratio),
         ("camera_over_dynamic", r.camera_over_dynamic.ratio),
         ("vpls_frame_r2", r.vpls.frame_fit.r2),

@@ -6,6 +6,7 @@ use super::shape;
 use crate::app::profile::{measure, Motion, Run, Summary};
 use crate::app::AppError;
 use crate::gpu::Gpu;
+use crate::lightwave::renderer::Renderer;
 use crate::lightwave::settings::RenderSettings;
 use crate::scene::Scene;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -106,6 +107,38 @@ impl Bench {
             .collect::<Result<Vec<_>, _>>()?;
         self.progress.done(estimate_ms(scene, settings, &self.options, motions));
         Ok(summaries)
+    }
+
+    /// Builds a renderer for each of `settings` and times them in turns, dynamic: per
+    /// round, a block of this bench's frames ÷ `rounds` (at least one) on each renderer
+    /// in order, every block after the unmeasured frame each measurement starts with.
+    /// Returns per round each renderer's median GPU frame ms.
+    pub fn measure_in_turns(
+        &mut self,
+        scene: &Scene,
+        settings: &[&RenderSettings],
+        rounds: usize,
+        what: &str,
+    ) -> Result<Vec<Vec<f64>>, AppError> {
+        self.progress.start(what);
+        let mut renderers = Vec::with_capacity(settings.len());
+        for s in settings {
+            s.validate()?;
+            s.check_device_limit(self.gpu.limits().max_image_dimension2_d)?;
+            renderers.push(crate::app::session::checked_renderer(&self.gpu, scene.clone(), s)?);
+        }
+        let frames = (self.options.frames / rounds.max(1) as u32).max(1);
+        let run = Run { frames, warmup: 0, motion: Motion::Dynamic };
+        let medians = (0..rounds)
+            .map(|_| {
+                let block = |r: &mut Renderer| measure(r, &run).map(|m| m.summary().gpu_frame.median_ms);
+                renderers.iter_mut().map(block).collect::<Result<Vec<_>, _>>()
+            })
+            .collect::<Result<Vec<_>, AppError>>()?;
+        let estimate: u64 =
+            settings.iter().map(|s| estimate_ms(scene, s, &self.options, &[Motion::Dynamic])).sum();
+        self.progress.done(estimate);
+        Ok(medians)
     }
 
     /// Prints a line above the progress bar (on stdout).
