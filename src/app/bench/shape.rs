@@ -265,7 +265,13 @@ pub fn run(bench: &mut Bench) -> Result<ShapeResult, AppError> {
             measurements.push(measurement(step, &scene, *motion, summary));
         }
     }
-    let in_turns = in_turns(bench, &steps[1], &steps[0])?;
+    let step = |label: &str| {
+        steps
+            .iter()
+            .find(|s| s.label == label)
+            .ok_or_else(|| AppError::Runtime(format!("the shape plan lost its '{label}' step")))
+    };
+    let in_turns = in_turns(bench, step("integrated 10 steps")?, step("accurate 20 maps")?)?;
     derive(bench, measurements, in_turns)
 }
 
