@@ -224,10 +224,19 @@ pub struct InTurns {
 
 impl InTurns {
     fn new(rounds: Vec<(f64, f64)>, target: f64) -> InTurns {
-        let ratios: Vec<f64> = rounds.iter().map(|(n, d)| n / d).collect();
+        let ratios = round_ratios(&rounds);
         let ratio = Stats::of(&ratios).map_or(f64::NAN, |s| s.median_ms);
         InTurns { rounds, ratio, target, met: ratio <= target }
     }
+
+    /// Each round's ratio.
+    pub fn ratios(&self) -> Vec<f64> {
+        round_ratios(&self.rounds)
+    }
+}
+
+fn round_ratios(rounds: &[(f64, f64)]) -> Vec<f64> {
+    rounds.iter().map(|(n, d)| n / d).collect()
 }
 
 /// Integrated's and accurate's methods rows, timed in turns ([`InTurns`]).
@@ -408,9 +417,8 @@ fn figures(r: &ShapeResult) -> Table {
         Cell::text(yes(ia.met)),
     ]);
     let turns = &r.integrated_over_accurate_in_turns;
-    let ratios: Vec<f64> = turns.rounds.iter().map(|(n, d)| n / d).collect();
     let (low, high) =
-        ratios.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
+        turns.ratios().iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
     table.row([
         Cell::text(format!("the same, timed in turns ({} rounds)", turns.rounds.len())),
         Cell::text(format!("{:.2}× (median of the rounds; {low:.2}–{high:.2}×)", turns.ratio)),

@@ -89,6 +89,13 @@ impl Bench {
         Ok(scene)
     }
 
+    /// A renderer of `scene` for `settings`, checked against the device first.
+    fn renderer(&self, scene: &Scene, settings: &RenderSettings) -> Result<Renderer, AppError> {
+        settings.validate()?;
+        settings.check_device_limit(self.gpu.limits().max_image_dimension2_d)?;
+        crate::app::session::checked_renderer(&self.gpu, scene.clone(), settings)
+    }
+
     /// Builds a renderer for `settings` and measures it once per motion, in order.
     pub fn measure(
         &mut self,
@@ -97,10 +104,8 @@ impl Bench {
         motions: &[Motion],
         what: &str,
     ) -> Result<Vec<Summary>, AppError> {
-        settings.validate()?;
-        settings.check_device_limit(self.gpu.limits().max_image_dimension2_d)?;
         self.progress.start(what);
-        let mut renderer = crate::app::session::checked_renderer(&self.gpu, scene.clone(), settings)?;
+        let mut renderer = self.renderer(scene, settings)?;
         let summaries = motions
             .iter()
             .map(|&m| measure(&mut renderer, &self.options.run(m)).map(|r| r.summary()))
@@ -121,12 +126,8 @@ impl Bench {
         what: &str,
     ) -> Result<Vec<Vec<f64>>, AppError> {
         self.progress.start(what);
-        let mut renderers = Vec::with_capacity(settings.len());
-        for s in settings {
-            s.validate()?;
-            s.check_device_limit(self.gpu.limits().max_image_dimension2_d)?;
-            renderers.push(crate::app::session::checked_renderer(&self.gpu, scene.clone(), s)?);
-        }
+        let mut renderers =
+            settings.iter().map(|s| self.renderer(scene, s)).collect::<Result<Vec<_>, _>>()?;
         let frames = (self.options.frames / rounds.max(1) as u32).max(1);
         let run = Run { frames, warmup: 0, motion: Motion::Dynamic };
         let medians = (0..rounds)
