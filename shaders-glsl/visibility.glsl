@@ -201,7 +201,12 @@ vec2 integrated_test(uint i, uint j, uint s, uint steps, vec3 x, vec3 n) {
 }
 
 // A pair's weighted sums (w * lit, w * answered, w) over its S + 2 steps; its two plain
-// tests are shared by all of them.
+// tests are shared by all of them. A step whose eye sends the vertex no light (the
+// vertex behind the eye's lobe, or the eye behind the vertex's plane) adds nothing to
+// any of the sums, so its test is not run: the sums are exactly those of testing every
+// step. A device that runs a subgroup's lanes together skips a test only where no lane
+// needs it; on lavapipe that took 0-9% off the gather (cornell, volume wave, S = 10).
+// Deferring the plain tests the same way, until a step needs them, made it 25% slower.
 vec3 pair_sums(uint i, uint j, uint steps, vec3 x, vec3 n) {
     vec3 x_o = pair_receiver(i, j, x, n);
     vec3 plain_i = plain_test(i, x_o);
@@ -210,8 +215,11 @@ vec3 pair_sums(uint i, uint j, uint steps, vec3 x, vec3 n) {
     vec3 sums = vec3(0.0);
     for (uint s = 0u; s <= steps + 1u; ++s) {
         StepEye eye = step_eyes[first_eye + s];
-        vec2 test = step_answer(i, j, s, steps, eye.position.xyz, x_o, plain_i, plain_j);
-        sums += eye_weight(eye, x, n) * vec3(test, 1.0);
+        float w = eye_weight(eye, x, n);
+        if (w > 0.0) {
+            vec2 test = step_answer(i, j, s, steps, eye.position.xyz, x_o, plain_i, plain_j);
+            sums += w * vec3(test, 1.0);
+        }
     }
     return sums;
 }

@@ -144,7 +144,8 @@ impl Integrated<'_> {
     }
 
     /// V_ind at one vertex: the weighted mean of all (S + 2)·10 steps, and its bounds over
-    /// the ambiguous ones.
+    /// the ambiguous ones. The shader does not run the test of a step that weighs 0; it
+    /// would add nothing here either, so both take the same sums.
     pub fn visibility(&self, (x, n): (Vec3, Vec3), falloff: Falloff, rule: OutsideMap) -> VisibilityBounds {
         let count = self.maps.len() as u32;
         let tests = (0..count)
