@@ -75,7 +75,7 @@ vec3 near_field(uint v) {
 
 // Writes both outputs, the VPL (or cluster) evaluations the sum took and the tile of
 // vertices that shared the cut (the cut gather's workgroup; 0 for the full gather). With global visibility V_ind
-// multiplies the whole gather (the seed's one visibility per vertex); clustered sums
+// multiplies the whole gather (the thesis's one visibility per vertex); clustered sums
 // already carry theirs.
 void store_vertex_counted(uint v, vec2 vis, vec3 sum, float evaluations, uint group) {
     irradiance[v] = vec4((clustered() ? sum : sum * vis.x) + near_field(v), 0.0);

@@ -1,7 +1,7 @@
 #version 450
 // Final raster, vertex stage: pulls the vertex by gl_VertexIndex and passes on the
 // per-vertex indirect irradiance from the gather, which the rasterizer then interpolates
-// across the triangle (the seed shades indirect light per vertex).
+// across the triangle (the thesis shades indirect light per vertex).
 #include "common.glsl"
 
 layout(std430, set = 0, binding = BINDING_FRAME_IRRADIANCE) readonly buffer Irradiance { vec4 irradiance[]; };
@@ -24,7 +24,7 @@ void main() {
     world_nrm = n;
     surface_albedo = albedo[v].rgb;
     indirect = frame.mode == MODE_DIRECT ? vec3(0.0) : irradiance[v].rgb;
-    // The seed's per-vertex direct light (unshadowed), used only with direct_per_vertex == 1.
+    // The thesis's per-vertex direct light (unshadowed), used only with direct_per_vertex == 1.
     direct_per_vertex = frame.direct_per_vertex == 1u ? direct_irradiance(p, n) : vec3(0.0);
     uv = texcoords[v].xy;
     texture_index = int(texcoords[v].z);

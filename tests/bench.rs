@@ -1,4 +1,4 @@
-//! `lightwave bench`: the machinery, not the speed. A tiny sweep gives the seed's rows with
+//! `lightwave bench`: the machinery, not the speed. A tiny sweep gives the thesis's rows with
 //! values above 0, its Markdown and CSV have the right rows and columns, the CSV parses,
 //! the plot is a PNG of the documented size, the shape ratios come out, and bad input is
 //! refused with one line and exit code 2. Validation on wherever a device is opened.
@@ -7,7 +7,7 @@ mod common;
 use common::lightwave;
 
 use indicatif::ProgressBar;
-use lightwave::app::bench::{self, seed, shape, Bench, BenchOptions};
+use lightwave::app::bench::{self, shape, thesis, Bench, BenchOptions};
 use lightwave::chart::{PLOT_HEIGHT, PLOT_WIDTH};
 use lightwave::gpu::{Gpu, GpuOptions};
 use std::path::PathBuf;
@@ -43,13 +43,13 @@ fn markdown_rows(md: &str) -> Vec<Vec<String>> {
 }
 
 #[test]
-fn a_tiny_sweep_gives_the_seeds_rows_and_parseable_files() {
-    let table = &seed::TABLE_5_13;
+fn a_tiny_sweep_gives_the_thesis_rows_and_parseable_files() {
+    let table = &thesis::TABLE_5_13;
     let result = with_bench(TINY, |b| bench::run_table(b, table).unwrap());
     let labels: Vec<&str> = result.rows.iter().map(|r| r.label.as_str()).collect();
     assert_eq!(labels, ["2", "6", "10"]);
-    for (row, seed_row) in result.rows.iter().zip(table.rows) {
-        assert_eq!((row.width, row.height, row.vpls, row.thesis_fps), (80, 45, 185, seed_row.fps));
+    for (row, thesis_row) in result.rows.iter().zip(table.rows) {
+        assert_eq!((row.width, row.height, row.vpls, row.thesis_fps), (80, 45, 185, thesis_row.fps));
         assert!(row.fps > 0.0 && row.gpu_frame_ms > 0.0 && row.cpu_frame_ms > 0.0, "{row:?}");
         assert_eq!(row.pass_ms.len(), 5);
         assert!(row.pass_ms.iter().all(|p| p.is_some_and(|ms| ms >= 0.0)), "{row:?}");
@@ -59,10 +59,10 @@ fn a_tiny_sweep_gives_the_seeds_rows_and_parseable_files() {
 
     let md = bench::table_markdown(&result);
     let rows = markdown_rows(&md);
-    assert_eq!(rows.len(), 2 + 3, "header, rule, one line per seed row");
+    assert_eq!(rows.len(), 2 + 3, "header, rule, one line per thesis row");
     assert!(rows.iter().all(|r| r.len() == rows[0].len()), "every line has {} cells", rows[0].len());
     assert_eq!(rows[0].len(), 22);
-    assert_eq!(rows[2][11], "150", "the seed's FPS");
+    assert_eq!(rows[2][11], "150", "the thesis's FPS");
 
     let csv = bench::table_csv(&result);
     let lines: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();

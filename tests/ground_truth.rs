@@ -298,7 +298,7 @@ fn accurate_with_every_powered_vpl_mapped_is_the_reference() {
 #[test]
 fn clustered_accurate_with_every_powered_vpl_mapped_is_the_reference() {
     // Two shells: two powered VPLs on the pole that the plate hides from different parts
-    // of the wall. Each VPL then takes its own map's test, which is exact; the seed's
+    // of the wall. Each VPL then takes its own map's test, which is exact; the thesis's
     // one V_ind per vertex (the mean of both tests times the whole gather) is not.
     let (judged, wrong) = every_powered_vpl_mapped(2, Visibility::Clustered);
     assert!(wrong.is_empty(), "{} of {judged} judged wall vertices differ: {wrong:?}", wrong.len());

@@ -1,4 +1,4 @@
-//! Memory (issue 5): the driver's figures against the seed's analysis, the estimate
+//! Memory (issue 5): the driver's figures against the thesis's analysis, the estimate
 //! against the ledger, budget refusals and their suggestions, the `memory` command's
 //! JSON and its bad input. On lavapipe, with validation, leaks counted as errors.
 mod common;
@@ -19,7 +19,7 @@ use std::sync::Mutex;
 /// Serialises the tests that hold hundreds of MiB of (host) memory at once.
 static LARGE: Mutex<()> = Mutex::new(());
 
-const SEED_MAP_BYTES: u64 = 3840 * 2160 * 4; // 33,177,600
+const THESIS_MAP_BYTES: u64 = 3840 * 2160 * 4; // 33,177,600
 const MIB_256: u64 = 256 << 20;
 
 fn large() -> std::sync::MutexGuard<'static, ()> {
@@ -60,15 +60,15 @@ fn json(stdout: &str) -> Value {
     serde_json::from_str(stdout).unwrap_or_else(|e| panic!("JSON does not parse ({e}): {stdout}"))
 }
 
-fn seed_requirement(gpu: &Gpu) -> u64 {
+fn thesis_map_requirement(gpu: &Gpu) -> u64 {
     Image::query_requirements(gpu, &shadows::shadow_map_desc("probe", 3840, 2160)).expect("query").size
 }
 
 #[test]
 fn one_4k_depth_map_is_exactly_the_drivers_requirement() {
     let padding = on_gpu(None, |gpu| {
-        let required = seed_requirement(gpu);
-        assert!(required >= SEED_MAP_BYTES, "{required} B < w·h·4");
+        let required = thesis_map_requirement(gpu);
+        assert!(required >= THESIS_MAP_BYTES, "{required} B < w·h·4");
         let map = shadows::new_shadow_map(gpu, "probe", 3840, 2160).expect("shadow map");
         let ledger = gpu.ledger();
         let entry = ledger.allocations.iter().find(|a| a.name == "probe").expect("ledger entry");
@@ -76,33 +76,33 @@ fn one_4k_depth_map_is_exactly_the_drivers_requirement() {
         assert!(entry.dedicated && entry.kind == MemoryKind::ShadowMap);
         assert_eq!(entry.detail, "3840x2160 D32_SFLOAT");
         drop(map);
-        required - SEED_MAP_BYTES
+        required - THESIS_MAP_BYTES
     });
     // The report states the padding exactly (0 on lavapipe, whatever it is elsewhere).
     let (code, stdout, stderr) = lightwave(&["memory", "--json"]);
     assert_eq!(code, 0, "{stderr}");
     let report = json(&stdout);
     assert_eq!(report["shadow_maps"]["padding_per_map_bytes"].as_u64(), Some(padding));
-    assert_eq!(report["shadow_maps"]["requirement_bytes"].as_u64(), Some(SEED_MAP_BYTES + padding));
+    assert_eq!(report["shadow_maps"]["requirement_bytes"].as_u64(), Some(THESIS_MAP_BYTES + padding));
 }
 
 #[test]
-fn the_seeds_21_and_6_maps_match_the_driver() {
+fn the_thesis_21_and_6_maps_match_the_driver() {
     let _large = large();
-    assert_eq!(mib(SEED_MAP_BYTES), "31.64 MiB");
-    for (mode, maps, seed) in [(Mode::Accurate, 21u64, "664.45 MiB"), (Mode::Integrated, 6, "189.84 MiB")] {
+    assert_eq!(mib(THESIS_MAP_BYTES), "31.64 MiB");
+    for (mode, maps, thesis) in [(Mode::Accurate, 21u64, "664.45 MiB"), (Mode::Integrated, 6, "189.84 MiB")] {
         let settings = RenderSettings { mode, ..Default::default() };
         common::with_renderer(cornell(), settings, |r| {
-            let per_map = seed_requirement(r.gpu());
+            let per_map = thesis_map_requirement(r.gpu());
             let ledger = r.gpu().ledger();
             let shadow: Vec<_> =
                 ledger.allocations.iter().filter(|a| a.kind == MemoryKind::ShadowMap).collect();
             assert_eq!(shadow.len() as u64, maps, "{mode:?}");
             let measured: u64 = shadow.iter().map(|a| a.bytes).sum();
-            let analytic = SEED_MAP_BYTES * maps;
-            assert_eq!(mib(analytic), seed);
+            let analytic = THESIS_MAP_BYTES * maps;
+            assert_eq!(mib(analytic), thesis);
             // Equal, or different by exactly the driver's padding of each map.
-            assert_eq!(measured - analytic, maps * (per_map - SEED_MAP_BYTES));
+            assert_eq!(measured - analytic, maps * (per_map - THESIS_MAP_BYTES));
         });
     }
 }
@@ -393,12 +393,12 @@ fn the_refusal_is_machine_readable_too() {
 }
 
 #[test]
-fn the_json_report_carries_the_seed_beside_the_driver() {
+fn the_json_report_carries_the_thesis_beside_the_driver() {
     let (code, stdout, stderr) = lightwave(&["memory", "--json", "--validate"]);
     assert_eq!(code, 0, "{stderr}");
     let r = json(&stdout);
-    let seed = r["thesis"].as_array().expect("the thesis's rows");
-    let rows: Vec<(u64, f64, f64)> = seed
+    let thesis = r["thesis"].as_array().expect("the thesis's rows");
+    let rows: Vec<(u64, f64, f64)> = thesis
         .iter()
         .map(|s| {
             (
@@ -409,7 +409,7 @@ fn the_json_report_carries_the_seed_beside_the_driver() {
         })
         .collect();
     assert_eq!(rows, [(1, 31.64, 31.64), (21, 664.45, 664.45), (6, 189.84, 189.84)]);
-    for s in seed {
+    for s in thesis {
         let diff = s["driver_bytes"].as_i64().unwrap() - s["analytic_bytes"].as_i64().unwrap();
         assert_eq!(s["difference_bytes"].as_i64(), Some(diff));
     }
@@ -434,7 +434,7 @@ fn the_json_report_carries_the_seed_beside_the_driver() {
 }
 
 #[test]
-fn the_table_prints_the_seeds_figures_beside_the_drivers() {
+fn the_table_prints_the_thesis_figures_beside_the_drivers() {
     let (code, stdout, stderr) = lightwave(&["memory"]);
     assert_eq!(code, 0, "{stderr}");
     for part in [
@@ -468,7 +468,7 @@ fn the_plan_fits_and_is_ordered_by_shadows_then_resolution() {
             assert!(key(&pair[0]) >= key(&pair[1]), "{size}: out of order: {pair:?}");
         }
         assert!(rows.iter().all(|c| c["bytes"].as_u64().unwrap() <= budget_bytes));
-        assert_eq!(rows[0]["mode"], "integrated", "{size}: the seed prefers integrated");
+        assert_eq!(rows[0]["mode"], "integrated", "{size}: the thesis prefers integrated");
     }
     let (code, stdout, _) = lightwave(&["memory", "--plan", "--budget", "256MiB"]);
     assert_eq!(code, 0);

@@ -1,7 +1,7 @@
 //! `lightwave bench`: the thesis's results tables re-measured on this device (`--table`),
 //! or the gather's throughput against the CPU reference (`--gather`, [`gather`]).
 //!
-//! A table runs each of the thesis's rows with the thesis's parameters ([`seed`]), measures it
+//! A table runs each of the thesis's rows with the thesis's parameters ([`thesis`]), measures it
 //! as `profile` does ([`super::profile::measure`]: dynamic frames, two in flight, per-pass
 //! GPU timestamps), and writes, into `--out`:
 //! * `table-<id>.md`: the thesis's parameters, its GTX 465 FPS, the FPS measured here, the
@@ -16,14 +16,14 @@
 //! 5 frames after 1 warm-up, so `--table all --quick` takes minutes on lavapipe.
 //!
 //! This file holds the flags, the plan of a run and the files it writes; `sweep` what
-//! every table shares (the device, the scenes, the progress bar), `measured` a seed table
+//! every table shares (the device, the scenes, the progress bar), `measured` a thesis table
 //! run and written out, [`shape`] the ratios, [`plot`] the charts.
 pub mod gather;
 mod measured;
 use crate::chart as plot;
-pub mod seed;
 pub mod shape;
 mod sweep;
+pub mod thesis;
 
 pub use measured::{
     estimate_table_ms, markdown_preamble, row_settings, run_table, table_chart, table_csv, table_markdown,
@@ -36,10 +36,10 @@ use super::AppError;
 use crate::gpu::Gpu;
 use gather::GatherBenchArgs;
 use indicatif::ProgressBar;
-use seed::SeedTable;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use thesis::ThesisTable;
 
 /// What `--table` accepts.
 pub const TABLE_IDS: &str =
@@ -75,26 +75,28 @@ pub struct BenchArgs {
 /// A `--table` choice.
 #[derive(Clone, Copy, Debug)]
 pub enum TableChoice {
-    Seed(&'static SeedTable),
+    Thesis(&'static ThesisTable),
     Shape,
 }
 
 impl TableChoice {
     pub fn id(&self) -> &'static str {
         match self {
-            TableChoice::Seed(t) => t.id,
+            TableChoice::Thesis(t) => t.id,
             TableChoice::Shape => "shape",
         }
     }
 }
 
-/// The tables `--table` names: one, or every seed table then `shape` for `all`.
+/// The tables `--table` names: one, or every thesis table then `shape` for `all`.
 pub fn parse_tables(id: &str) -> Result<Vec<TableChoice>, AppError> {
     match id {
-        "all" => Ok(seed::SEED_TABLES.iter().map(TableChoice::Seed).chain([TableChoice::Shape]).collect()),
+        "all" => {
+            Ok(thesis::THESIS_TABLES.iter().map(TableChoice::Thesis).chain([TableChoice::Shape]).collect())
+        }
         "shape" => Ok(vec![TableChoice::Shape]),
-        _ => seed::find(id)
-            .map(|t| vec![TableChoice::Seed(t)])
+        _ => thesis::find(id)
+            .map(|t| vec![TableChoice::Thesis(t)])
             .ok_or_else(|| AppError::Input(format!("unknown --table '{id}': use one of {TABLE_IDS}"))),
     }
 }
@@ -140,7 +142,7 @@ pub fn write_outputs(
 #[derive(Serialize)]
 #[serde(untagged)]
 pub enum Outcome {
-    Seed(TableResult),
+    Thesis(TableResult),
     Shape(Box<shape::ShapeResult>),
 }
 
@@ -238,7 +240,7 @@ fn run_plan(gpu: &Gpu, plan: &TablePlan, quiet: bool) -> Result<Vec<Outcome>, Ap
     let mut total = 0;
     for t in &plan.tables {
         total += match t {
-            TableChoice::Seed(table) => estimate_table_ms(&mut bench, table)?,
+            TableChoice::Thesis(table) => estimate_table_ms(&mut bench, table)?,
             TableChoice::Shape => shape::estimate_ms(&mut bench)?,
         };
     }
@@ -276,11 +278,11 @@ type Rendered = (Outcome, String, String, Vec<(&'static str, plot::Chart)>);
 
 fn run_choice(bench: &mut Bench, choice: &TableChoice) -> Result<Rendered, AppError> {
     match choice {
-        TableChoice::Seed(table) => {
+        TableChoice::Thesis(table) => {
             let result = run_table(bench, table)?;
             let (md, csv) = (table_markdown(&result), table_csv(&result));
             let chart = table_chart(&result, table.param);
-            Ok((Outcome::Seed(result), md, csv, vec![("", chart)]))
+            Ok((Outcome::Thesis(result), md, csv, vec![("", chart)]))
         }
         TableChoice::Shape => {
             let result = shape::run(bench)?;

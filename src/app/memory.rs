@@ -47,8 +47,8 @@ impl MemoryArgs {
 }
 
 /// The thesis's figures (MiB), for 3840×2160 maps: per map, accurate's 21, integrated's 6.
-pub const SEED_MAP_SIZE: (u32, u32) = (3840, 2160);
-pub const SEED_FIGURES: [(&str, u32, f64); 3] = [
+pub const THESIS_MAP_SIZE: (u32, u32) = (3840, 2160);
+pub const THESIS_FIGURES: [(&str, u32, f64); 3] = [
     ("per shadow map", 1, 31.64),
     ("accurate (1 + 20 maps)", 21, 664.45),
     ("integrated (1 + 5 maps)", 6, 189.84),
@@ -80,8 +80,7 @@ pub struct MemoryReport {
     pub estimate_differences: Vec<String>,
     pub shadow_maps: ShadowMapFigures,
     /// The thesis's memory analysis beside the analytic and driver figures at 3840×2160.
-    #[serde(rename = "thesis")]
-    pub seed: Vec<SeedRow>,
+    pub thesis: Vec<ThesisRow>,
     /// Allocations still in the ledger after the resources were dropped (0 = no leak).
     pub left_in_ledger_at_exit: usize,
     pub validation: ValidationReport,
@@ -156,11 +155,10 @@ pub struct ShadowMapFigures {
 }
 
 #[derive(Serialize)]
-pub struct SeedRow {
+pub struct ThesisRow {
     pub label: String,
     pub maps: u32,
-    #[serde(rename = "thesis_mib")]
-    pub seed_mib: f64,
+    pub thesis_mib: f64,
     /// 3840·2160·4·n.
     pub analytic_bytes: u64,
     pub analytic_mib: f64,
@@ -251,7 +249,7 @@ fn measure(
         estimate_exact: estimate_differences.is_empty(),
         estimate_differences,
         shadow_maps: shadow_map_figures(&ledger, settings),
-        seed: seed_rows(gpu, &ledger, settings)?,
+        thesis: thesis_rows(gpu, &ledger, settings)?,
         left_in_ledger_at_exit: left,
         validation: ValidationReport { enabled: false, errors: 0, warnings: 0 },
     })
@@ -323,12 +321,16 @@ fn shadow_map_figures(ledger: &LedgerReport, settings: &RenderSettings) -> Shado
 /// The thesis's three figures beside w·h·4·n and the driver's bytes, at the thesis's size:
 /// from the ledger where this run allocated exactly those maps, else the driver's
 /// requirement for one map (queried, not allocated) × n.
-fn seed_rows(gpu: &Gpu, ledger: &LedgerReport, settings: &RenderSettings) -> Result<Vec<SeedRow>, AppError> {
-    let (w, h) = SEED_MAP_SIZE;
+fn thesis_rows(
+    gpu: &Gpu,
+    ledger: &LedgerReport,
+    settings: &RenderSettings,
+) -> Result<Vec<ThesisRow>, AppError> {
+    let (w, h) = THESIS_MAP_SIZE;
     let requirement = crate::gpu::Image::query_requirements(gpu, &shadows::shadow_map_desc("", w, h))?.size;
-    let same_size = settings.shadow_map_size() == SEED_MAP_SIZE;
+    let same_size = settings.shadow_map_size() == THESIS_MAP_SIZE;
     let to_mib = |b: u64| (b as f64 / MIB as f64 * 100.0).round() / 100.0;
-    let rows = SEED_FIGURES.iter().map(|&(label, n, seed_mib)| {
+    let rows = THESIS_FIGURES.iter().map(|&(label, n, thesis_mib)| {
         let from_ledger = same_size && (n == 1 || n == settings.shadow_map_count());
         let (driver, source) = if from_ledger {
             (shadow_entries(ledger).take(n as usize).map(|a| a.bytes).sum(), "ledger")
@@ -336,10 +338,10 @@ fn seed_rows(gpu: &Gpu, ledger: &LedgerReport, settings: &RenderSettings) -> Res
             (requirement * n as u64, "queried")
         };
         let analytic = w as u64 * h as u64 * 4 * n as u64;
-        SeedRow {
+        ThesisRow {
             label: label.to_owned(),
             maps: n,
-            seed_mib,
+            thesis_mib,
             analytic_bytes: analytic,
             analytic_mib: to_mib(analytic),
             driver_bytes: driver,
@@ -355,7 +357,7 @@ fn print_report(r: &MemoryReport) {
     print_header(r);
     print_allocations(r);
     print_subtotals(r);
-    print_seed(r);
+    print_thesis(r);
     println!(
         "at exit: {} allocation(s) left in the ledger; validation {}",
         r.left_in_ledger_at_exit,
@@ -501,21 +503,21 @@ fn kind_label(kind: MemoryKind) -> &'static str {
     }
 }
 
-fn print_seed(r: &MemoryReport) {
-    let (w, h) = SEED_MAP_SIZE;
+fn print_thesis(r: &MemoryReport) {
+    let (w, h) = THESIS_MAP_SIZE;
     println!("the thesis's memory analysis, {w}x{h} D32 maps of w·h·4 bytes (MiB = 1024² B; the thesis's \"MB\" is MiB):");
     println!(
         "  {:<24} {:>4} {:>11}   {:>26}   {:>26} {:<9} {:>10}",
         "", "maps", "thesis", "analytic w·h·4·n", "driver VkMemoryRequirements", "", "difference"
     );
-    for s in &r.seed {
+    for s in &r.thesis {
         let analytic = format!("{} B = {:.2} MiB", grouped(s.analytic_bytes), s.analytic_mib);
         let driver = format!("{} B = {:.2} MiB", grouped(s.driver_bytes), s.driver_mib);
         println!(
             "  {:<24} {:>4} {:>7.2} MiB   {:>26}   {:>26} {:<9} {:>8} B",
             s.label,
             s.maps,
-            s.seed_mib,
+            s.thesis_mib,
             analytic,
             driver,
             format!("({})", s.driver_source),

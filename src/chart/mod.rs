@@ -22,7 +22,7 @@ const LEFT: u32 = 72;
 const RIGHT: u32 = 24;
 
 pub const MEASURED: [u8; 3] = [31, 119, 180];
-pub const SEED: [u8; 3] = [255, 127, 14];
+pub const THESIS: [u8; 3] = [255, 127, 14];
 const GRID: RGBColor = RGBColor(225, 225, 225);
 /// Text sizes in pixels: the title, and everything else.
 const TITLE_SIZE: f64 = 22.0;
@@ -270,7 +270,7 @@ mod tests {
                 },
                 Series {
                     name: "Thesis".into(),
-                    color: SEED,
+                    color: THESIS,
                     dashed: true,
                     markers: true,
                     points: vec![(1.0, 3.0), (2.0, 300.0)],

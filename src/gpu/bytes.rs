@@ -8,12 +8,12 @@
 //! (`--budget 256MiB`) is input handling and lives in `app::sizes`.
 //!
 //! "MiB" is a power of 1024 (1 MiB = 1,048,576 B). A "256 MB card" has 256 MiB, and the
-//! seed's "MB" is MiB too: its 31.64 MB per shadow map is 33,177,600 B / 1024².
+//! thesis's "MB" is MiB too: its 31.64 MB per shadow map is 33,177,600 B / 1024².
 
 /// One mebibyte, the unit of every "MiB" the program prints.
 pub const MIB: u64 = 1 << 20;
 
-/// `x` bytes as MiB with two decimals (the seed's precision).
+/// `x` bytes as MiB with two decimals (the thesis's precision).
 pub fn mib(bytes: u64) -> String {
     format!("{:.2} MiB", bytes as f64 / MIB as f64)
 }

@@ -1,5 +1,5 @@
 //! 2D images with a dedicated allocation each, so their memory figure is exactly the
-//! driver's `VkMemoryRequirements` (the seed's memory analysis is about these).
+//! driver's `VkMemoryRequirements` (the thesis's memory analysis is about these).
 use super::memory::{AllocationRequest, DedicatedTo, MemoryKind, MemoryLocation};
 use super::{memory::Allocation, Gpu, GpuError, GpuResult};
 use ash::vk;

@@ -137,7 +137,7 @@ pub fn direct_irradiance(light: &SpotLight, x: Vec3, n: Vec3) -> Vec3 {
     light.color * (light.intensity * light.angular_falloff(l) * cos_receiver / to_x.length_squared())
 }
 
-/// 0.03 × the bounds' diagonal. The clamp tames the singularities the seed lists in its
+/// 0.03 × the bounds' diagonal. The clamp tames the singularities the thesis lists in its
 /// Limitations (a VPL near a surface, e.g. where two walls meet, would otherwise flood it
 /// with 1/d² light); tying it to the scene size makes it independent of units.
 /// `bounds` must be non-empty (an inverted box gives an infinite d_min).

@@ -183,7 +183,7 @@ pub struct RenderSettings {
     pub angle: u32,
     /// VPLs per ray `K`.
     pub vpls_per_ray: u32,
-    /// The seed computes all lighting per vertex; by default direct light is per fragment.
+    /// The thesis computes all lighting per vertex; by default direct light is per fragment.
     pub direct_per_vertex: bool,
     /// Accurate: N shadow maps from random VPLs.
     pub indirect_shadow_maps: u32,

@@ -36,7 +36,7 @@ impl SplitMix64 {
 /// The accurate method's VPLs: `n` distinct ones drawn at random (seeded), each draw with
 /// probability proportional to the VPL's power among those not yet drawn.
 ///
-/// *Interpretation* of the seed's "randomly chosen VPLs": V_ind multiplies the whole
+/// *Interpretation* of the thesis's "randomly chosen VPLs": V_ind multiplies the whole
 /// power-weighted gather, so the VPLs that carry the light should be the ones whose
 /// visibility is sampled; a zero-power VPL (outside the spot's cone) is never chosen.
 /// Fewer candidates than `n` gives all of them.

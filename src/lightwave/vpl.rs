@@ -5,7 +5,7 @@
 //! then elevation rings θ = a, 2a, …, 90° each with 360/a azimuths. Along every ray sit K
 //! VPLs on logarithmically spaced shells, so the set reads as wave fronts spreading from
 //! the light (Huygens: every point of a front is a secondary source). Each VPL faces
-//! outward along its ray and emits with the seed's "extended viewable range", the
+//! outward along its ray and emits with the thesis's "extended viewable range", the
 //! obliquity factor O(χ) = (1 + cos χ)/2 over the whole sphere.
 //!
 //! Pure math, no Vulkan: the renderer uploads [`Vpl`]s as a std430 storage buffer, and
@@ -143,7 +143,7 @@ impl Vpl {
     }
 }
 
-/// The seed's extended viewable range: (1 + cos χ)/2, 1 straight ahead, 0 straight behind.
+/// The thesis's extended viewable range: (1 + cos χ)/2, 1 straight ahead, 0 straight behind.
 pub fn obliquity(cos_chi: f32) -> f32 {
     0.5 * (1.0 + cos_chi)
 }

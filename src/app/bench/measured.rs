@@ -1,7 +1,7 @@
 //! A thesis table measured here: each of its rows run with the thesis's parameters
 //! ([`run_table`]), then written as Markdown and CSV from one [`Table`] of the rows, and
 //! plotted against the thesis's FPS ([`table_chart`]).
-use super::seed::{Param, SeedRow, SeedTable};
+use super::thesis::{Param, ThesisRow, ThesisTable};
 use super::{plot, Bench, BenchOptions};
 use crate::app::profile::Motion;
 use crate::app::table::{Align, Cell, Table};
@@ -46,7 +46,7 @@ pub struct RowResult {
     pub x: f64,
 }
 
-/// A seed table as measured here.
+/// A thesis table as measured here.
 #[derive(Clone, Debug, Serialize)]
 pub struct TableResult {
     pub id: String,
@@ -59,7 +59,7 @@ pub struct TableResult {
 /// The settings of a thesis row, at the sweep's screen size.
 /// The thesis's rows run the thesis's own wave (`--wave volume`): its VPL counts are
 /// the tables' columns, which the surface wave, tracing only lit rays, does not keep.
-pub fn row_settings(row: &SeedRow, options: &BenchOptions) -> RenderSettings {
+pub fn row_settings(row: &ThesisRow, options: &BenchOptions) -> RenderSettings {
     let (width, height) = options.screen((row.width, row.height));
     RenderSettings {
         width,
@@ -74,8 +74,8 @@ pub fn row_settings(row: &SeedRow, options: &BenchOptions) -> RenderSettings {
     }
 }
 
-/// The estimated cost of a whole seed table, for the progress bar.
-pub fn estimate_table_ms(bench: &mut Bench, table: &SeedTable) -> Result<u64, AppError> {
+/// The estimated cost of a whole thesis table, for the progress bar.
+pub fn estimate_table_ms(bench: &mut Bench, table: &ThesisTable) -> Result<u64, AppError> {
     let mut total = 0;
     for row in table.rows {
         let scene = bench.scene(row.scene.builtin())?;
@@ -90,14 +90,14 @@ pub fn estimate_table_ms(bench: &mut Bench, table: &SeedTable) -> Result<u64, Ap
 }
 
 /// Runs every row of `table` and fills in the relative columns.
-pub fn run_table(bench: &mut Bench, table: &SeedTable) -> Result<TableResult, AppError> {
+pub fn run_table(bench: &mut Bench, table: &ThesisTable) -> Result<TableResult, AppError> {
     let mut rows = Vec::with_capacity(table.rows.len());
     for (i, row) in table.rows.iter().enumerate() {
         rows.push(run_row(bench, table, i, row)?);
     }
-    let (seed0, fps0) = (rows[0].thesis_fps, rows[0].fps);
+    let (thesis0, fps0) = (rows[0].thesis_fps, rows[0].fps);
     for r in &mut rows {
-        r.thesis_rel = r.thesis_fps / seed0;
+        r.thesis_rel = r.thesis_fps / thesis0;
         r.rel = r.fps / fps0;
     }
     Ok(TableResult {
@@ -109,7 +109,12 @@ pub fn run_table(bench: &mut Bench, table: &SeedTable) -> Result<TableResult, Ap
     })
 }
 
-fn run_row(bench: &mut Bench, table: &SeedTable, index: usize, row: &SeedRow) -> Result<RowResult, AppError> {
+fn run_row(
+    bench: &mut Bench,
+    table: &ThesisTable,
+    index: usize,
+    row: &ThesisRow,
+) -> Result<RowResult, AppError> {
     let scene = bench.scene(row.scene.builtin())?;
     let settings = row_settings(row, &bench.options);
     let what = format!("table {} row {}/{}: {}", table.id, index + 1, table.rows.len(), row.label);
@@ -117,7 +122,7 @@ fn run_row(bench: &mut Bench, table: &SeedTable, index: usize, row: &SeedRow) ->
     let median = |p: &str| summary.pass(p).map(|p| p.stats.median_ms);
     Ok(RowResult {
         label: row.label.to_owned(),
-        thesis_scene: row.scene.seed_label().to_owned(),
+        thesis_scene: row.scene.thesis_label().to_owned(),
         scene: row.scene.builtin().to_owned(),
         vertices: scene.mesh.vertex_count(),
         mode: row.mode,
@@ -146,7 +151,7 @@ fn run_row(bench: &mut Bench, table: &SeedTable, index: usize, row: &SeedRow) ->
     })
 }
 
-fn plot_x(param: Param, row: &SeedRow, index: usize) -> f64 {
+fn plot_x(param: Param, row: &ThesisRow, index: usize) -> f64 {
     match param {
         Param::Angle => row.angle as f64,
         Param::VplsPerRay => row.vpls_per_ray as f64,
@@ -171,9 +176,9 @@ pub fn markdown_preamble(device: &str, options: &BenchOptions) -> String {
 /// `<pass>_ms`).
 const PASS_HEADERS: [&str; 5] = ["direct SM", "indirect SMs", "gather", "final", "readback"];
 
-/// A seed table's rows. The Markdown folds the scene and the screen into one cell each
+/// A thesis table's rows. The Markdown folds the scene and the screen into one cell each
 /// and rounds for reading; the CSV keeps the table's id, every field apart and 4 decimals.
-fn seed_table(t: &TableResult) -> Table {
+fn thesis_table(t: &TableResult) -> Table {
     use Align::{Left, Right};
     let mut table = Table::new()
         .csv_column("table")
@@ -238,30 +243,30 @@ fn seed_table(t: &TableResult) -> Table {
 }
 
 fn resolution_cell(r: &RowResult) -> String {
-    let seed = format!("{}x{}", r.thesis_width, r.thesis_height);
+    let thesis = format!("{}x{}", r.thesis_width, r.thesis_height);
     if (r.width, r.height) == (r.thesis_width, r.thesis_height) {
-        seed
+        thesis
     } else {
-        format!("{seed} (ran {}x{})", r.width, r.height)
+        format!("{thesis} (ran {}x{})", r.width, r.height)
     }
 }
 
-/// The Markdown of a seed table: its title, the preamble, the rows.
+/// The Markdown of a thesis table: its title, the preamble, the rows.
 pub fn table_markdown(t: &TableResult) -> String {
     let heading = format!("## Table {}: {}\n\n{}\n", t.id, t.title, markdown_preamble(&t.device, &t.options));
-    heading + &seed_table(t).markdown()
+    heading + &thesis_table(t).markdown()
 }
 
-/// The CSV of a seed table (header + one line per row; empty cell = pass not run).
+/// The CSV of a thesis table (header + one line per row; empty cell = pass not run).
 pub fn table_csv(t: &TableResult) -> String {
-    seed_table(t).csv()
+    thesis_table(t).csv()
 }
 
-/// The plot of a seed table: measured FPS, and the thesis's scaled to the first row.
+/// The plot of a thesis table: measured FPS, and the thesis's scaled to the first row.
 pub fn table_chart(t: &TableResult, param: Param) -> plot::Chart {
     let scale = t.rows[0].fps / t.rows[0].thesis_fps;
     let measured = t.rows.iter().map(|r| (r.x, r.fps)).collect();
-    let seed = t.rows.iter().map(|r| (r.x, r.thesis_fps * scale)).collect();
+    let thesis = t.rows.iter().map(|r| (r.x, r.thesis_fps * scale)).collect();
     let quick = if t.options.screen_divisor > 1 { " (quick)" } else { "" };
     let complexity = param == Param::Row;
     plot::Chart {
@@ -272,10 +277,10 @@ pub fn table_chart(t: &TableResult, param: Param) -> plot::Chart {
             plot::Series::measured_here(measured),
             plot::Series {
                 name: format!("Thesis (GTX 465) × {scale:.3}"),
-                color: plot::SEED,
+                color: plot::THESIS,
                 dashed: true,
                 markers: true,
-                points: seed,
+                points: thesis,
             },
         ],
         // The complexity tables span two orders of magnitude (direct only vs the dense scene).
@@ -287,16 +292,16 @@ pub fn table_chart(t: &TableResult, param: Param) -> plot::Chart {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::app::bench::seed;
+    use crate::app::bench::thesis;
 
     #[test]
     fn quick_divides_the_screen_and_keeps_the_rest() {
         let q = BenchOptions::QUICK;
         assert_eq!(q.screen((1280, 720)), (320, 180));
         assert_eq!(q.screen((1440, 810)), (360, 203));
-        let s = row_settings(&seed::TABLE_5_4.rows[1], &q);
+        let s = row_settings(&thesis::TABLE_5_4.rows[1], &q);
         assert_eq!((s.width, s.height, s.sm_ratio, s.indirect_shadow_maps), (320, 180, 3.0, 15));
-        let s = row_settings(&seed::TABLE_5_13.rows[2], &BenchOptions::FULL);
+        let s = row_settings(&thesis::TABLE_5_13.rows[2], &BenchOptions::FULL);
         assert_eq!(
             (s.width, s.mode, s.angle, s.steps, s.num_indirect_shadows()),
             (1280, Mode::Integrated, 30, 10, 120)

@@ -11,7 +11,7 @@
 //!
 //! Everything runs on the thesis's default frame (1280×720, shadow maps 3×, 6485 VPLs),
 //! screens scaled as `--quick` says.
-use super::seed::{self, SeedTable};
+use super::thesis::{self, ThesisTable};
 use super::{estimate_ms as row_estimate_ms, markdown_preamble, plot, Bench, BenchOptions};
 use crate::app::profile::{Motion, Stats, Summary};
 use crate::app::table::{Align, Cell, Table, NOTHING};
@@ -307,7 +307,11 @@ fn measurement(step: &Step, scene: &Scene, motion: Motion, summary: &Summary) ->
 }
 
 /// The thesis's (count, frame ms) of some rows of a table.
-fn seed_ms(table: &SeedTable, rows: &[usize], count: impl Fn(&seed::SeedRow) -> f64) -> Vec<(f64, f64)> {
+fn thesis_ms(
+    table: &ThesisTable,
+    rows: &[usize],
+    count: impl Fn(&thesis::ThesisRow) -> f64,
+) -> Vec<(f64, f64)> {
     rows.iter().map(|&i| &table.rows[i]).map(|r| (count(r), 1000.0 / r.fps)).collect()
 }
 
@@ -332,15 +336,15 @@ fn derive(bench: &Bench, m: Vec<Measurement>, in_turns: InTurns) -> Result<Shape
         .filter(|x| x.group == "vertices" || std::ptr::eq(*x, accurate))
         .map(|x| point(x, x.vertices as f64))
         .collect();
-    let seed_55_over_34 = seed::TABLE_5_4.rows[0].fps / seed::TABLE_5_11.rows[3].fps;
-    let complexity = &seed::COMPLEXITY_ACCURATE;
+    let thesis_55_over_34 = thesis::TABLE_5_4.rows[0].fps / thesis::TABLE_5_11.rows[3].fps;
+    let complexity = &thesis::COMPLEXITY_ACCURATE;
     Ok(ShapeResult {
         device: format!("{} ({})", bench.gpu.name(), bench.gpu.device_type()),
         options: bench.options,
         integrated_over_accurate: Ratio::new(
             integrated.gpu_frame_ms,
             accurate.gpu_frame_ms,
-            Some(seed_55_over_34),
+            Some(thesis_55_over_34),
             TARGET_INTEGRATED_OVER_ACCURATE,
         ),
         integrated_over_accurate_in_turns: in_turns,
@@ -356,16 +360,16 @@ fn derive(bench: &Bench, m: Vec<Measurement>, in_turns: InTurns) -> Result<Shape
             None,
             TARGET_STATIC_OVER_DYNAMIC,
         ),
-        vpls: Scaling::new(vpl_points, seed_ms(&seed::TABLE_5_2, &[4, 3, 2, 1, 0, 5], |r| r.vpls as f64)),
-        vertices: Scaling::new(vertex_points, seed_ms(complexity, &[0, 8], |r| seed_vertices(r.scene))),
+        vpls: Scaling::new(vpl_points, thesis_ms(&thesis::TABLE_5_2, &[4, 3, 2, 1, 0, 5], |r| r.vpls as f64)),
+        vertices: Scaling::new(vertex_points, thesis_ms(complexity, &[0, 8], |r| thesis_vertices(r.scene))),
         measurements: m,
     })
 }
 
-fn seed_vertices(scene: seed::SeedScene) -> f64 {
+fn thesis_vertices(scene: thesis::ThesisScene) -> f64 {
     match scene {
-        seed::SeedScene::Small => 6565.0,
-        seed::SeedScene::Dense => 65542.0,
+        thesis::ThesisScene::Small => 6565.0,
+        thesis::ThesisScene::Dense => 65542.0,
     }
 }
 
@@ -447,7 +451,7 @@ fn percent_row(what: &str, r: &Ratio) -> [Cell; 5] {
 }
 
 fn scaling_row(what: &str, s: &Scaling, per: f64, unit: &str) -> [Cell; 5] {
-    let seed = match &s.thesis_fit {
+    let thesis = match &s.thesis_fit {
         Some(f) => fit_cell(f, per, unit),
         None => {
             let (a, b) = (s.thesis_points[0], s.thesis_points[s.thesis_points.len() - 1]);
@@ -469,7 +473,7 @@ fn scaling_row(what: &str, s: &Scaling, per: f64, unit: &str) -> [Cell; 5] {
             s.time_ratio,
             s.count_ratio
         )),
-        Cell::text(seed),
+        Cell::text(thesis),
         Cell::text("near-linear"),
         Cell::text(yes(s.near_linear)),
     ]
@@ -554,7 +558,7 @@ fn scaling_chart(title: &str, x_label: &str, s: &Scaling) -> plot::Chart {
     let measured: Vec<(f64, f64)> = s.points.iter().map(|p| (p.0, p.1)).collect();
     let fit = measured.iter().map(|p| (p.0, s.frame_fit.at(p.0))).collect();
     let scale = measured[0].1 / s.thesis_points[0].1;
-    let seed = s.thesis_points.iter().map(|p| (p.0, p.1 * scale)).collect();
+    let thesis = s.thesis_points.iter().map(|p| (p.0, p.1 * scale)).collect();
     plot::Chart {
         title: title.to_owned(),
         x_label: x_label.to_owned(),
@@ -570,10 +574,10 @@ fn scaling_chart(title: &str, x_label: &str, s: &Scaling) -> plot::Chart {
             },
             plot::Series {
                 name: format!("Thesis, GTX 465 × {scale:.2}"),
-                color: plot::SEED,
+                color: plot::THESIS,
                 dashed: true,
                 markers: true,
-                points: seed,
+                points: thesis,
             },
         ],
         log_y: false,

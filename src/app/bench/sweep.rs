@@ -26,7 +26,7 @@ impl BenchOptions {
     pub const FULL: BenchOptions = BenchOptions { screen_divisor: 1, frames: 20, warmup: 3 };
     pub const QUICK: BenchOptions = BenchOptions { screen_divisor: 4, frames: 5, warmup: 1 };
 
-    /// The screen a seed size runs at (rounded, at least 1×1).
+    /// The screen a thesis size runs at (rounded, at least 1×1).
     pub fn screen(&self, (w, h): (u32, u32)) -> (u32, u32) {
         let d = self.screen_divisor.max(1);
         (((w + d / 2) / d).max(1), ((h + d / 2) / d).max(1))

@@ -29,7 +29,7 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * a.abs().max(b.abs())
 }
 
-const SEED_TABLE: [(u32, u32, usize); 10] = [
+const THESIS_TABLE: [(u32, u32, usize); 10] = [
     (5, 5, 6485),
     (10, 5, 1625),
     (30, 5, 185),
@@ -43,15 +43,15 @@ const SEED_TABLE: [(u32, u32, usize); 10] = [
 ];
 
 #[test]
-fn vpl_count_matches_seed_tables() {
-    for (a, k, total) in SEED_TABLE {
+fn vpl_count_matches_thesis_tables() {
+    for (a, k, total) in THESIS_TABLE {
         assert_eq!(vpl_count(a, k), total, "a = {a}, K = {k}");
     }
 }
 
 #[test]
-fn generate_wave_len_matches_seed_tables() {
-    for (a, k, total) in SEED_TABLE {
+fn generate_wave_len_matches_thesis_tables() {
+    for (a, k, total) in THESIS_TABLE {
         let wave = generate_wave(&light(), &WaveParams::new(a, k, 3.0));
         assert_eq!(wave.len(), total, "a = {a}, K = {k}");
     }

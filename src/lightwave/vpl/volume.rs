@@ -12,7 +12,7 @@ pub fn shell_radius(k: u32, vpls_per_ray: u32, reach: f32) -> f32 {
     reach * ((1.0 + k as f32).ln() / (1.0 + vpls_per_ray as f32).ln())
 }
 
-/// w_k = exp(−λ(k−1)): the seed's exponential drop in intensity per shell.
+/// w_k = exp(−λ(k−1)): the thesis's exponential drop in intensity per shell.
 pub fn shell_weight(k: u32, lambda: f32) -> f32 {
     (-lambda * (k as f32 - 1.0)).exp()
 }

@@ -5,25 +5,25 @@ use crate::lightwave::settings::Mode;
 
 /// The thesis's two scene sizes, and the built-in scene that matches each.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SeedScene {
+pub enum ThesisScene {
     /// 6565 vertices / 3249 triangles: `cornell`.
     Small,
     /// 65542 vertices / 32418 triangles: `cornell-dense`.
     Dense,
 }
 
-impl SeedScene {
+impl ThesisScene {
     pub fn builtin(self) -> &'static str {
         match self {
-            SeedScene::Small => "cornell",
-            SeedScene::Dense => "cornell-dense",
+            ThesisScene::Small => "cornell",
+            ThesisScene::Dense => "cornell-dense",
         }
     }
     /// The thesis's "vertices/triangles" scene cell.
-    pub fn seed_label(self) -> &'static str {
+    pub fn thesis_label(self) -> &'static str {
         match self {
-            SeedScene::Small => "6565/3249",
-            SeedScene::Dense => "65542/32418",
+            ThesisScene::Small => "6565/3249",
+            ThesisScene::Dense => "65542/32418",
         }
     }
 }
@@ -54,12 +54,12 @@ impl Param {
     }
 }
 
-/// One row of a seed table.
+/// One row of a thesis table.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SeedRow {
+pub struct ThesisRow {
     /// The thesis's cell that names the row (its method, or the value the table varies).
     pub label: &'static str,
-    pub scene: SeedScene,
+    pub scene: ThesisScene,
     pub mode: Mode,
     pub width: u32,
     pub height: u32,
@@ -75,32 +75,32 @@ pub struct SeedRow {
     pub fps: f64,
 }
 
-/// A seed results table.
+/// A thesis results table.
 #[derive(Clone, Copy, Debug)]
-pub struct SeedTable {
+pub struct ThesisTable {
     /// As `--table` names it.
     pub id: &'static str,
     pub title: &'static str,
     pub param: Param,
-    pub rows: &'static [SeedRow],
+    pub rows: &'static [ThesisRow],
 }
 
-const S: SeedScene = SeedScene::Small;
-const D: SeedScene = SeedScene::Dense;
+const S: ThesisScene = ThesisScene::Small;
+const D: ThesisScene = ThesisScene::Dense;
 
 /// An accurate-shadows row at 5 VPLs per ray unless stated.
 #[allow(clippy::too_many_arguments)]
 const fn acc(
     label: &'static str,
-    scene: SeedScene,
+    scene: ThesisScene,
     (width, height): (u32, u32),
     angle: u32,
     vpls_per_ray: u32,
     maps: u32,
     vpls: usize,
     fps: f64,
-) -> SeedRow {
-    SeedRow {
+) -> ThesisRow {
+    ThesisRow {
         label,
         scene,
         mode: Mode::Accurate,
@@ -118,14 +118,14 @@ const fn acc(
 /// An integrated-shadows row (5 VPLs per ray).
 const fn int(
     label: &'static str,
-    scene: SeedScene,
+    scene: ThesisScene,
     (width, height): (u32, u32),
     angle: u32,
     steps: u32,
     vpls: usize,
     fps: f64,
-) -> SeedRow {
-    SeedRow {
+) -> ThesisRow {
+    ThesisRow {
         label,
         scene,
         mode: Mode::Integrated,
@@ -141,8 +141,8 @@ const fn int(
 }
 
 /// A row of another mode at the defaults (1280×720, a = 5, K = 5).
-const fn other(label: &'static str, scene: SeedScene, mode: Mode, vpls: usize, fps: f64) -> SeedRow {
-    SeedRow {
+const fn other(label: &'static str, scene: ThesisScene, mode: Mode, vpls: usize, fps: f64) -> ThesisRow {
+    ThesisRow {
         label,
         scene,
         mode,
@@ -160,7 +160,7 @@ const fn other(label: &'static str, scene: SeedScene, mode: Mode, vpls: usize, f
 const HD: (u32, u32) = (1280, 720);
 const NHD: (u32, u32) = (640, 360);
 
-pub const TABLE_5_1: SeedTable = SeedTable {
+pub const TABLE_5_1: ThesisTable = ThesisTable {
     id: "5.1",
     title: "Varying the Angle Between VPL Rays (Impact on FPS)",
     param: Param::Angle,
@@ -173,7 +173,7 @@ pub const TABLE_5_1: SeedTable = SeedTable {
     ],
 };
 
-pub const TABLE_5_2: SeedTable = SeedTable {
+pub const TABLE_5_2: ThesisTable = ThesisTable {
     id: "5.2",
     title: "Varying the Number of VPL's Per Ray (Impact on FPS)",
     param: Param::VplsPerRay,
@@ -187,7 +187,7 @@ pub const TABLE_5_2: SeedTable = SeedTable {
     ],
 };
 
-pub const TABLE_5_3: SeedTable = SeedTable {
+pub const TABLE_5_3: ThesisTable = ThesisTable {
     id: "5.3",
     title: "Varying the Resolution Size. (Impact on FPS)",
     param: Param::Width,
@@ -201,7 +201,7 @@ pub const TABLE_5_3: SeedTable = SeedTable {
     ],
 };
 
-pub const TABLE_5_4: SeedTable = SeedTable {
+pub const TABLE_5_4: ThesisTable = ThesisTable {
     id: "5.4",
     title: "Varying the Number of Indirect Shadow Maps (Impact on FPS)",
     param: Param::IndirectMaps,
@@ -215,7 +215,7 @@ pub const TABLE_5_4: SeedTable = SeedTable {
     ],
 };
 
-pub const TABLE_5_11: SeedTable = SeedTable {
+pub const TABLE_5_11: ThesisTable = ThesisTable {
     id: "5.11",
     title: "1280x720, 6485 VPL's, Resulting FPS and number of shadows from adjusting the number of steps",
     param: Param::Steps,
@@ -227,7 +227,7 @@ pub const TABLE_5_11: SeedTable = SeedTable {
     ],
 };
 
-pub const TABLE_5_12: SeedTable = SeedTable {
+pub const TABLE_5_12: ThesisTable = ThesisTable {
     id: "5.12",
     title: "640x360, 6485 VPL's, Resulting FPS from reduced resolution and adjusting number of steps",
     param: Param::Steps,
@@ -238,7 +238,7 @@ pub const TABLE_5_12: SeedTable = SeedTable {
     ],
 };
 
-pub const TABLE_5_13: SeedTable = SeedTable {
+pub const TABLE_5_13: ThesisTable = ThesisTable {
     id: "5.13",
     title: "1280x720, 185 VPL's, 30 degree angle, Resulting FPS from reduced VPL count and adjusting number of steps",
     param: Param::Steps,
@@ -246,7 +246,7 @@ pub const TABLE_5_13: SeedTable = SeedTable {
 };
 
 /// "Scene Complexity — Accurate Shadows": the same eight rows on both scene sizes.
-pub const COMPLEXITY_ACCURATE: SeedTable = SeedTable {
+pub const COMPLEXITY_ACCURATE: ThesisTable = ThesisTable {
     id: "complexity-accurate",
     title: "Scene Complexity: Accurate Shadows",
     param: Param::Row,
@@ -271,7 +271,7 @@ pub const COMPLEXITY_ACCURATE: SeedTable = SeedTable {
 };
 
 /// "Scene Complexity — Integrated Shadows": NumSteps × (resolution, VPL count) per scene.
-pub const COMPLEXITY_INTEGRATED: SeedTable = SeedTable {
+pub const COMPLEXITY_INTEGRATED: ThesisTable = ThesisTable {
     id: "complexity-integrated",
     title: "Scene Complexity: Integrated Shadows",
     param: Param::Row,
@@ -297,8 +297,8 @@ pub const COMPLEXITY_INTEGRATED: SeedTable = SeedTable {
     ],
 };
 
-/// Every seed table, in the thesis's order (`--table all` adds `shape` after them).
-pub const SEED_TABLES: [SeedTable; 9] = [
+/// Every thesis table, in the thesis's order (`--table all` adds `shape` after them).
+pub const THESIS_TABLES: [ThesisTable; 9] = [
     TABLE_5_1,
     TABLE_5_2,
     TABLE_5_3,
@@ -310,8 +310,8 @@ pub const SEED_TABLES: [SeedTable; 9] = [
     COMPLEXITY_INTEGRATED,
 ];
 
-pub fn find(id: &str) -> Option<&'static SeedTable> {
-    SEED_TABLES.iter().find(|t| t.id == id)
+pub fn find(id: &str) -> Option<&'static ThesisTable> {
+    THESIS_TABLES.iter().find(|t| t.id == id)
 }
 
 #[cfg(test)]
@@ -321,7 +321,7 @@ mod tests {
 
     #[test]
     fn every_row_states_the_vpl_count_our_wave_makes() {
-        for table in &SEED_TABLES {
+        for table in &THESIS_TABLES {
             for row in table.rows {
                 let ours = if row.mode.has_indirect() { vpl_count(row.angle, row.vpls_per_ray) } else { 0 };
                 assert_eq!(ours, row.vpls, "table {} row {}", table.id, row.label);
@@ -330,10 +330,10 @@ mod tests {
     }
 
     #[test]
-    fn the_tables_keep_the_seeds_row_counts_and_first_rows() {
-        let counts: Vec<usize> = SEED_TABLES.iter().map(|t| t.rows.len()).collect();
+    fn the_tables_keep_the_thesis_row_counts_and_first_rows() {
+        let counts: Vec<usize> = THESIS_TABLES.iter().map(|t| t.rows.len()).collect();
         assert_eq!(counts, [5, 6, 6, 6, 4, 3, 3, 16, 18]);
-        for t in &SEED_TABLES[..4] {
+        for t in &THESIS_TABLES[..4] {
             assert_eq!(t.rows[0].fps, 55.0, "the accurate default row of {}", t.id);
         }
         assert_eq!(find("5.13").unwrap().rows[0].fps, 150.0);
