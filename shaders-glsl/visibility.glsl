@@ -144,7 +144,8 @@ bool hidden_in(uint m, vec3 q) {
 }
 
 // An in-between step of pair (i, j) from eye e_t, given the plain tests in the map the
-// step reads (m, pm) and in the other (o, po). No answer in pm: none. Lit in both: lit.
+// step reads (m, pm) and in the other (o, po). No answer in pm: none. Lit in pm and not
+// shadowed in po: lit.
 // Else probe e_t's ray just behind the blocker (pm's, else po's): shadowed when that
 // point is hidden in both maps, as a point inside an occluder is.
 vec2 in_between_test(uint i, uint j, uint m, uint o, vec3 e_t, vec3 x_o, vec3 pm, vec3 po) {
@@ -257,8 +258,8 @@ vec2 indirect_visibility(vec3 x, vec3 n) {
 
 // --- Clustered visibility (ours; --visibility clustered) --------------------------------
 // Instead of one V_ind for the whole gather, every VPL takes the answer of the test that
-// stands for it: its nearest shadow-mapped VPL (accurate), or its nearest interpolated
-// position (integrated). The CPU sorts the VPLs by that test, so a cluster is a range of
+// stands for it: its nearest shadow-mapped VPL (accurate), or its nearest in-between eye
+// (integrated). The CPU sorts the VPLs by that test, so a cluster is a range of
 // the VPL buffer and the shader needs no per-VPL array: test once, then sum the range.
 
 // Per cluster: x = first VPL, y = VPL count, z = map (accurate) or pair i, w = j | s << 8.

@@ -63,11 +63,11 @@ pub struct FrameArgs {
     /// Accurate mode: shadow maps from N randomly chosen VPLs, 0..=64 [default: 20].
     #[arg(long)]
     pub indirect_shadow_maps: Option<u32>,
-    /// Integrated mode: steps between each pair's projections, 0..=64 [default: 2].
+    /// Integrated mode: in-between eyes (tests) between each pair of its five shadow VPLs, 0..=64 [default: 2].
     #[arg(long)]
     pub steps: Option<u32>,
     /// How shadow tests become visibility: the thesis's one V_ind per vertex (global), or
-    /// per VPL from its nearest shadow-mapped or interpolated VPL (clustered).
+    /// per VPL from its nearest shadow-mapped VPL or in-between eye (clustered).
     #[arg(long, value_enum, default_value_t = Visibility::Global)]
     pub visibility: Visibility,
     /// The gather shader's schedule: auto (blocked on CPU devices, tiled on GPUs),

@@ -61,7 +61,7 @@ pub enum Visibility {
     #[default]
     Global,
     /// Ours: each VPL takes the test of its nearest shadow-mapped VPL (accurate) or of
-    /// its nearest interpolated position (integrated).
+    /// its nearest in-between eye (integrated).
     Clustered,
 }
 
@@ -187,7 +187,7 @@ pub struct RenderSettings {
     pub direct_per_vertex: bool,
     /// Accurate: N shadow maps from random VPLs.
     pub indirect_shadow_maps: u32,
-    /// Integrated: S steps between the projections of each pair.
+    /// Integrated: S in-between eyes (steps) between each pair of the five shadow VPLs.
     pub steps: u32,
     /// Seed of the accurate method's VPL choice (reproducible).
     pub seed: u64,

@@ -352,10 +352,18 @@ impl Clusters {
 
     /// Integrated: each VPL takes the test of its nearest in-between eye: `eyes` are the
     /// in-between VPLs pair-major (`vpl::in_between_vpls` of `map_count` maps), S + 2 a pair.
+    /// An eye that carries no light (its in-between ray left the scene, and it stands at
+    /// the light's own position) stands for no VPL: the VPLs near the light would
+    /// otherwise take a test from the light itself.
     pub fn integrated(vpls: &[Vpl], eyes: &[Vpl], map_count: u32, steps: u32) -> Clusters {
         let steps_of = |(i, j)| (0..=steps + 1).map(move |s| ClusterTest::Step { i, j, s });
         let tests = (0..map_count).flat_map(|i| (i + 1..map_count).map(move |j| (i, j))).flat_map(steps_of);
-        let reps: Vec<_> = eyes.iter().map(|e| e.position()).zip(tests).collect();
+        let reps: Vec<_> = eyes
+            .iter()
+            .zip(tests)
+            .filter(|(e, _)| e.radiant_intensity() != Vec3::ZERO)
+            .map(|(e, test)| (e.position(), test))
+            .collect();
         Self::nearest(vpls, &reps)
     }
 }
@@ -461,7 +469,7 @@ mod cluster_tests {
     }
 
     #[test]
-    fn integrated_representatives_lie_on_the_pairs_segments() {
+    fn integrated_representatives_are_the_nearest_eyes() {
         let at = |x: f32, y: f32| Vpl::new(Vec3::new(x, y, 0.0), Vec3::Y, Vec3::ONE, 1, 0);
         let mut vpls: Vec<Vpl> = (0..5).map(|i| at(i as f32, 0.0)).collect();
         vpls.push(at(0.5, 0.01)); // halfway between maps 0 and 1
@@ -473,5 +481,25 @@ mod cluster_tests {
         // With S = 0 the tests sit at t = 0 and t = 1: 0.5 is equally near both ends of
         // pair (0, 1); the first representative in order wins.
         assert_eq!(of_5, ClusterTest::Step { i: 0, j: 1, s: 0 });
+    }
+
+    #[test]
+    fn an_eye_that_carries_no_light_stands_for_no_vpl() {
+        let at = |x: f32, y: f32, light: Vec3| Vpl::new(Vec3::new(x, y, 0.0), Vec3::Y, light, 1, 0);
+        let mut vpls: Vec<Vpl> = (0..5).map(|i| at(i as f32, 0.0, Vec3::ONE)).collect();
+        vpls.push(at(0.5, 3.0, Vec3::ONE));
+        // S = 1: each pair's middle eye 3 m up, between its ends; the one of pair (0, 1),
+        // right on VPL 5, carries no light (its ray left the scene).
+        let eyes: Vec<Vpl> = (0..5usize)
+            .flat_map(|i| (i + 1..5).map(move |j| (i, j)))
+            .flat_map(|(i, j)| {
+                let light = if (i, j) == (0, 1) { Vec3::ZERO } else { Vec3::ONE };
+                [vpls[i], at((i + j) as f32 / 2.0, 3.0, light), vpls[j]]
+            })
+            .collect();
+        let c = Clusters::integrated(&vpls, &eyes, 5, 1);
+        let of_5 =
+            c.ranges.iter().find(|r| c.order[r.0 as usize..(r.0 + r.1) as usize].contains(&5)).unwrap().2;
+        assert_eq!(of_5, ClusterTest::Step { i: 0, j: 2, s: 1 }, "the nearest eye with light, 0.5 m away");
     }
 }

@@ -78,8 +78,10 @@ impl Integrated<'_> {
     /// The ends (s = 0, S + 1) are the pair's own VPLs: the plain test in that map. In
     /// between, map m is the one the step reads ([`reads_first_map`]) and o the other:
     /// - the plain test of x_o = x + n·offset in m has no answer: neither has the step;
-    /// - x_o is lit in both maps: lit. An occluder that hides x_o from e_t but from
-    ///   neither end would have to fit between the pair's two rays;
+    /// - x_o is lit in m and not shadowed in o (lit, or unanswered there): lit. An
+    ///   occluder that hides x_o from e_t but from neither end would have to fit
+    ///   between the pair's two rays (a heuristic: the eyes lie on the arc between the
+    ///   rays, not on the chord, and the arc can pass behind an occluder neither meets);
     /// - x_o is shadowed in m (else in o): that map saw a blocker in front of x_o, at
     ///   the depth (distance along its axis) its texel stores. Probe the in-between ray
     ///   e_t → x_o where it reaches that depth plus one normal offset (the depth scale the
@@ -90,7 +92,8 @@ impl Integrated<'_> {
     ///   pair. A point inside an occluder is hidden from every eye; a point that only
     ///   one map cannot see may just be in that map's shadow. For one convex occluder,
     ///   a point hidden from both ends of a segment is hidden from every eye on it (the
-    ///   eyes that cannot see a point through a convex body form a convex set).
+    ///   eyes that cannot see a point through a convex body form a convex set); for
+    ///   eyes on the arc between the ends that holds only near the chord.
     ///
     /// Where a test sits within rounding of a texel edge or the stored depth, every
     /// answer it could give is tried: the step is [`Test::Ambiguous`] if they differ.

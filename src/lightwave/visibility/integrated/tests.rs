@@ -50,10 +50,11 @@ fn the_midpoint_of_odd_steps_goes_to_each_map_equally() {
 }
 
 #[test]
-fn a_point_only_one_map_cannot_see_is_not_an_occluder() {
+fn a_probe_that_never_reaches_the_blocker_leaves_the_step_lit() {
     // Map 0 sees a blocker in front of everything, the others nothing. The end of each
-    // pair (0, j) at map 0 is shadowed; its in-between steps probe past map 0's blocker,
-    // where map j sees free space: lit. 1 shadowed test of 4 in 4 pairs: 36/40.
+    // pair (0, j) at map 0 is shadowed. Flat maps have clip w = 1 everywhere, so the
+    // in-between ray runs across their axis and never reaches map 0's blocker depth: its
+    // steps are lit. 1 shadowed test of 4 in 4 pairs: 36/40.
     let dark = [0.0f32; 16];
     let open = [1.0f32; 16];
     let maps: Vec<DepthMap> = (0..5).map(|i| flat_map(if i == 0 { &dark } else { &open })).collect();
@@ -66,9 +67,10 @@ fn a_point_only_one_map_cannot_see_is_not_an_occluder() {
 #[test]
 fn an_eye_that_sends_the_vertex_no_light_has_no_say() {
     // Every map shadows everything, but the eyes of pairs (0, j) sit behind the vertex's
-    // plane, and all the other pairs' in front of it: only the second set votes... and
-    // it says shadowed. Then flip the plane: the voters are gone and nothing answers
-    // with any weight, which is fully visible.
+    // plane, and all the other pairs' in front of it: only the second set votes, and
+    // its ends say shadowed (its in-between steps are lit: with flat maps the probe
+    // never reaches the blocker). Then flip the plane: the voters are gone and nothing
+    // answers with any weight, which is fully visible.
     let dark = [0.0f32; 16];
     let maps: Vec<DepthMap> = (0..5).map(|_| flat_map(&dark)).collect();
     let behind = Vpl::new(Vec3::new(0.1, 0.2, 2.0), -Vec3::Z, Vec3::ONE, 1, 0);
@@ -196,6 +198,23 @@ fn a_lit_floor_with_no_occluder_is_lit_at_every_step() {
             }
         }
     }
+}
+
+#[test]
+fn a_point_only_one_map_cannot_see_is_not_an_occluder() {
+    // Maps 1 and 3 look down from either side of the box (+x and -x). A point just above
+    // the floor at x = -0.31 lies in map 1's shadow of the box but in plain view of map
+    // 3: it is not inside an occluder, so a probe there leaves the step lit. A point
+    // inside the box is hidden from both: shadowed.
+    let s = setup(2, Some(&BLOCK));
+    let maps = maps(&s);
+    let integrated = Integrated { maps: &maps, eyes: &s.eyes, steps: 2 };
+    let in_the_shadow_of_1 = Vec3::new(-0.31, 0.05, 0.013);
+    assert_eq!(point_test(&maps[1], in_the_shadow_of_1), Test::Shadowed, "the box hides it from map 1");
+    assert_eq!(point_test(&maps[3], in_the_shadow_of_1), Test::Lit, "map 3 sees it");
+    assert_eq!(integrated.hidden_verdicts(in_the_shadow_of_1, (1, 3)), vec![Test::Lit]);
+    let inside = Vec3::new(0.013, 0.4, 0.017);
+    assert_eq!(integrated.hidden_verdicts(inside, (1, 3)), vec![Test::Shadowed]);
 }
 
 #[test]
