@@ -159,6 +159,7 @@ fn bad_input_is_one_line_exit_2() {
         (vec!["bench"], "--table"),
         (vec!["bench", "--gather", "--quick"], "--gather takes none"),
         (vec!["bench", "--table", "5.1", "--runs", "3"], "--gather only"),
+        (vec!["bench", "--table", "5.1", "--plot", "x.png"], "--gather only"),
     ] {
         let (code, _, stderr) = lightwave(&args);
         assert_eq!(code, 2, "{args:?}: {stderr}");

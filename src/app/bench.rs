@@ -65,7 +65,7 @@ pub struct BenchArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Measure the gather's throughput against the CPU reference instead (its flags:
-    /// --scenes, --runs, --angles, --vpls-per-ray, --cut-error, --plot).
+    /// --scenes, --runs, --angles, --vpls-per-ray, --cut-error, --wave, --plot, --json).
     #[arg(long)]
     pub gather: bool,
     #[command(flatten)]
@@ -173,10 +173,11 @@ impl BenchArgs {
             || g.angles != "5"
             || g.cut_error != crate::lightwave::settings::DEFAULT_CUT_ERROR
             || g.vpls_per_ray != 5
-            || g.wave.is_some();
+            || g.wave.is_some()
+            || g.plot.is_some();
         if !self.gather && gather_only {
             return Err(AppError::Input(
-                "--scenes, --runs, --angles, --cut-error, --vpls-per-ray and --wave apply to bench --gather only (the tables \
+                "--scenes, --runs, --angles, --cut-error, --vpls-per-ray, --wave and --plot apply to bench --gather only (the tables \
                  reproduce the thesis's, with its volume wave)"
                     .into(),
             ));

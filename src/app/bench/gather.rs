@@ -164,11 +164,17 @@ pub fn compare(gpu: &[Vec3], cpu: &[Vec3]) -> Agreement {
 pub struct SceneResult {
     pub scene: String,
     pub device: String,
+    /// The wave whose VPLs were gathered, and whether validation was on (its timings
+    /// are then not representative): each row carries its own context.
+    pub wave: Wave,
+    pub validation: bool,
     pub angle: u32,
     pub vertices: usize,
     pub vpls: usize,
-    /// The full gather's GPU median (ms), and the cut gather's: its GPU time and the
-    /// host's choice of its tiles' cuts (on a CPU device, the same cores), then each part.
+    /// The full gather's GPU median (ms), and the cut gather's: the median over runs of
+    /// its GPU time plus the host's choice of its tiles' cuts (on a CPU device, the same
+    /// cores), then each part's own median over the runs (so the two parts need not sum
+    /// to `cut_ms` exactly).
     pub full_ms: f64,
     pub cut_ms: f64,
     pub cut_gpu_ms: f64,
@@ -321,6 +327,10 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
     })();
     // Teardown first, so that leaks reported at vkDestroyDevice count too.
     drop(gpu);
+    let results = results.map(|mut rows| {
+        rows.iter_mut().for_each(|row| row.validation = args.gpu.validate);
+        rows
+    });
     let report = GatherBenchReport {
         device,
         device_type,
@@ -355,8 +365,12 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
         .filter(|s| !s.agreement.passes())
         .map(|s| {
             format!(
-                "{}: {} channel(s) off, first at vertex {:?}, worst relative error {:.3e}",
-                s.scene, s.agreement.failures, s.agreement.first_failure, s.agreement.worst_relative_error
+                "{} a = {}: {} channel(s) off, first at vertex {:?}, worst relative error {:.3e}",
+                s.scene,
+                s.angle,
+                s.agreement.failures,
+                s.agreement.first_failure,
+                s.agreement.worst_relative_error
             )
         })
         .collect();
@@ -458,15 +472,23 @@ fn cut_renderer(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) -> Result<R
 }
 
 /// `other`'s cut time over `base`'s (one scene at two angles): after a warm-up each,
-/// `runs` pairs timed in turns, so that both sides of each ratio see the machine alike;
-/// the median of the pairs' ratios.
+/// `runs` pairs timed in turns, so that both sides of each ratio see the machine alike,
+/// the side that goes first alternating from pair to pair (whatever going first or
+/// second costs, each side pays it equally); the median of the pairs' ratios.
 fn cut_growth(base: &mut Renderer, mut other: Renderer, runs: u32) -> Result<f64, AppError> {
     // The warm-ups.
     cut_sample(base)?;
     cut_sample(&mut other)?;
-    let ratios = (0..runs)
-        .map(|_| Ok(cut_sample(&mut other)? / cut_sample(base)?))
-        .collect::<Result<Vec<_>, AppError>>()?;
+    let pair = |k: u32, base: &mut Renderer, other: &mut Renderer| -> Result<f64, AppError> {
+        if k.is_multiple_of(2) {
+            let o = cut_sample(other)?;
+            Ok(o / cut_sample(base)?)
+        } else {
+            let b = cut_sample(base)?;
+            Ok(cut_sample(other)? / b)
+        }
+    };
+    let ratios = (0..runs).map(|k| pair(k, base, &mut other)).collect::<Result<Vec<_>, AppError>>()?;
     // Stats takes the middle of any samples, here ratios.
     Ok(Stats::of(&ratios).median_ms)
 }
@@ -490,7 +512,7 @@ fn bench_cut(gpu: &Gpu, scene: Scene, settings: &RenderSettings, runs: u32) -> R
     let irradiance = renderer.read_irradiance()?;
     let evaluations =
         renderer.read_gather_evaluations()?.iter().map(|&e| e as f64).sum::<f64>().round() as u64;
-    let (positions, normals) = (&renderer.scene.mesh.positions, &renderer.scene.mesh.normals);
+    let (positions, normals) = (&renderer.scene.world_positions(), &renderer.scene.world_normals());
     let (tree, cut_error) = (renderer.light_tree(), renderer.settings.cut_error);
     let oracle = light_tree::gather_cut(positions, normals, tree, renderer.falloff, cut_error);
     let max = oracle.iter().map(|c| c.irradiance.max_element()).fold(0.0, f32::max);
@@ -519,7 +541,8 @@ fn bench_scene(
 
     // CPU: the same inputs the GPU had.
     let vpls = renderer.vpls().to_vec();
-    let (positions, normals) = (&renderer.scene.mesh.positions, &renderer.scene.mesh.normals);
+    // World space, as the renderer gathers (the scene's objects may be placed).
+    let (positions, normals) = (&renderer.scene.world_positions(), &renderer.scene.world_normals());
     let falloff = renderer.falloff;
     let mut cpu_irradiance = reference::gather_cpu(positions, normals, &vpls, falloff);
     let mut cpu_samples = Vec::with_capacity(runs as usize);
@@ -568,6 +591,8 @@ fn bench_scene(
     Ok(SceneResult {
         scene: name,
         device: gpu.name(),
+        wave: settings.wave,
+        validation: false,
         angle: settings.angle,
         vertices,
         vpls: vpl_count,
@@ -632,7 +657,7 @@ fn scene_table(scenes: &[SceneResult]) -> Table {
         "VPLs",
         "GPU median ms [min, max]",
         "cut median ms (GPU + host) [min, max]",
-        "of it host ms",
+        "host ms (own median)",
         "cut growth (in turns)",
         "cut speedup",
         "evaluations full / cut",

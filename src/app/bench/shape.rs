@@ -536,7 +536,9 @@ fn measurements(r: &ShapeResult) -> Table {
     for (name, value) in ratios {
         let (group, label) = (Cell::text("ratio"), Cell::text(name));
         let empty = std::iter::repeat_n(Cell::empty(), between);
-        table.csv_row([group, label].into_iter().chain(empty).chain([Cell::text(format!("{value:.6}"))]));
+        // Shortest round-trip form: the per-VPL and per-vertex slopes are small enough
+        // on a GPU that six decimals would keep one digit of them.
+        table.csv_row([group, label].into_iter().chain(empty).chain([Cell::text(format!("{value}"))]));
     }
     table
 }

@@ -115,9 +115,11 @@ impl Bench {
     }
 
     /// Builds a renderer for each of `settings` and times them in turns, dynamic: per
-    /// round, a block of this bench's frames ÷ `rounds` (at least one) on each renderer
-    /// in order, every block after the unmeasured frame each measurement starts with.
-    /// Returns per round each renderer's median GPU frame ms.
+    /// round, a block of this bench's frames ÷ `rounds` (rounded down, at least one) on
+    /// each renderer, every block after the unmeasured frame each measurement starts
+    /// with (no other warm-up), in order in even rounds and in reverse in odd ones, so
+    /// that whatever going first costs, each renderer pays it alike. Returns per round
+    /// each renderer's median GPU frame ms, in the order of `settings`.
     pub fn measure_in_turns(
         &mut self,
         scene: &Scene,
@@ -130,10 +132,18 @@ impl Bench {
             settings.iter().map(|s| self.renderer(scene, s)).collect::<Result<Vec<_>, _>>()?;
         let frames = (self.options.frames / rounds.max(1) as u32).max(1);
         let run = Run { frames, warmup: 0, motion: Motion::Dynamic };
+        let block = |r: &mut Renderer| measure(r, &run).map(|m| m.summary().gpu_frame.median_ms);
         let medians = (0..rounds)
-            .map(|_| {
-                let block = |r: &mut Renderer| measure(r, &run).map(|m| m.summary().gpu_frame.median_ms);
-                renderers.iter_mut().map(block).collect::<Result<Vec<_>, _>>()
+            .map(|round| {
+                let mut medians = vec![0.0; renderers.len()];
+                let mut order: Vec<usize> = (0..renderers.len()).collect();
+                if !round.is_multiple_of(2) {
+                    order.reverse();
+                }
+                for k in order {
+                    medians[k] = block(&mut renderers[k])?;
+                }
+                Ok(medians)
             })
             .collect::<Result<Vec<_>, AppError>>()?;
         let estimate: u64 =
