@@ -171,6 +171,13 @@ uint sum_cut(uint base, vec3 x[VERTS_PER_THREAD], vec3 n[VERTS_PER_THREAD], floa
         uint count = cut_lists[at];
         // This dispatch's part of the tree's entries [before, before + count).
         uvec2 range = in_vpl_range(before, count) - uvec2(before);
+        if (range.x == range.y) {
+            // None of this tree's entries in this dispatch: skip its visibility tests
+            // too (the same for the whole tile, so the subgroup stays together).
+            at += 1u + count;
+            before += count;
+            continue;
+        }
         float v[VERTS_PER_THREAD];
         vec3 part[VERTS_PER_THREAD];
         // Not unrolled (VISIBILITY_LOOP): a visibility test's code is large.

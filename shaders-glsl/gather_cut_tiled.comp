@@ -1,8 +1,8 @@
 #version 450
 // The cut gather (--gather cut) scheduled for GPUs: a workgroup is one tile of CUT_TILE
 // vertices (gather.glsl's cut section), one vertex per invocation; every invocation
-// reads the same representative at once, which a GPU serves as one load. A pipeline of
-// its own, as the full gather's schedules have.
+// takes the same representative, which one lane loads and the subgroup shares (a GPU
+// broadcasts it as cheaply). A pipeline of its own, as the full gather's schedules have.
 #define VERTS_PER_THREAD 1u
 #define CUT_TILE_SHADER
 #include "gather.glsl"

@@ -128,13 +128,16 @@ fn the_viewers_screenshot_is_the_render_of_the_same_view_with_the_overlay_on_top
     let with_overlay =
         view(&[&SMALL[..], &["--frames", "4", "--validate", "--screenshot", &s(&shot)]].concat());
     with_overlay.assert_clean();
-    let without = view(&[&SMALL[..], &["--frames", "2", "--no-overlay", "--screenshot", &s(&bare)]].concat());
-    assert_eq!(without.code, 0, "{}", without.stderr);
+    let without = view(
+        &[&SMALL[..], &["--frames", "2", "--validate", "--no-overlay", "--screenshot", &s(&bare)]].concat(),
+    );
+    without.assert_clean();
     let render = Command::new(lightwave())
-        .args(["render", "--out", &s(&rendered)])
+        .args(["render", "--validate", "--out", &s(&rendered)])
         .args(SMALL)
         .output()
         .expect("render runs");
+    // render exits non-zero on any validation error.
     assert!(render.status.success(), "{}", String::from_utf8_lossy(&render.stderr));
     let (shot_img, bare_img, render_img) = (load(&shot), load(&bare), load(&rendered));
     assert_eq!(shot_img.dimensions(), (320, 180), "the renderer renders at the window's size");

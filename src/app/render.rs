@@ -8,6 +8,7 @@ use crate::gpu::{Gpu, GpuOptions, LedgerReport, MemoryKind, PassTiming};
 use crate::lightwave::renderer::FrameReport;
 use crate::lightwave::settings::{Mode, RenderSettings, Wave};
 use crate::scene::{self, Scene};
+use indicatif::{ProgressBar, ProgressFinish, ProgressStyle};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -291,6 +292,17 @@ pub fn render_frames(
     Ok((frames?, (counts.errors(), counts.warnings())))
 }
 
+/// A spinner on stderr while a frame renders, cleared when it is dropped (also on an
+/// error); drawn only on a terminal, so logs and errors stay as they are.
+fn progress_spinner() -> ProgressBar {
+    let spinner = ProgressBar::new_spinner().with_finish(ProgressFinish::AndClear);
+    spinner.set_style(
+        ProgressStyle::with_template("{spinner} render: {msg} ({elapsed})").expect("a valid template"),
+    );
+    spinner.enable_steady_tick(std::time::Duration::from_millis(120));
+    spinner
+}
+
 /// Renders the frame three times and reports the third. The first pays for what a driver
 /// does once (lavapipe compiles shader variants when a pipeline is first used, which a
 /// timestamp counts as GPU time: 45 s against 30 ms on an empty Mesa cache); after such
@@ -298,13 +310,20 @@ pub fn render_frames(
 /// we think), and the third matched a warm run's (34 against 31 ms). The first frame's
 /// time is kept, as the cold start it is.
 fn render_one(gpu: &Gpu, scene: &Scene, settings: &RenderSettings) -> Result<RenderedFrame, AppError> {
+    let progress = progress_spinner();
+    progress.set_message(
+        "building the renderer (a first run on this machine compiles lavapipe's shaders: up to a minute)",
+    );
     let started = std::time::Instant::now();
     let mut renderer = checked_renderer(gpu, scene.clone(), settings)?;
     let setup_ms = started.elapsed().as_secs_f64() * 1e3;
+    progress.set_message("frame 1 of 3 (the cold start)");
     let first = renderer.render()?;
     // Each frame recomputes every pass, as the first did.
+    progress.set_message("frame 2 of 3");
     renderer.invalidate();
     renderer.render()?;
+    progress.set_message("frame 3 of 3 (the one reported)");
     renderer.invalidate();
     let report = renderer.render()?;
     Ok(RenderedFrame {

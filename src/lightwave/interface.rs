@@ -89,6 +89,9 @@ pub const CUT_COARSE: u32 = 64;
 
 /// Consecutive vertices one invocation of the blocked (CPU-device) gathers takes.
 pub const BLOCKED_VERTICES: u32 = 8;
+// The cut shaders' workgroup sizes are literals (gather_cut_tiled.comp: CUT_TILE,
+// gather_cut_blocked.comp: CUT_TILE / BLOCKED_VERTICES): a change here must change them.
+const _: () = assert!(CUT_TILE == 128 && CUT_TILE / BLOCKED_VERTICES == 16, "the cut shaders' local_size_x");
 
 /// The most VPLs one dispatch of the full gather loops over. Lavapipe stops a shader's
 /// loops silently after 65,535 iterations in all (its guard against endless loops:
@@ -198,7 +201,7 @@ pub const FRAME_UNIFORMS: &[UniformField] = &[
     field(
         "uint",
         "cut_gather",
-        "1: the gather takes a light-tree cut per vertex (its own pipeline; for reports)",
+        "1: the gather takes a light-tree cut per tile of vertices (its own pipeline; for reports)",
     ),
     field("float", "cut_error", "a cut's error bound per cluster, relative to the vertex's light"),
     field("uint", "cut_list_stride", "words of a tile's header in the cut-list buffer"),

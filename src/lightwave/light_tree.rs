@@ -131,8 +131,10 @@ impl LightTree {
         // it is built, and subtrees build in parallel into their own parts of `nodes`.
         let total = trees.iter().map(|t| 2 * t.2 - 1).sum();
         let (mut nodes, mut bounds) = (vec![LightNode::default(); total], vec![NodeBound::default(); total]);
-        // A build entry holds its VPL's index in 32 bits (vpl_of), as the shader's do.
-        assert!(u32::try_from(vpls.len()).is_ok(), "{} VPLs: more than 32-bit indices hold", vpls.len());
+        // A build entry holds its VPL's index in 32 bits (vpl_of), and the skip links and
+        // cut lists hold node indices (up to 2n − 1) in 32 bits, a skip link as a float's
+        // bits (below the NaNs' 0x7F80_0001).
+        assert!(total < 0x7F80_0000, "{} VPLs: more nodes than 32-bit indices hold", vpls.len());
         let mut order: Vec<u64> = (0..vpls.len() as u64).collect();
         let (mut rest, mut at) = ((&mut nodes[..], &mut bounds[..]), 0);
         for &(cluster, start, count) in &trees {
@@ -466,7 +468,8 @@ pub const CUT_SHARE: usize = 8192;
 
 /// Where things are in the cut-list buffer (gather.glsl's `cut_lists`): a header of
 /// `stride` words per tile of [`CUT_TILE`] vertices, then the tiles' lists packed in
-/// tile order into `tiles × share` words, then the list of every leaf. A tile's list
+/// tile order (into `tiles × share` words, or at least one tile's longest list where
+/// the share is [`CUT_SHARE`]: `packed_words`), then the list of every leaf. A tile's list
 /// takes at most `tile_words`; one that would take more, or that no longer fits in
 /// what the tiles before it left of the packed words, reads the list of every leaf.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -415,7 +415,15 @@ impl Renderer {
     /// it took is [`Renderer::cut_selection_ms`].
     fn write_tile_cuts(&mut self, index: usize) {
         if self.light_tree.nodes.is_empty() {
-            (self.cut_selection_ms, self.cut_fallback_tiles) = (0.0, 0);
+            // No forest (the full gather, or no VPLs): for the cut gather one dispatch of
+            // no entries, and headers that count nothing (the shader reports the coarse
+            // cut and the bounds from them).
+            (self.cut_selection_ms, self.cut_fallback_tiles, self.cut_entries) = (0.0, 0, 0);
+            if self.settings.gather == GatherMethod::Cut {
+                let headers = self.scene.mesh.vertex_count().div_ceil(super::light_tree::CUT_TILE)
+                    * self.cut_list_layout().stride;
+                self.slots[index].cut_lists.mapped_mut::<u32>()[..headers].fill(0);
+            }
             return;
         }
         let started = std::time::Instant::now();

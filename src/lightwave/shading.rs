@@ -153,7 +153,9 @@ pub fn frame_layout(gpu: &Gpu) -> GpuResult<SetLayout> {
 
 /// The VPLs one dispatch of the gather takes (gather.glsl's `vpl_range`): the full
 /// gather runs in ranges of at most [`GATHER_CHUNK`](super::interface::GATHER_CHUNK), the
-/// first writing each vertex's light and the others adding theirs; the cut takes all.
+/// first writing each vertex's light and the others adding theirs; the cut runs in
+/// ranges of its lists' entries the same way (its longest list, which the list of every
+/// leaf can make longer than one dispatch may loop).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 struct VplRange {

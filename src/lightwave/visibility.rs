@@ -354,16 +354,16 @@ impl Clusters {
     /// in-between VPLs pair-major (`vpl::in_between_vpls` of `map_count` maps), S + 2 a pair.
     /// An eye that carries no light (its in-between ray left the scene, and it stands at
     /// the light's own position) stands for no VPL: the VPLs near the light would
-    /// otherwise take a test from the light itself.
+    /// otherwise take a test from the light itself. Where no eye carries light (a light
+    /// of no intensity), every eye stands for its nearest VPLs, which carry none either.
     pub fn integrated(vpls: &[Vpl], eyes: &[Vpl], map_count: u32, steps: u32) -> Clusters {
         let steps_of = |(i, j)| (0..=steps + 1).map(move |s| ClusterTest::Step { i, j, s });
         let tests = (0..map_count).flat_map(|i| (i + 1..map_count).map(move |j| (i, j))).flat_map(steps_of);
-        let reps: Vec<_> = eyes
-            .iter()
-            .zip(tests)
-            .filter(|(e, _)| e.radiant_intensity() != Vec3::ZERO)
-            .map(|(e, test)| (e.position(), test))
-            .collect();
+        let all: Vec<_> = eyes.iter().zip(tests).collect();
+        let lit = |(e, _): &&(&Vpl, ClusterTest)| e.radiant_intensity() != Vec3::ZERO;
+        let any_lit = all.iter().any(|eye| lit(&eye));
+        let reps: Vec<_> =
+            all.iter().filter(|eye| !any_lit || lit(eye)).map(|(e, test)| (e.position(), *test)).collect();
         Self::nearest(vpls, &reps)
     }
 }
@@ -501,5 +501,9 @@ mod cluster_tests {
         let of_5 =
             c.ranges.iter().find(|r| c.order[r.0 as usize..(r.0 + r.1) as usize].contains(&5)).unwrap().2;
         assert_eq!(of_5, ClusterTest::Step { i: 0, j: 2, s: 1 }, "the nearest eye with light, 0.5 m away");
+        // A light of no intensity: no eye carries light, and every VPL still has a test.
+        let dark: Vec<Vpl> = eyes.iter().map(|e| at(e.position().x, e.position().y, Vec3::ZERO)).collect();
+        let c = Clusters::integrated(&vpls, &dark, 5, 1);
+        assert_eq!(c.ranges.iter().map(|r| r.1 as usize).sum::<usize>(), vpls.len());
     }
 }
