@@ -1183,7 +1183,8 @@ pub fn gather_cut(
 
 /// The per-vertex relative RMSE of `cut` against `full`, √(mean |c − f|² / |f|²), over
 /// the vertices `full` lights (luminance above 1e-6 of the brightest: a relative error
-/// of an unlit vertex means nothing).
+/// of an unlit vertex means nothing). NaN where it lights none, rather than a 0 that
+/// would read as a perfect cut.
 pub fn relative_rmse(cut: &[Vec3], full: &[Vec3]) -> f64 {
     let brightest = full.iter().map(|f| luminance(*f)).fold(0.0, f32::max);
     let lit: Vec<f64> = cut
@@ -1192,7 +1193,10 @@ pub fn relative_rmse(cut: &[Vec3], full: &[Vec3]) -> f64 {
         .filter(|(_, f)| luminance(**f) > 1e-6 * brightest)
         .map(|(c, f)| ((*c - *f).length_squared() / f.length_squared()) as f64)
         .collect();
-    (lit.iter().sum::<f64>() / lit.len().max(1) as f64).sqrt()
+    if lit.is_empty() {
+        return f64::NAN;
+    }
+    (lit.iter().sum::<f64>() / lit.len() as f64).sqrt()
 }
 
 #[cfg(test)]

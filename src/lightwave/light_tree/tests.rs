@@ -538,3 +538,13 @@ fn the_coarse_estimate_in_lanes_is_the_one_at_a_time_estimate_exactly() {
         assert!(cut > 0, "{lobe:?}: the near field's cut left no node out");
     }
 }
+
+#[test]
+fn the_relative_rmse_of_an_unlit_scene_is_no_figure_at_all() {
+    let dark = [Vec3::ZERO; 3];
+    assert!(relative_rmse(&dark, &dark).is_nan(), "nothing lit: NaN, not a perfect 0");
+    let lit = [Vec3::ONE, Vec3::ZERO, Vec3::splat(2.0)];
+    let off = [Vec3::splat(1.1), Vec3::ONE, Vec3::splat(2.0)];
+    // Only the lit vertices count: √((0.1² + 0) / 2).
+    assert!((relative_rmse(&off, &lit) - (0.01f64 / 2.0).sqrt()).abs() < 1e-6);
+}
