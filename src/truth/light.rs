@@ -16,11 +16,22 @@ impl TruthScene {
         }
         let l = to_light / distance2.sqrt();
         let cos = n.dot(l);
-        // The falloff is scene data (glTF's definition), not the renderer's gather.
-        let falloff = light.angular_falloff(-l);
+        let falloff = spot_falloff(light, -l);
         if cos <= 0.0 || falloff <= 0.0 || self.occluded(shadow_origin, light.position) {
             return Vec3::ZERO;
         }
         light.color * (light.intensity * falloff * cos / distance2)
     }
+}
+
+/// KHR_lights_punctual's angular falloff, written here from the extension's definition
+/// (the squared linear ramp in cos θ from the outer cone to the inner one, the cones'
+/// cosines at least 1e-3 apart) rather than taken from the scene module, whose falloff
+/// the renderer's waves and gather use: the truth shares only the scene's data and its
+/// BVH. `to_point` is the unit vector from the light to the lit point.
+fn spot_falloff(light: &crate::scene::SpotLight, to_point: Vec3) -> f32 {
+    let (cos_outer, cos_inner) = (light.outer_cone.cos(), light.inner_cone.cos());
+    let ramp = (light.direction.dot(to_point) - cos_outer) / (cos_inner - cos_outer).max(1e-3);
+    let t = ramp.clamp(0.0, 1.0);
+    t * t
 }
