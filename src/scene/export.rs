@@ -39,23 +39,66 @@ pub fn export_builtin(name: &str, dir: &Path) -> Result<Vec<PathBuf>, String> {
 /// its textures as PNGs beside them; returns the paths, the .gltf first.
 pub fn export_scene(scene: &Scene, dir: &Path) -> Result<Vec<PathBuf>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the folder {}: {e}", dir.display()))?;
+    let files = encoded_files(scene, dir)?;
+    write_all_or_nothing(&files)?;
+    Ok(files.into_iter().map(|(path, _)| path).collect())
+}
+
+/// Every file's bytes, encoded before anything is written: the .gltf, the .bin, then
+/// each texture's PNG.
+fn encoded_files(scene: &Scene, dir: &Path) -> Result<Vec<(PathBuf, Vec<u8>)>, String> {
     let bin_name = format!("{}.bin", scene.name);
     let (document, bin) = document(scene, &bin_name);
     let text = serde_json::to_string_pretty(&document).map_err(|e| e.to_string())? + "\n";
-    let mut paths = vec![dir.join(format!("{}.gltf", scene.name)), dir.join(&bin_name)];
-    for (path, bytes) in paths.iter().zip([text.as_bytes(), &bin]) {
-        std::fs::write(path, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-    }
+    let mut files =
+        vec![(dir.join(format!("{}.gltf", scene.name)), text.into_bytes()), (dir.join(&bin_name), bin)];
     for texture in &scene.textures {
-        let path = dir.join(texture_file(scene, texture));
         let image = image::RgbaImage::from_raw(texture.width, texture.height, texture.rgba.clone())
             .ok_or_else(|| {
                 format!("texture {} is not {}x{} RGBA8", texture.name, texture.width, texture.height)
             })?;
-        image.save(&path).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        paths.push(path);
+        let mut png = Vec::new();
+        image
+            .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .map_err(|e| format!("cannot encode texture {} as PNG: {e}", texture.name))?;
+        files.push((dir.join(texture_file(scene, texture)), png));
     }
-    Ok(paths)
+    Ok(files)
+}
+
+/// Writes every file under a temporary name beside its place, then renames them all,
+/// the .gltf (first in `files`) last: a failure leaves none of them half-written, and
+/// no .gltf appears whose buffer or textures are missing. A folder in a file's place is
+/// refused before anything is written.
+fn write_all_or_nothing(files: &[(PathBuf, Vec<u8>)]) -> Result<(), String> {
+    if let Some((path, _)) = files.iter().find(|(path, _)| path.is_dir()) {
+        return Err(format!(
+            "{} is a folder: remove or rename it, or export into another folder",
+            path.display()
+        ));
+    }
+    let temporary = |path: &Path| {
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        path.with_file_name(format!("{name}.partial-{}", std::process::id()))
+    };
+    let mut written = Vec::new();
+    let result = files.iter().try_for_each(|(path, bytes)| {
+        let at = temporary(path);
+        written.push(at.clone());
+        std::fs::write(&at, bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    });
+    let result = result.and_then(|()| {
+        files.iter().rev().try_for_each(|(path, _)| {
+            std::fs::rename(temporary(path), path)
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))
+        })
+    });
+    if result.is_err() {
+        for at in &written {
+            let _ = std::fs::remove_file(at);
+        }
+    }
+    result
 }
 
 /// `NAME-TEXTURE.png`, with anything but letters, digits and dashes in the texture's name

@@ -344,8 +344,20 @@ fn check_light(light: &SpotLight, near: &Near) -> Result<(), String> {
             light.intensity, light.color
         ));
     }
+    // Each is finite, but the lighting multiplies them (and then by 1/d² and the VPLs'
+    // sums): past this, f32 sums overflow to inf and a channel turns black or NaN.
+    let radiant = light.intensity * light.color.max_element();
+    if radiant.is_nan() || radiant > MAX_RADIANT_INTENSITY {
+        return Err(format!(
+            "its intensity × colour ({radiant:e} W/sr) is over {MAX_RADIANT_INTENSITY:e} W/sr, past what the \
+             lighting's f32 sums hold: lower the intensity"
+        ));
+    }
     Ok(())
 }
+
+/// The brightest spot a scene may hold (W/sr, intensity × the colour's largest channel).
+pub const MAX_RADIANT_INTENSITY: f32 = 1e20;
 
 fn check_camera(camera: &Camera, near: &Near) -> Result<(), String> {
     near.check(camera.position, "position")?;

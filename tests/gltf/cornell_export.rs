@@ -143,3 +143,27 @@ fn export_refuses_unknown_names_and_unwritable_folders() {
     export::export_builtin("cornell", &nested).unwrap();
     assert!(nested.join("cornell.bin").exists());
 }
+
+#[test]
+fn an_export_that_cannot_write_one_file_writes_none() {
+    // A folder where the buffer should go: refused before anything is written, and
+    // no .gltf is left behind pointing at a buffer that is not there.
+    let dir = temp_dir("export-blocked");
+    std::fs::create_dir_all(dir.join("cornell-textured.bin")).unwrap();
+    let e = export::export_builtin("cornell-textured", &dir).err().expect("refused");
+    assert!(e.contains("cornell-textured.bin is a folder") && e.contains("remove or rename it"), "{e}");
+    let left: Vec<String> = std::fs::read_dir(&*dir)
+        .unwrap()
+        .map(|f| f.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|name| name != "cornell-textured.bin")
+        .collect();
+    assert!(left.is_empty(), "nothing else written: {left:?}");
+    // Once the folder is gone, the same export writes every file.
+    std::fs::remove_dir(dir.join("cornell-textured.bin")).unwrap();
+    let written = export::export_builtin("cornell-textured", &dir).unwrap();
+    assert!(written.len() >= 3 && written.iter().all(|p| p.is_file()), "{written:?}");
+    let partial = std::fs::read_dir(&*dir)
+        .unwrap()
+        .any(|f| f.unwrap().file_name().to_string_lossy().contains(".partial-"));
+    assert!(!partial, "no temporary file left");
+}

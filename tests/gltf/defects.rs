@@ -63,3 +63,63 @@ fn a_mesh_without_primitives_is_warned_about_naming_its_node() {
     assert_eq!(found.len(), 1, "{:?}", report.warnings);
     assert!(found[0].contains("node 1 'haunt'"), "{}", found[0]);
 }
+
+#[test]
+fn a_byte_offset_near_the_top_of_u64_is_refused_not_wrapped() {
+    // Offsets come straight from the file; their sums must not overflow (a panic in a
+    // debug build, a wrapped range that passes its check in a release one).
+    let dir = temp_dir("huge-offset");
+    let (mut doc, rest) = floor_doc(1.0);
+    let huge = u64::MAX - 3;
+    doc.accessors[0]["byteOffset"] = json!(huge);
+    let e = load(&doc.write_gltf(&dir, "accessor", rest.clone()), &no_refine()).err().expect("refused");
+    assert!(e.to_string().contains("runs past the end of its data"), "{e}");
+    assert!(!e.to_string().contains('\n'), "one line: {e}");
+    // The same offset on a sparse accessor's indices and values.
+    let (mut doc, rest) = floor_doc(1.0);
+    for part in ["indices", "values"] {
+        let mut sparse = json!({
+            "count": 1,
+            "indices": { "bufferView": 0, "componentType": 5125 },
+            "values": { "bufferView": 0 },
+        });
+        sparse[part]["byteOffset"] = json!(huge);
+        doc.accessors[0]["sparse"] = sparse;
+        let loaded = load(&doc.write_gltf(&dir, part, rest.clone()), &no_refine());
+        let e = loaded.err().unwrap_or_else(|| panic!("sparse {part}: refused"));
+        assert!(!e.to_string().contains('\n'), "one line: {e}");
+    }
+}
+
+#[test]
+fn a_buffer_that_is_not_a_regular_file_is_refused_before_it_is_read() {
+    // /dev/zero has no size to check first, and reading it never ends.
+    let dir = temp_dir("dev-zero");
+    let (doc, rest) = floor_doc(1.0);
+    let uri = format!("{}dev/zero", "../".repeat(32));
+    let json = doc.json(rest, json!({ "uri": uri, "byteLength": doc.bin.len() }));
+    let path = write(&dir, "zero.gltf", serde_json::to_string(&json).unwrap().as_bytes());
+    let e = load(&path, &no_refine()).err().expect("refused");
+    assert!(e.to_string().contains("not a regular file"), "{e}");
+}
+
+#[test]
+fn a_light_whose_intensity_times_colour_overflows_is_refused() {
+    let dir = temp_dir("bright");
+    let (doc, mut rest) = floor_doc(1.0);
+    let light = |intensity: f64, color: [f64; 3]| json!({ "KHR_lights_punctual": { "lights": [{ "type": "spot", "intensity": intensity, "color": color }] } });
+    rest["extensionsUsed"] = json!(["KHR_lights_punctual"]);
+    rest["nodes"] = json!([{ "name": "floor", "mesh": 0 },
+        { "name": "lamp", "translation": [0.0, 2.0, 0.0], "rotation": [-0.7071068, 0.0, 0.0, 0.7071068],
+          "extensions": { "KHR_lights_punctual": { "light": 0 } } }]);
+    rest["scenes"] = json!([{ "nodes": [0, 1] }]);
+    // Each finite, their product past f32: the scene's check (which every command runs
+    // on a loaded scene) refuses it, naming the limit.
+    rest["extensions"] = light(1e30, [1e20, 1.0, 1.0]);
+    let (scene, _) = load_ok(&doc.write_gltf(&dir, "bright", rest.clone()), &no_refine());
+    let e = scene.check().err().expect("refused").to_string();
+    assert!(e.contains("W/sr") && e.contains("lower the intensity"), "{e}");
+    rest["extensions"] = light(100.0, [1.0, 0.5, 0.5]);
+    let (scene, _) = load_ok(&doc.write_gltf(&dir, "fine", rest), &no_refine());
+    assert!(scene.check().is_ok());
+}

@@ -219,8 +219,9 @@ impl Source<'_> {
             .into());
         }
         if layout.count > 0 {
-            let needed =
-                (layout.count as u64 - 1).checked_mul(stride).and_then(|n| n.checked_add(offset + element));
+            let needed = (layout.count as u64 - 1)
+                .checked_mul(stride)
+                .and_then(|n| n.checked_add(offset.checked_add(element)?));
             if needed.is_none_or(|n| n > bytes.len() as u64) {
                 return Err(format!(
                     "{} elements from byte {offset} need {} bytes of bufferView {view_index}, which has {}: \

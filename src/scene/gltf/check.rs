@@ -317,7 +317,9 @@ fn accessors(root: &json::Root, warnings: &mut Warnings) -> Result<(), Refused> 
         }
         let Some(view) = acc.buffer_view.map(|v| &root.buffer_views[v.value()]) else { continue };
         let offset = acc.byte_offset.map_or(0, |o| o.0);
-        let total = offset + view.byte_offset.map_or(0, |o| o.0);
+        // Offsets come straight from the file: wrapping is the same as past the end,
+        // which the accessor's read refuses.
+        let total = offset.wrapping_add(view.byte_offset.map_or(0, |o| o.0));
         let size = c.size() as u64;
         if !offset.is_multiple_of(size) || !total.is_multiple_of(size) {
             warnings.add("alignment", || {
@@ -475,7 +477,7 @@ fn attributes(
         }
         if let Some(v) = acc.buffer_view {
             let view = &root.buffer_views[v.value()];
-            let start = view.byte_offset.map_or(0, |o| o.0) + acc.byte_offset.map_or(0, |o| o.0);
+            let start = view.byte_offset.map_or(0, |o| o.0).wrapping_add(acc.byte_offset.map_or(0, |o| o.0));
             if !start.is_multiple_of(4) || view.byte_stride.is_some_and(|s| !s.0.is_multiple_of(4)) {
                 warnings.add("vertex alignment", || {
                     format!("{name} of {what} (accessor {a}) is not aligned to 4 bytes (glTF requires it): read anyway")

@@ -48,7 +48,9 @@ pub(super) fn graph(root: &json::Root, warnings: &mut Warnings) {
         });
     }
     for (s, scene) in root.scenes.iter().enumerate() {
-        for (k, n) in scene.nodes.iter().map(|n| n.value()).enumerate() {
+        // A set, not a search of the roots before each: a file may list many.
+        let mut seen = std::collections::HashSet::new();
+        for n in scene.nodes.iter().map(|n| n.value()) {
             if let Some(&p) = parents[n].first() {
                 warnings.add("non-root", || {
                     format!(
@@ -58,7 +60,7 @@ pub(super) fn graph(root: &json::Root, warnings: &mut Warnings) {
                     )
                 });
             }
-            if scene.nodes[..k].iter().any(|m| m.value() == n) {
+            if !seen.insert(n) {
                 warnings.add("root twice", || format!("scene {s} lists {} twice: it is drawn once", node(n)));
             }
         }

@@ -56,8 +56,25 @@ pub(super) fn read_file(path: &Path, what: &str) -> Result<Vec<u8>, Refused> {
         Refused::new(GltfErrorKind::Read, format!("cannot read {what} ({}): {e}", path.display()))
     };
     let meta = std::fs::metadata(path).map_err(cannot)?;
+    if !meta.is_file() {
+        // A device (`/dev/zero`), a FIFO or a folder has no size to check first, and
+        // reading one may never end.
+        return Err(Refused::new(
+            GltfErrorKind::Read,
+            format!("cannot read {what} ({}): not a regular file; point it at a file", path.display()),
+        ));
+    }
     check_size(meta.len(), what, &path.display().to_string())?;
-    std::fs::read(path).map_err(cannot)
+    // Read at most one byte past the limit: a file that grows while it is read is still
+    // bounded.
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::io::Read::read_to_end(
+        &mut std::io::Read::take(std::fs::File::open(path).map_err(cannot)?, MAX_FILE_BYTES + 1),
+        &mut bytes,
+    )
+    .map_err(cannot)?;
+    check_size(bytes.len() as u64, what, &path.display().to_string())?;
+    Ok(bytes)
 }
 
 fn le_u32(bytes: &[u8], at: usize) -> Option<u32> {
