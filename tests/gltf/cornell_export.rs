@@ -150,7 +150,7 @@ fn an_export_that_cannot_write_one_file_writes_none() {
     // no .gltf is left behind pointing at a buffer that is not there.
     let dir = temp_dir("export-blocked");
     std::fs::create_dir_all(dir.join("cornell-textured.bin")).unwrap();
-    let e = export::export_builtin("cornell-textured", &dir).err().expect("refused");
+    let e = export::export_builtin("cornell-textured", &dir).expect_err("refused");
     assert!(e.contains("cornell-textured.bin is a folder") && e.contains("remove or rename it"), "{e}");
     let left: Vec<String> = std::fs::read_dir(&*dir)
         .unwrap()

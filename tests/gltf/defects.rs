@@ -72,7 +72,7 @@ fn a_byte_offset_near_the_top_of_u64_is_refused_not_wrapped() {
     let (mut doc, rest) = floor_doc(1.0);
     let huge = u64::MAX - 3;
     doc.accessors[0]["byteOffset"] = json!(huge);
-    let e = load(&doc.write_gltf(&dir, "accessor", rest.clone()), &no_refine()).err().expect("refused");
+    let e = load(&doc.write_gltf(&dir, "accessor", rest.clone()), &no_refine()).expect_err("refused");
     assert!(e.to_string().contains("runs past the end of its data"), "{e}");
     assert!(!e.to_string().contains('\n'), "one line: {e}");
     // The same offset on a sparse accessor's indices and values.
@@ -99,7 +99,7 @@ fn a_buffer_that_is_not_a_regular_file_is_refused_before_it_is_read() {
     let uri = format!("{}dev/zero", "../".repeat(32));
     let json = doc.json(rest, json!({ "uri": uri, "byteLength": doc.bin.len() }));
     let path = write(&dir, "zero.gltf", serde_json::to_string(&json).unwrap().as_bytes());
-    let e = load(&path, &no_refine()).err().expect("refused");
+    let e = load(&path, &no_refine()).expect_err("refused");
     assert!(e.to_string().contains("not a regular file"), "{e}");
 }
 
@@ -110,14 +110,14 @@ fn a_light_whose_intensity_times_colour_overflows_is_refused() {
     let light = |intensity: f64, color: [f64; 3]| json!({ "KHR_lights_punctual": { "lights": [{ "type": "spot", "intensity": intensity, "color": color }] } });
     rest["extensionsUsed"] = json!(["KHR_lights_punctual"]);
     rest["nodes"] = json!([{ "name": "floor", "mesh": 0 },
-        { "name": "lamp", "translation": [0.0, 2.0, 0.0], "rotation": [-0.7071068, 0.0, 0.0, 0.7071068],
+        { "name": "lamp", "translation": [0.0, 2.0, 0.0], "rotation": [-std::f64::consts::FRAC_1_SQRT_2, 0.0, 0.0, std::f64::consts::FRAC_1_SQRT_2],
           "extensions": { "KHR_lights_punctual": { "light": 0 } } }]);
     rest["scenes"] = json!([{ "nodes": [0, 1] }]);
     // Each finite, their product past f32: the scene's check (which every command runs
     // on a loaded scene) refuses it, naming the limit.
     rest["extensions"] = light(1e30, [1e20, 1.0, 1.0]);
     let (scene, _) = load_ok(&doc.write_gltf(&dir, "bright", rest.clone()), &no_refine());
-    let e = scene.check().err().expect("refused").to_string();
+    let e = scene.check().expect_err("refused").to_string();
     assert!(e.contains("W/sr") && e.contains("lower the intensity"), "{e}");
     rest["extensions"] = light(100.0, [1.0, 0.5, 0.5]);
     let (scene, _) = load_ok(&doc.write_gltf(&dir, "fine", rest), &no_refine());
