@@ -115,6 +115,16 @@ fn no_vulkan_device_names_the_packages_to_install() {
 }
 
 #[test]
+fn the_gltf_refinement_flags_are_refused_for_a_built_in_scene() {
+    // Nothing would read them; and the two contradict each other.
+    refused(&["--max-edge", "0.1"], "apply to .gltf/.glb scenes only");
+    refused(&["--no-refine"], "apply to .gltf/.glb scenes only");
+    let (code, _, stderr) = lightwave(&["render", "--max-edge", "0.1", "--no-refine"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("cannot be used with"), "{stderr}");
+}
+
+#[test]
 fn a_cut_error_without_the_cut_gather_is_refused() {
     // Nothing would read it: the full gather sums every VPL.
     refused(&["--cut-error", "0.01"], "--cut-error applies to --gather cut only");

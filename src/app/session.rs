@@ -17,7 +17,7 @@ pub struct SceneArgs {
     pub scene: String,
     /// glTF: subdivide triangles until no edge is longer than this (metres); default from
     /// the scene's size.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "no_refine")]
     pub max_edge: Option<f32>,
     /// glTF: keep the file's triangles as they are.
     #[arg(long)]
@@ -50,6 +50,12 @@ pub fn load_scene_args(args: &SceneArgs) -> Result<LoadedScene, AppError> {
 fn find_scene(args: &SceneArgs) -> Result<LoadedScene, AppError> {
     let name = &args.scene;
     if let Some(scene) = scene::builtin(name) {
+        // Nothing would read them: a built-in scene comes refined as it is.
+        if args.max_edge.is_some() || args.no_refine {
+            return Err(AppError::Input(format!(
+                "--max-edge and --no-refine apply to .gltf/.glb scenes only, not the built-in '{name}': drop them"
+            )));
+        }
         return Ok(LoadedScene { scene, gltf: None });
     }
     let lower = name.to_ascii_lowercase();
