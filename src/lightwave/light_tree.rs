@@ -514,7 +514,12 @@ impl CutListLayout {
 
     /// The buffer's words for `vertices`.
     pub fn words(&self, vertices: usize) -> usize {
-        vertices.div_ceil(CUT_TILE) * self.stride + self.lists_words(vertices) + self.leaves_words
+        self.header_words(vertices) + self.lists_words(vertices) + self.leaves_words
+    }
+
+    /// The tiles' headers' words for `vertices`, at the start of the buffer.
+    pub fn header_words(&self, vertices: usize) -> usize {
+        vertices.div_ceil(CUT_TILE) * self.stride
     }
 
     /// Where each tile's list starts within the packed lists, given the words each
@@ -1075,7 +1080,7 @@ pub fn tile_cuts(
     let points: Vec<(Vec3, Vec3)> = positions.iter().copied().zip(normals.iter().copied()).collect();
     let coarse = CoarseCut::new(tree);
     let cuts = choose_cuts(tree, &coarse, &points, falloff, cut_error, layout);
-    let lists_at = points.len().div_ceil(CUT_TILE) * layout.stride;
+    let lists_at = layout.header_words(points.len());
     let leaves_at = lists_at + layout.lists_words(points.len());
     let (headers, rest) = words[..layout.words(points.len())].split_at_mut(lists_at);
     let (lists, leaves) = rest.split_at_mut(leaves_at - lists_at);

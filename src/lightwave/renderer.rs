@@ -420,8 +420,7 @@ impl Renderer {
             // cut and the bounds from them).
             (self.cut_selection_ms, self.cut_fallback_tiles, self.cut_entries) = (0.0, 0, 0);
             if self.settings.gather == GatherMethod::Cut {
-                let headers = self.scene.mesh.vertex_count().div_ceil(super::light_tree::CUT_TILE)
-                    * self.cut_list_layout().stride;
+                let headers = self.cut_list_layout().header_words(self.scene.mesh.vertex_count());
                 self.slots[index].cut_lists.mapped_mut::<u32>()[..headers].fill(0);
             }
             return;

@@ -359,11 +359,14 @@ impl Clusters {
     pub fn integrated(vpls: &[Vpl], eyes: &[Vpl], map_count: u32, steps: u32) -> Clusters {
         let steps_of = |(i, j)| (0..=steps + 1).map(move |s| ClusterTest::Step { i, j, s });
         let tests = (0..map_count).flat_map(|i| (i + 1..map_count).map(move |j| (i, j))).flat_map(steps_of);
-        let all: Vec<_> = eyes.iter().zip(tests).collect();
-        let lit = |(e, _): &&(&Vpl, ClusterTest)| e.radiant_intensity() != Vec3::ZERO;
-        let any_lit = all.iter().any(|eye| lit(&eye));
-        let reps: Vec<_> =
-            all.iter().filter(|eye| !any_lit || lit(eye)).map(|(e, test)| (e.position(), *test)).collect();
+        let carries_light = |e: &Vpl| e.radiant_intensity() != Vec3::ZERO;
+        let any_lit = eyes.iter().any(carries_light);
+        let reps: Vec<_> = eyes
+            .iter()
+            .zip(tests)
+            .filter(|(e, _)| !any_lit || carries_light(e))
+            .map(|(e, test)| (e.position(), test))
+            .collect();
         Self::nearest(vpls, &reps)
     }
 }

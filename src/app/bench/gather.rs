@@ -310,7 +310,13 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
             for s in &settings {
                 s.check_device_limit(gpu.limits().max_image_dimension2_d)?;
                 eprintln!("bench --gather: {name}, a = {}°", s.angle);
-                results.push(bench_scene(&gpu, name.clone(), scene.clone(), s, args.runs)?);
+                results.push(bench_scene(
+                    &gpu,
+                    (name.clone(), scene.clone()),
+                    s,
+                    args.runs,
+                    args.gpu.validate,
+                )?);
             }
             if settings.len() > 1 {
                 let mut base = cut_renderer(&gpu, scene, &settings[0])?;
@@ -327,10 +333,6 @@ pub fn run(args: &GatherBenchArgs) -> Result<(), AppError> {
     })();
     // Teardown first, so that leaks reported at vkDestroyDevice count too.
     drop(gpu);
-    let results = results.map(|mut rows| {
-        rows.iter_mut().for_each(|row| row.validation = args.gpu.validate);
-        rows
-    });
     let report = GatherBenchReport {
         device,
         device_type,
@@ -527,13 +529,14 @@ fn bench_cut(gpu: &Gpu, scene: Scene, settings: &RenderSettings, runs: u32) -> R
     Ok(CutRun { samples, evaluations, irradiance, oracle_share })
 }
 
-/// Times both sides on one scene and checks that they agree.
+/// Times both sides on one scene and checks that they agree; `validation` is whether
+/// the device runs with the validation layer (the row says so).
 fn bench_scene(
     gpu: &Gpu,
-    name: String,
-    scene: Scene,
+    (name, scene): (String, Scene),
     settings: &RenderSettings,
     runs: u32,
+    validation: bool,
 ) -> Result<SceneResult, AppError> {
     let mut renderer = checked_renderer(gpu, scene.clone(), settings)?;
     let gpu_samples = gpu_samples(&mut renderer, runs)?;
@@ -592,7 +595,7 @@ fn bench_scene(
         scene: name,
         device: gpu.name(),
         wave: settings.wave,
-        validation: false,
+        validation,
         angle: settings.angle,
         vertices,
         vpls: vpl_count,

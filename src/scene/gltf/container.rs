@@ -2,6 +2,7 @@
 //! memory.
 
 use std::collections::HashMap;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use gltf::json;
@@ -68,11 +69,8 @@ pub(super) fn read_file(path: &Path, what: &str) -> Result<Vec<u8>, Refused> {
     // Read at most one byte past the limit: a file that grows while it is read is still
     // bounded.
     let mut bytes = Vec::with_capacity(meta.len() as usize);
-    std::io::Read::read_to_end(
-        &mut std::io::Read::take(std::fs::File::open(path).map_err(cannot)?, MAX_FILE_BYTES + 1),
-        &mut bytes,
-    )
-    .map_err(cannot)?;
+    let file = std::fs::File::open(path).map_err(cannot)?;
+    file.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes).map_err(cannot)?;
     check_size(bytes.len() as u64, what, &path.display().to_string())?;
     Ok(bytes)
 }
