@@ -550,3 +550,70 @@ fn a_budget_above_the_device_cannot_raise_its_limit() {
         assert_eq!(gpu.ledger().budget, Some(Budget::flag(MIB_256)), "a lower --budget wins");
     });
 }
+
+#[test]
+fn a_storage_buffer_past_the_devices_range_is_refused_by_name_before_anything_is_allocated() {
+    // Every storage buffer is bound whole, and one binding spans at most
+    // maxStorageBufferRange (128 MiB on lavapipe): past it the shader would read what the
+    // driver clipped. The buffer and its estimate are refused in one line, by name.
+    use lightwave::gpu::{vk, Buffer, BufferDesc, MemoryLocation};
+    let _large = large();
+    on_gpu(None, |gpu| {
+        let range = u64::from(gpu.limits().max_storage_buffer_range);
+        let desc = |size| BufferDesc {
+            name: "cut lists",
+            kind: MemoryKind::PerVertexBuffer,
+            size,
+            usage: vk::BufferUsageFlags::STORAGE_BUFFER,
+            location: MemoryLocation::GpuOnly,
+        };
+        for refused in [
+            Buffer::new(gpu, &desc(range + 4)).err().expect("one word past the range is refused"),
+            Buffer::query_requirements(gpu, &desc(range + 4)).expect_err("and so is its estimate"),
+        ] {
+            let message = refused.to_string();
+            assert!(
+                message.contains("'cut lists'") && message.contains("maxStorageBufferRange"),
+                "{message}"
+            );
+            assert!(!message.contains('\n'), "one line: {message}");
+        }
+        assert_eq!(gpu.ledger().allocations.len(), 0, "nothing was allocated for the refused buffer");
+        let at_range = Buffer::new(gpu, &desc(range)).expect("a buffer of exactly the range is made");
+        drop(at_range);
+    });
+}
+
+#[test]
+fn a_cut_whose_lists_pass_the_storage_range_is_refused_and_the_full_gather_is_not() {
+    // Cornell refined to about 600k vertices: the cut lists take about 256 B a vertex,
+    // past lavapipe's 128 MiB; the full gather's buffers stay under it.
+    use lightwave::lightwave::settings::GatherMethod;
+    const EDGE: f32 = 0.009;
+    let mut scene = cornell();
+    let (mesh, objects, _) =
+        lightwave::scene::refine::refine(&scene.mesh, &scene.objects, EDGE).expect("refine");
+    (scene.mesh, scene.objects) = (mesh, objects);
+    let vertices = scene.mesh.vertex_count();
+    assert!(vertices > 700_000, "{vertices} vertices");
+    let _large = large();
+    on_gpu(None, |gpu| {
+        let range = gpu.limits().max_storage_buffer_range;
+        let settings = |gather| RenderSettings {
+            width: 64,
+            height: 36,
+            sm_ratio: 1.0,
+            mode: Mode::IndirectNoShadows,
+            gather,
+            ..Default::default()
+        };
+        let mut estimator = Estimator::new(gpu, &scene);
+        let cut = estimator.estimate(&settings(GatherMethod::Cut));
+        if range >= 1 << 30 {
+            return; // a device whose range holds the lists: nothing to refuse
+        }
+        let message = cut.err().expect("the cut's lists do not fit one binding").to_string();
+        assert!(message.contains("'cut lists'") && message.contains("--gather full"), "{message}");
+        estimator.estimate(&settings(GatherMethod::Full)).expect("the full gather fits");
+    });
+}

@@ -48,7 +48,7 @@ impl Buffer {
     /// memory estimate places it exactly as the ledger will.
     pub fn query_requirements(gpu: &Gpu, desc: &BufferDesc) -> GpuResult<vk::MemoryRequirements> {
         let device = gpu.device();
-        let handle = create_buffer(device, desc)?;
+        let handle = create_buffer(gpu, desc)?;
         // SAFETY: `handle` is live, unbound, and destroyed right after the query.
         let requirements = unsafe { device.get_buffer_memory_requirements(handle) };
         unsafe { device.destroy_buffer(handle, None) };
@@ -57,7 +57,7 @@ impl Buffer {
 
     pub fn new(gpu: &Gpu, desc: &BufferDesc) -> GpuResult<Buffer> {
         let device = gpu.device();
-        let handle = create_buffer(device, desc)?;
+        let handle = create_buffer(gpu, desc)?;
         // SAFETY: `handle` is a live buffer.
         let requirements = unsafe { device.get_buffer_memory_requirements(handle) };
         let request = AllocationRequest {
@@ -154,11 +154,34 @@ impl Buffer {
 
 /// An unbound buffer for `desc`: at least 4 bytes (a buffer cannot be empty), and a
 /// transfer destination, as GpuOnly buffers may be filled through a staging copy.
-fn create_buffer(device: &ash::Device, desc: &BufferDesc) -> GpuResult<vk::Buffer> {
+/// A storage buffer larger than one descriptor may bind is refused first.
+fn create_buffer(gpu: &Gpu, desc: &BufferDesc) -> GpuResult<vk::Buffer> {
+    check_storage_range(desc, gpu.limits().max_storage_buffer_range)?;
+    let device = gpu.device();
     let usage = desc.usage | vk::BufferUsageFlags::TRANSFER_DST;
     let info = vk::BufferCreateInfo::default().size(desc.size.max(4)).usage(usage);
     // SAFETY: valid device and create info.
     unsafe { device.create_buffer(&info, None) }.map_err(|e| GpuError::vk("vkCreateBuffer", e))
+}
+
+/// Every storage buffer is bound whole (`Buffer::descriptor`), and a binding may span at
+/// most the device's `maxStorageBufferRange`: 128 MiB on lavapipe, the least Vulkan
+/// allows. Past it the shader would read what the driver clipped (or validation fails),
+/// so the buffer is refused by name, in one line, before anything is allocated. The
+/// buffers that grow with the scene are the cut lists (about 256 B a vertex: some 500k
+/// vertices on lavapipe), the vertices' own and the VPLs'.
+fn check_storage_range(desc: &BufferDesc, max_range: u32) -> GpuResult<()> {
+    if !desc.usage.contains(vk::BufferUsageFlags::STORAGE_BUFFER) || desc.size <= u64::from(max_range) {
+        return Ok(());
+    }
+    Err(GpuError::Input(format!(
+        "'{}' would take {} MiB in one storage buffer, over this device's maxStorageBufferRange of {} MiB: \
+         render fewer vertices (a smaller scene, or a larger --max-edge), fewer VPLs (a larger --angle), \
+         or --gather full, whose buffers are smaller",
+        desc.name,
+        desc.size.div_ceil(1 << 20),
+        max_range >> 20
+    )))
 }
 
 impl Drop for Buffer {
