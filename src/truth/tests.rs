@@ -341,6 +341,63 @@ fn sphere_three_bounces_sum_the_geometric_series() {
     check_sphere_bounces(3, 16_384, 0.04, 0.0075);
 }
 
+/// A camera inside the sphere, off its centre, looking up, away from the spot's cone:
+/// every pixel sees wall that no direct light reaches.
+fn camera_inside_the_sphere() -> Camera {
+    Camera {
+        position: Vec3::new(0.4, 0.2, -0.3),
+        target: Vec3::new(0.4, 1.5, -0.3),
+        up: Vec3::Z,
+        fov_y: 40f32.to_radians(),
+        near: 0.01,
+        far: 10.0,
+    }
+}
+
+/// Pixels of the camera inside the sphere, B bounces: each sees a point that the spot
+/// does not light, whose indirect irradiance is the uniform Σ_{k=1..B} ρᵏ Φ/(4πR²) of
+/// [`check_sphere_bounces`], so its radiance is ρ/π times that, whatever the point and
+/// the camera's place: the camera rays, the pixels' strata and the continuation from a
+/// pixel's first hit are what this checks, beyond the vertices' tests. The mean of the
+/// central half of the pixels and of the outer half must each match, so that a bias that
+/// grows with the camera ray's obliquity shows.
+fn check_sphere_pixels(bounces: u32, spp: u32, tolerance: f64) {
+    let (light, camera, size) = (centre_light(), camera_inside_the_sphere(), 24);
+    let ts = TruthScene::new(&scene_of(inward_sphere(), light, camera));
+    let image = render(&ts, &camera, size, size, &PathOptions { bounces, spp, seed: 5 }, false);
+    let (rho, area) = (SPHERE_ALBEDO as f64, 4.0 * PI * (SPHERE_RADIUS as f64).powi(2));
+    let irradiance: f64 = (1..=bounces).map(|k| rho.powi(k as i32) * spot_power(&light) / area).sum();
+    let want = rho / PI * irradiance;
+    let (mut sums, mut counts) = ([0.0; 2], [0u32; 2]);
+    for (x, y) in (0..size).flat_map(|y| (0..size).map(move |x| (x, y))) {
+        let got = image.pixel(x, y);
+        assert_eq!(got, Vec3::splat(got.x), "({x}, {y}): grey in, grey out");
+        let centre = (x as f32 - 11.5).hypot(y as f32 - 11.5) < 9.5;
+        sums[usize::from(centre)] += f64::from(got.x);
+        counts[usize::from(centre)] += 1;
+    }
+    for (part, (sum, count)) in ["outer", "central"].iter().zip(sums.iter().zip(counts)) {
+        let mean = sum / f64::from(count);
+        if bounces == 0 {
+            assert_eq!(mean, 0.0, "no direct light reaches what the camera sees");
+        } else {
+            assert!(rel_error(mean, want) < tolerance, "B={bounces}, {part} pixels: {mean} vs {want}");
+        }
+    }
+}
+
+#[test]
+fn pixels_inside_the_sphere_see_the_uniform_bounced_light() {
+    // At 1,024 paths a pixel, the mean of each half (276 central pixels, 300 outer) was
+    // within 1.1% of the closed form for B = 1, 2, 3 over eight seeds (each pixel alone
+    // within about 30%: the spot lights a fifth of the sphere, so a path finds it one
+    // time in five). The bound is about twice that; B = 2 against 3 differs by 17%.
+    check_sphere_pixels(0, 4, 0.0);
+    for bounces in 1..=3 {
+        check_sphere_pixels(bounces, 1024, 0.02);
+    }
+}
+
 // ---------------------------------------------------------------- the Cornell box
 
 fn object_vertices(scene: &Scene, name: &str) -> Vec<usize> {
