@@ -3,7 +3,8 @@
 //! would (within a margin of seconds): one line on stderr that
 //! names it, exit code 101, every Vulkan object destroyed (the validation layer, which
 //! reports leaks at vkDestroyDevice, stays silent) and no picture half-written. The panics
-//! are injected through `lightwave::fault`'s test-only hook.
+//! are injected through `lightwave::fault`'s test-only hook. A render killed outright
+//! leaves nothing either.
 mod common;
 
 use lightwave::fault::{PANIC_AT_VAR, PANIC_POINTS};
@@ -115,4 +116,31 @@ fn without_the_variable_the_same_render_succeeds() {
     let run = render_with_panic_at("not a point", false);
     assert_eq!(run.code, Some(0), "{}", run.stderr);
     assert!(run.png_written);
+}
+
+#[test]
+fn a_render_killed_while_it_renders_leaves_nothing_in_its_directory() {
+    // A kill (Ctrl-C, SIGTERM, SIGKILL) runs no destructor, so the picture's temporary
+    // file must not exist while the render runs: it is made only to write the picture.
+    // The full gather of 162,005 VPLs with every one ray-cast takes minutes here; the
+    // kill comes 3 s after the start, well before the picture could be written.
+    let dir = std::env::temp_dir().join(format!("lightwave-killed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a fresh directory");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lightwave"))
+        .args(["render", "--mode", "reference", "--angle", "1", "--width", "320", "--height", "180"])
+        .arg("--out")
+        .arg(dir.join("killed.png"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("run lightwave");
+    std::thread::sleep(Duration::from_secs(3));
+    let running = child.try_wait().expect("poll the child").is_none();
+    let _ = child.kill();
+    let _ = child.wait();
+    let left: Vec<_> =
+        std::fs::read_dir(&dir).expect("list the directory").map(|e| e.unwrap().file_name()).collect();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(running, "the render was still running when it was killed");
+    assert!(left.is_empty(), "a killed render left {left:?}");
 }

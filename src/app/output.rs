@@ -3,15 +3,17 @@ use super::AppError;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// The output file. A temporary file beside it is created before any rendering, so an
-/// unwritable path fails at once; the picture is written there and renamed over the
-/// path only when complete. Whatever ends the command early (an error, a panic
-/// unwinding) drops this and removes the temporary file: nothing half-written is left,
-/// and a picture already at the path is untouched.
+/// The output file. Its directory is probed with a temporary file beside it before any
+/// rendering, so an unwritable path fails at once; the picture is written to that
+/// temporary file when it is complete and renamed over the path. The temporary file
+/// exists only for the milliseconds of that write, not for the render before it, so
+/// a command killed while rendering (Ctrl-C, SIGTERM: no destructor runs) leaves
+/// nothing behind. Whatever ends the write early (an error, a panic unwinding) drops
+/// this and removes the temporary file: nothing half-written is left, and a picture
+/// already at the path is untouched.
 pub struct OutputFile {
     path: PathBuf,
     temp: PathBuf,
-    file: Option<std::fs::File>,
 }
 
 impl OutputFile {
@@ -21,22 +23,29 @@ impl OutputFile {
         }
         let mut name = path.file_name().unwrap_or_default().to_os_string();
         name.push(format!(".partial-{}", std::process::id()));
-        let temp = path.with_file_name(name);
-        let file = std::fs::File::create(&temp).map_err(|e| {
+        let output = OutputFile { path: path.to_owned(), temp: path.with_file_name(name) };
+        // The probe is removed when `output` drops, which also covers an error here.
+        output.open_temp().map_err(|e| {
             AppError::Input(format!("cannot write --out {}: {e} (choose a writable path)", path.display()))
         })?;
-        Ok(OutputFile { path: path.to_owned(), temp, file: Some(file) })
+        std::fs::remove_file(&output.temp)
+            .map_err(|e| AppError::Runtime(format!("{}: {e}", output.temp.display())))?;
+        Ok(output)
     }
 
-    pub fn write_png(mut self, image: &image::RgbaImage) -> Result<(), AppError> {
+    fn open_temp(&self) -> std::io::Result<std::fs::File> {
+        std::fs::File::create(&self.temp)
+    }
+
+    pub fn write_png(self, image: &image::RgbaImage) -> Result<(), AppError> {
         let rgb = image::DynamicImage::ImageRgba8(image.clone()).to_rgb8();
-        let file = self.file.take().expect("written once");
-        let mut writer = std::io::BufWriter::new(file);
-        let result = rgb
-            .write_to(&mut writer, image::ImageFormat::Png)
-            .map_err(|e| e.to_string())
-            .and_then(|_| writer.flush().map_err(|e| e.to_string()))
-            .and_then(|_| std::fs::rename(&self.temp, &self.path).map_err(|e| e.to_string()));
+        let result = self.open_temp().map_err(|e| e.to_string()).and_then(|file| {
+            let mut writer = std::io::BufWriter::new(file);
+            rgb.write_to(&mut writer, image::ImageFormat::Png)
+                .map_err(|e| e.to_string())
+                .and_then(|_| writer.flush().map_err(|e| e.to_string()))
+                .and_then(|_| std::fs::rename(&self.temp, &self.path).map_err(|e| e.to_string()))
+        });
         result.map_err(|e| AppError::Runtime(format!("writing {}: {e}", self.path.display())))
     }
 }
