@@ -35,23 +35,53 @@ pub fn export_builtin(name: &str, dir: &Path) -> Result<Vec<PathBuf>, String> {
     export_scene(&scene, dir)
 }
 
-/// Writes any scene as `dir/NAME.gltf` + `dir/NAME.bin` (NAME is the scene's name), and
-/// its textures as PNGs beside them; returns the paths, the .gltf first.
+/// Writes any scene as `dir/NAME.gltf` + `dir/NAME.bin` (NAME is the scene's name, with
+/// anything but letters, digits and dashes replaced, so that it names a file in `dir`
+/// and the .gltf's URIs need no escaping), and its textures as PNGs beside them; returns
+/// the paths, the .gltf first. A scene the renderer would refuse, or whose normals,
+/// colours or texture coordinates are not finite (JSON has no NaN: its min/max would be
+/// written as null), is refused before anything is written.
 pub fn export_scene(scene: &Scene, dir: &Path) -> Result<Vec<PathBuf>, String> {
+    scene.check().map_err(|e| e.to_string())?;
+    check_finite_attributes(scene)?;
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create the folder {}: {e}", dir.display()))?;
     let files = encoded_files(scene, dir)?;
     write_all_or_nothing(&files)?;
     Ok(files.into_iter().map(|(path, _)| path).collect())
 }
 
+/// The attributes `Scene::check` does not look at must be finite too.
+fn check_finite_attributes(scene: &Scene) -> Result<(), String> {
+    let mesh = &scene.mesh;
+    let bad = |what: &str, vertex: usize| {
+        format!("cannot export scene '{}': vertex {vertex}'s {what} is not finite", scene.name)
+    };
+    if let Some(v) = mesh.normals.iter().position(|n| !n.is_finite()) {
+        return Err(bad("normal", v));
+    }
+    if let Some(v) = mesh.albedo.iter().position(|a| !a.is_finite()) {
+        return Err(bad("albedo", v));
+    }
+    match mesh.uvs.iter().position(|uv| !uv.is_finite()) {
+        Some(v) => Err(bad("texture coordinate", v)),
+        None => Ok(()),
+    }
+}
+
+/// Letters, digits and dashes kept, anything else a dash: safe as a file name anywhere,
+/// and as a URI without escaping.
+fn file_safe(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '-' }).collect()
+}
+
 /// Every file's bytes, encoded before anything is written: the .gltf, the .bin, then
 /// each texture's PNG.
 fn encoded_files(scene: &Scene, dir: &Path) -> Result<Vec<(PathBuf, Vec<u8>)>, String> {
-    let bin_name = format!("{}.bin", scene.name);
+    let stem = file_safe(&scene.name);
+    let bin_name = format!("{stem}.bin");
     let (document, bin) = document(scene, &bin_name);
     let text = serde_json::to_string_pretty(&document).map_err(|e| e.to_string())? + "\n";
-    let mut files =
-        vec![(dir.join(format!("{}.gltf", scene.name)), text.into_bytes()), (dir.join(&bin_name), bin)];
+    let mut files = vec![(dir.join(format!("{stem}.gltf")), text.into_bytes()), (dir.join(&bin_name), bin)];
     for texture in &scene.textures {
         let image = image::RgbaImage::from_raw(texture.width, texture.height, texture.rgba.clone())
             .ok_or_else(|| {
@@ -104,9 +134,7 @@ fn write_all_or_nothing(files: &[(PathBuf, Vec<u8>)]) -> Result<(), String> {
 /// `NAME-TEXTURE.png`, with anything but letters, digits and dashes in the texture's name
 /// replaced, so the file name is safe everywhere.
 fn texture_file(scene: &Scene, texture: &Texture) -> String {
-    let safe: String =
-        texture.name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '-' }).collect();
-    format!("{}-{safe}.png", scene.name)
+    format!("{}-{}.png", file_safe(&scene.name), file_safe(&texture.name))
 }
 
 /// The glTF JSON and the buffer's bytes.
@@ -318,4 +346,37 @@ fn vec3(v: Vec3) -> Value {
 
 fn quat(q: Quat) -> Value {
     Value::Array(q.to_array().map(num).to_vec())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_scene_name_that_is_a_path_still_writes_inside_the_folder() {
+        let dir = std::env::temp_dir().join(format!("lightwave-export-name-{}", std::process::id()));
+        let mut scene = super::super::builtin("cornell").expect("built-in");
+        scene.name = "../escaped box".into();
+        let written = export_scene(&scene, &dir).expect("export");
+        let names: Vec<String> =
+            written.iter().map(|p| p.file_name().unwrap().to_string_lossy().into()).collect();
+        let inside = written.iter().all(|p| p.parent() == Some(dir.as_path()));
+        let text = std::fs::read_to_string(&written[0]).expect("the .gltf");
+        let _ = std::fs::remove_dir_all(&dir);
+        assert!(inside, "{written:?}");
+        assert_eq!(names, ["---escaped-box.gltf", "---escaped-box.bin"]);
+        assert!(text.contains("\"uri\": \"---escaped-box.bin\""), "the buffer's URI needs no escaping");
+    }
+
+    #[test]
+    fn a_scene_with_a_non_finite_normal_is_refused_before_anything_is_written() {
+        let dir = std::env::temp_dir().join(format!("lightwave-export-nan-{}", std::process::id()));
+        let mut scene = super::super::builtin("cornell").expect("built-in");
+        scene.mesh.normals[7] = Vec3::new(f32::NAN, 0.0, 1.0);
+        let refused = export_scene(&scene, &dir).expect_err("a NaN normal is refused");
+        let existed = dir.exists();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert!(refused.contains("vertex 7's normal is not finite"), "{refused}");
+        assert!(!existed, "nothing was written, not even the folder");
+    }
 }
