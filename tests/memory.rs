@@ -568,7 +568,10 @@ fn a_storage_buffer_past_the_devices_range_is_refused_by_name_before_anything_is
             location: MemoryLocation::GpuOnly,
         };
         for refused in [
-            Buffer::new(gpu, &desc(range + 4)).err().expect("one word past the range is refused"),
+            match Buffer::new(gpu, &desc(range + 4)) {
+                Ok(_) => panic!("one word past the range is refused"),
+                Err(e) => e,
+            },
             Buffer::query_requirements(gpu, &desc(range + 4)).expect_err("and so is its estimate"),
         ] {
             let message = refused.to_string();
@@ -612,7 +615,7 @@ fn a_cut_whose_lists_pass_the_storage_range_is_refused_and_the_full_gather_is_no
         if range >= 1 << 30 {
             return; // a device whose range holds the lists: nothing to refuse
         }
-        let message = cut.err().expect("the cut's lists do not fit one binding").to_string();
+        let message = cut.expect_err("the cut's lists do not fit one binding").to_string();
         assert!(message.contains("'cut lists'") && message.contains("--gather full"), "{message}");
         estimator.estimate(&settings(GatherMethod::Full)).expect("the full gather fits");
     });

@@ -125,3 +125,87 @@ fn broken_files_are_refused_in_one_line() {
     let (big, big_rest) = floor_doc(50.0);
     refused(&big.write_gltf(&dir, "big", big_rest), &["--max-edge", "0.0001"], "--max-edge");
 }
+
+#[test]
+fn a_file_without_triangles_is_refused_saying_why() {
+    let dir = temp_dir("why-no-triangles");
+    let (doc, rest) = floor_doc(1.0);
+    let attributes = rest["meshes"][0]["primitives"][0]["attributes"].clone();
+    let normal = attributes["NORMAL"].clone();
+    let cases = [
+        (
+            "flat",
+            json!({ "nodes": [{ "name": "floor", "mesh": 0, "scale": [0.0, 0.0, 0.0] }] }),
+            "node 0 'floor' has a singular transform (e.g. a zero scale)",
+        ),
+        (
+            "no-position",
+            json!({ "meshes": [{ "primitives": [{ "attributes": { "NORMAL": normal } }] }] }),
+            "no primitive has a POSITION attribute",
+        ),
+        (
+            "points",
+            json!({ "meshes": [{ "primitives": [{ "attributes": attributes, "mode": 0 }] }] }),
+            "the scene has only POINTS primitives",
+        ),
+        (
+            "no-mesh-node",
+            json!({ "scenes": [{ "name": "main", "nodes": [1] }], "nodes": [{ "mesh": 0 }, { "name": "empty" }] }),
+            "none of the nodes of the default scene 0 'main' has a mesh (1 reached)",
+        ),
+        (
+            "empty-scene",
+            json!({ "scenes": [{ "nodes": [] }, { "nodes": [0] }] }),
+            "the default scene 0 has no nodes",
+        ),
+    ];
+    for (name, change, why) in cases {
+        let mut r = rest.clone();
+        for (k, v) in change.as_object().unwrap() {
+            r[k] = v.clone();
+        }
+        let e = refusal_of(&doc.write_gltf(&dir, name, r), GltfErrorKind::Invalid);
+        assert!(e.contains(&format!("no triangles to draw: {why}")), "{name}: {e}");
+    }
+}
+
+#[test]
+fn sparse_data_in_a_view_with_a_byte_stride_or_target_is_refused_naming_the_accessor() {
+    let dir = temp_dir("sparse-stride");
+    let (mut doc, rest) = floor_doc(1.0);
+    let indices = doc.view(&1u32.to_le_bytes());
+    let values = doc.view(&[0.0f32, 0.0, 1.0].iter().flat_map(|f| f.to_le_bytes()).collect::<Vec<u8>>());
+    doc.accessors[0]["sparse"] = json!({
+        "count": 1,
+        "indices": { "bufferView": indices, "componentType": 5125 },
+        "values": { "bufferView": values },
+    });
+    load_ok(&doc.write_gltf(&dir, "plain", rest.clone()), &no_refine());
+    for (view, part, field, value) in
+        [(values, "values", "byteStride", json!(12)), (indices, "indices", "target", json!(34962))]
+    {
+        let mut broken = doc.clone();
+        broken.views[view][field] = value;
+        let e = refusal_of(&broken.write_gltf(&dir, field, rest.clone()), GltfErrorKind::Invalid);
+        let expect = format!("accessor 0's sparse {part} lie in bufferView {view}, which defines {field}");
+        assert!(e.contains(&expect), "{e}");
+    }
+}
+
+#[test]
+fn a_value_of_the_wrong_type_is_refused_with_its_line_and_column() {
+    let dir = temp_dir("json-type");
+    let (mut doc, rest) = floor_doc(1.0);
+    doc.accessors[0]["count"] = json!("four");
+    let path = doc.write_gltf(&dir, "typed", rest.clone());
+    let text = std::fs::read_to_string(&path).unwrap();
+    let line = 1 + text.lines().position(|l| l.contains("\"four\"")).unwrap();
+    let e = refusal_of(&path, GltfErrorKind::Invalid);
+    assert!(
+        e.contains("invalid type: string \"four\"") && e.contains(&format!("at line {line} column")),
+        "{e}"
+    );
+    // In a .glb the place is in its JSON chunk.
+    let e = refusal_of(&write(&dir, "typed.glb", &doc.glb(rest)), GltfErrorKind::Invalid);
+    assert!(e.contains("at line 1 column") && e.contains("of the .glb's JSON chunk"), "{e}");
+}

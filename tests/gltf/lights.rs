@@ -74,3 +74,41 @@ fn without_light_or_camera_defaults_are_placed_with_warnings() {
         );
     }
 }
+
+#[test]
+fn a_spot_and_a_camera_on_zero_scale_nodes_are_warned_about_and_aimed_at_the_scene() {
+    let dir = temp_dir("singular-view");
+    let (doc, mut rest) = floor_doc(2.0);
+    rest["extensionsUsed"] = json!(["KHR_lights_punctual"]);
+    rest["extensions"] = json!({ "KHR_lights_punctual": { "lights": [{ "name": "key", "type": "spot" }] } });
+    rest["cameras"] =
+        json!([{ "name": "eye", "type": "perspective", "perspective": { "yfov": 0.8, "znear": 0.1 } }]);
+    rest["scenes"] = json!([{ "nodes": [0, 1, 2] }]);
+    let nodes = |camera_scale: [f32; 3]| {
+        json!([{ "name": "floor", "mesh": 0 },
+            { "name": "lamp", "translation": [0.5, 3.0, 0.0], "scale": [0.0, 0.0, 0.0],
+              "extensions": { "KHR_lights_punctual": { "light": 0 } } },
+            { "name": "eye", "translation": [0.0, 1.0, 6.0], "scale": camera_scale, "camera": 0 }])
+    };
+    rest["nodes"] = nodes([0.0; 3]);
+    let (scene, report) = load_ok(&doc.write_gltf(&dir, "flat", rest.clone()), &no_refine());
+    let light = warnings_with(&report, "node 1 'lamp' has a singular transform");
+    assert_eq!(light.len(), 1, "{:?}", report.warnings);
+    assert!(light[0].contains("spot 'key' on it has no direction"), "{}", light[0]);
+    let camera = warnings_with(&report, "node 2 'eye' has a singular transform");
+    assert_eq!(camera.len(), 1, "{:?}", report.warnings);
+    assert!(camera[0].contains("camera 'eye' on it has no view direction"), "{}", camera[0]);
+    // The floor's centre is the origin.
+    let l = scene.light;
+    assert!(l.direction.abs_diff_eq(-l.position.normalize(), 1e-6), "{}", l.direction);
+    let c = scene.camera;
+    assert!((c.target - c.position).normalize().abs_diff_eq(-c.position.normalize(), 1e-6));
+
+    // Flattened along y only, the camera still has its view direction but no up.
+    rest["nodes"] = nodes([1.0, 0.0, 1.0]);
+    let (scene, report) = load_ok(&doc.write_gltf(&dir, "no-up", rest), &no_refine());
+    let camera = warnings_with(&report, "node 2 'eye' has a singular transform");
+    assert!(camera.len() == 1 && camera[0].contains("no up direction: +Y is used"), "{:?}", report.warnings);
+    let c = scene.camera;
+    assert!((c.target - c.position).normalize().abs_diff_eq(Vec3::NEG_Z, 1e-6) && c.up == Vec3::Y);
+}

@@ -229,6 +229,15 @@ fn load_ok(path: &Path, options: &LoadOptions) -> (Scene, LoadReport) {
     load(path, options).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The error of a file that must be refused with `kind`: one line, starting with its path.
+fn refusal_of(path: &Path, kind: GltfErrorKind) -> String {
+    let e = load(path, &no_refine()).err().unwrap_or_else(|| panic!("{} should be refused", path.display()));
+    assert_eq!(e.kind, kind, "{e}");
+    let e = e.to_string();
+    assert!(e.starts_with(&*path.to_string_lossy()) && !e.contains('\n'), "{e}");
+    e
+}
+
 fn warnings_with(report: &LoadReport, word: &str) -> Vec<String> {
     report.warnings.iter().filter(|w| w.contains(word)).cloned().collect()
 }

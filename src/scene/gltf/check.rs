@@ -14,6 +14,7 @@ use serde_json::Value;
 
 use super::check_scene;
 use super::container::data_uri_mime;
+use super::textures::NO_SOURCE;
 use super::{label, Warnings, MAX_VERTICES};
 use super::{GltfErrorKind, Refused};
 
@@ -24,6 +25,7 @@ pub(super) fn document(value: &Value, root: &json::Root, warnings: &mut Warnings
     untyped(value, warnings);
     extensions(root, warnings);
     references(root)?;
+    texture_sources(value, root, warnings);
     buffers_and_views(root, warnings)?;
     accessors(root, warnings)?;
     meshes(root, warnings)?;
@@ -197,7 +199,9 @@ fn references(root: &json::Root) -> Result<(), Refused> {
     }
     for (t, texture) in root.textures.iter().enumerate() {
         let who = || label("texture", t, &texture.name);
-        check("image", texture.source.value(), root.images.len(), &who)?;
+        if texture.source.value() != NO_SOURCE {
+            check("image", texture.source.value(), root.images.len(), &who)?;
+        }
         if let Some(s) = texture.sampler {
             check("sampler", s.value(), root.samplers.len(), &who)?;
         }
@@ -234,6 +238,26 @@ fn references(root: &json::Root) -> Result<(), Refused> {
         }
     }
     Ok(())
+}
+
+/// Textures without a `source`. glTF allows one where an extension supplies the image
+/// (EXT_texture_webp, KHR_texture_basisu, …), which this loader does not read, and
+/// leaves one without undefined; either way the texture is drawn without (the base
+/// colour factor only), which is what its material means without the image.
+fn texture_sources(value: &Value, root: &json::Root, warnings: &mut Warnings) {
+    let untyped = value.get("textures").and_then(Value::as_array);
+    for (t, texture) in root.textures.iter().enumerate().filter(|(_, t)| t.source.value() == NO_SOURCE) {
+        let extensions = untyped.and_then(|u| u.get(t)?.get("extensions")?.as_object());
+        let names: Vec<&str> = extensions.into_iter().flat_map(|e| e.keys()).map(String::as_str).collect();
+        let who = label("texture", t, &texture.name);
+        let why = match names.as_slice() {
+            [] => "and no extension supplies its image (glTF leaves such a texture undefined)".to_owned(),
+            names => format!("its image comes from {}, which this loader does not read", names.join(", ")),
+        };
+        warnings.add("texture source", || {
+            format!("{who} has no source; {why}: drawn with the base colour factor only")
+        });
+    }
 }
 
 /// Buffers' declared lengths and data URIs' media types; views inside their buffers,
@@ -304,6 +328,9 @@ fn accessors(root: &json::Root, warnings: &mut Warnings) -> Result<(), Refused> 
         if acc.count.0 == 0 {
             return Err(format!("accessor {a} has count 0 (glTF requires at least 1)").into());
         }
+        if let Some(sparse) = &acc.sparse {
+            sparse_views(root, a, sparse)?;
+        }
         let Checked::Valid(component) = acc.component_type else { continue };
         let c = component.0;
         if acc.normalized && matches!(c, ComponentType::F32 | ComponentType::U32) {
@@ -329,6 +356,30 @@ fn accessors(root: &json::Root, warnings: &mut Warnings) -> Result<(), Refused> 
                     component_name(c)
                 )
             });
+        }
+    }
+    Ok(())
+}
+
+/// The views of a sparse accessor's indices and values hold tightly packed elements:
+/// glTF requires that they define neither byteStride nor target. A view that does was
+/// written by a tool that does not lay sparse data out as glTF does, so whether its
+/// stride or the packing holds would be a guess: refused.
+fn sparse_views(root: &json::Root, a: usize, sparse: &json::accessor::sparse::Sparse) -> Result<(), Refused> {
+    for (part, v) in [("indices", sparse.indices.buffer_view), ("values", sparse.values.buffer_view)] {
+        let view = &root.buffer_views[v.value()]; // in range: checked in `references`
+        let defined: Vec<&str> =
+            [("byteStride", view.byte_stride.is_some()), ("target", view.target.is_some())]
+                .into_iter()
+                .filter_map(|(field, set)| set.then_some(field))
+                .collect();
+        if !defined.is_empty() {
+            let (v, fields) = (v.value(), defined.join(" and "));
+            return Err(format!(
+                "accessor {a}'s sparse {part} lie in bufferView {v}, which defines {fields} (glTF forbids \
+                 byteStride and target on the views of sparse data): remove {fields} from bufferView {v}"
+            )
+            .into());
         }
     }
     Ok(())

@@ -7,9 +7,9 @@
 //! any accessor component type, normalised or not, strided or sparse (so
 //! KHR_mesh_quantization too); NORMAL (generated flat when missing, as glTF asks);
 //! COLOR_0 times `baseColorFactor` as the albedo; `baseColorTexture` (PNG, decoded to
-//! sRGB RGBA8) with its TEXCOORD_n; the first KHR_lights_punctual spot or point light and
-//! the first perspective camera, with defaults framed from the bounds when there are
-//! none. Each node with a mesh becomes one [`Object`](super::Object). Then [`refine`]
+//! sRGB RGBA8, once per image source, after the walk) with its TEXCOORD_n; the first
+//! KHR_lights_punctual spot or point light and the first perspective camera, with
+//! defaults framed from the bounds when there are none. Each node with a mesh becomes one [`Object`](super::Object). Then [`refine`]
 //! subdivides.
 //!
 //! What the renderer cannot show (points and lines, skins, morph targets, animations,
@@ -67,6 +67,12 @@ const MAX_IMPLIED_ELEMENTS: usize = 65_536;
 const MAX_FILE_BYTES: u64 = 2 << 30;
 /// Largest texture side decoded (the Vulkan limit of common desktop drivers).
 const MAX_TEXTURE_SIDE: u32 = 16_384;
+/// Most bytes the base-colour textures of one file may take decoded (RGBA8), in all:
+/// past it the file is refused before any is decoded. 1 GiB is one texture of the
+/// largest side, or sixteen of 4096²; the renderer packs every texture into one atlas of
+/// at most 8192² (256 MiB), so a scene past this could not show its textures at their
+/// size anyway, and the CPU reference keeps them again as f32 (three times the bytes).
+const MAX_TEXTURE_BYTES: u64 = 4 * (MAX_TEXTURE_SIDE as u64).pow(2);
 
 /// The farthest a vertex, light or camera may be from the origin, in metres, and the
 /// widest the scene's bounds may be corner to corner; past it the file is refused. f32
@@ -200,12 +206,12 @@ fn load_bytes(
     warnings: &mut Warnings,
 ) -> Result<(Scene, LoadReport), Refused> {
     let (json_bytes, bin) = split_container(bytes, warnings)?;
+    let glb = bytes.starts_with(b"glTF");
     // Untyped first: its syntax errors say where they are, and the checks need what the
     // typed structures drop.
-    let value: serde_json::Value =
-        serde_json::from_slice(json_bytes).map_err(|e| format!("invalid glTF JSON: {e}"))?;
+    let value: serde_json::Value = serde_json::from_slice(json_bytes).map_err(|e| json_error(&e, glb))?;
     let root = <json::Root as serde::Deserialize>::deserialize(&value)
-        .map_err(|e| format!("invalid glTF JSON: {e}"))?;
+        .map_err(|e| typed_json_error(json_bytes, e, glb))?;
     check_asset(&root, warnings)?;
     check::document(&value, &root, warnings)?;
     drop(value);
@@ -218,11 +224,28 @@ fn load_bytes(
     result
 }
 
+/// `invalid glTF JSON: …`, with serde_json's line and column where it has them.
+fn json_error(e: &serde_json::Error, glb: bool) -> Refused {
+    let chunk = if glb && e.line() > 0 { " of the .glb's JSON chunk" } else { "" };
+    format!("invalid glTF JSON: {e}{chunk}").into()
+}
+
+/// A value of the wrong type or range (a string where a count belongs). Read from the
+/// untyped `Value`, serde_json knows no place for it, so the text is read again, typed,
+/// for its line and column: on this path only, where the file is refused anyway. The
+/// second error is used only where it is the same error, now with its place.
+fn typed_json_error(json_bytes: &[u8], from_value: serde_json::Error, glb: bool) -> Refused {
+    let placed = serde_json::from_slice::<json::Root>(json_bytes).err();
+    let same = placed.filter(|p| p.to_string().starts_with(&from_value.to_string()));
+    json_error(&same.unwrap_or(from_value), glb)
+}
+
 /// Geometry, light and camera together, refined, with the report.
 fn finish(name: String, mut loader: Loader, options: &LoadOptions) -> Result<(Scene, LoadReport), Refused> {
     if loader.mesh.triangle_count() == 0 {
         return Err(loader.no_triangles_message().into());
     }
+    loader.decode_textures()?;
     if loader.mesh.texture.iter().all(|&t| t == NO_TEXTURE) {
         // Nothing samples them: the built-in scenes' shape (empty arrays).
         loader.mesh.uvs.clear();

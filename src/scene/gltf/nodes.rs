@@ -1,8 +1,6 @@
 //! The scene graph and meshes: nodes walked from the scene's roots, transforms baked,
 //! primitives read and assembled into one world-space mesh.
 
-use std::collections::HashMap;
-
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3, Vec4};
 use gltf::json;
 use json::accessor::ComponentType;
@@ -11,7 +9,8 @@ use json::validation::Checked;
 
 use super::accessor::{to_f32, to_u32, vec3s, Expect, Source};
 use super::limits::{check_position, within_limit};
-use super::{GltfErrorKind, Refused};
+use super::textures::PendingImages;
+use super::{label, GltfErrorKind, Refused};
 use super::{Warnings, MAX_TRIANGLES, MAX_VERTICES};
 use crate::scene::{Mesh, Object, Texture, NO_TEXTURE};
 
@@ -39,10 +38,25 @@ pub(super) struct Loader<'a> {
     pub(super) mesh: Mesh,
     pub(super) objects: Vec<Object>,
     pub(super) textures: Vec<Texture>,
-    /// Image index → texture index (`None`: it could not be decoded).
-    pub(super) images: HashMap<usize, Option<u32>>,
+    /// The image sources primitives sample, decoded after the walk.
+    pub(super) pending: PendingImages<'a>,
     pub(super) lights: Vec<Placed>,
     pub(super) cameras: Vec<Placed>,
+    walked: Walked,
+}
+
+/// What the walk met, to say why a file that draws nothing does not.
+#[derive(Default)]
+struct Walked {
+    /// Which nodes were walked, as messages name them ("the default scene 0 'main'").
+    scene: String,
+    roots: usize,
+    nodes: usize,
+    mesh_nodes: usize,
+    /// The first node with a mesh that was skipped for its singular transform.
+    first_singular: Option<String>,
+    /// Primitives of the meshes on nodes that were not skipped.
+    primitives: usize,
 }
 
 impl<'a> Loader<'a> {
@@ -53,9 +67,10 @@ impl<'a> Loader<'a> {
             mesh: Mesh::default(),
             objects: Vec::new(),
             textures: Vec::new(),
-            images: HashMap::new(),
+            pending: PendingImages::default(),
             lights: Vec::new(),
             cameras: Vec::new(),
+            walked: Walked::default(),
         }
     }
 
@@ -69,13 +84,16 @@ impl<'a> Loader<'a> {
         let nodes = |s: &json::Scene| s.nodes.iter().map(|n| n.value()).collect();
         if let Some(index) = root.scene {
             let scene = root.scenes.get(index.value());
-            return scene
-                .map(nodes)
-                .ok_or_else(|| format!("the default scene {} does not exist", index.value()).into());
+            let scene = scene.ok_or_else(|| format!("the default scene {} does not exist", index.value()))?;
+            self.walked.scene = format!("the default {}", label("scene", index.value(), &scene.name));
+            return Ok(nodes(scene));
         }
         if let Some(first) = root.scenes.first() {
+            self.walked.scene =
+                format!("{} (the file names no default scene)", label("scene", 0, &first.name));
             return Ok(nodes(first));
         }
+        self.walked.scene = "the file (it has no scene)".into();
         self.warnings.add("no scene", || "the file has no scene: drawing every node without a parent".into());
         let mut is_child = vec![false; root.nodes.len()];
         for child in root.nodes.iter().flat_map(|n| n.children.iter().flatten()) {
@@ -89,6 +107,7 @@ impl<'a> Loader<'a> {
     /// Walks the node tree depth first, in file order, baking transforms.
     pub(super) fn load_scene(&mut self) -> Result<(), Refused> {
         let roots = self.root_nodes()?;
+        self.walked.roots = roots.len();
         let count = self.root().nodes.len();
         let mut visited = vec![false; count];
         let mut stack: Vec<(usize, Mat4)> = roots.into_iter().rev().map(|n| (n, Mat4::IDENTITY)).collect();
@@ -105,6 +124,7 @@ impl<'a> Loader<'a> {
                 continue;
             }
             let world = parent * local_transform(node).map_err(|e| e.within(&format!("node {index}")))?;
+            self.walked.nodes += 1;
             self.visit_node(index, node, &world)?;
             for child in node.children.iter().flatten().rev() {
                 stack.push((child.value(), world));
@@ -146,9 +166,11 @@ impl<'a> Loader<'a> {
         let mesh = self.root().meshes.get(mesh_index);
         let mesh =
             mesh.ok_or_else(|| format!("node {node_index} uses mesh {mesh_index}, which does not exist"))?;
+        self.walked.mesh_nodes += 1;
         let linear = Mat3::from_mat4(*world);
         let det = linear.determinant();
         if det == 0.0 || !det.is_finite() {
+            self.walked.first_singular.get_or_insert_with(|| node_label(node_index, node));
             self.warnings.add("singular", || {
                 format!(
                     "node {node_index} has a transform that flattens it (determinant 0): its mesh is skipped"
@@ -159,6 +181,7 @@ impl<'a> Loader<'a> {
         let normal_matrix = linear.inverse().transpose();
         let (first_vertex, first_triangle) = (self.mesh.vertex_count(), self.mesh.triangle_count());
         for (p, primitive) in mesh.primitives.iter().enumerate() {
+            self.walked.primitives += 1;
             let what = format!("mesh {mesh_index} primitive {p}");
             let Some(mut prim) = self.read_primitive(primitive, &what)? else { continue };
             if prim.normals.is_none() {
@@ -369,17 +392,62 @@ impl<'a> Loader<'a> {
     }
 
     pub(super) fn no_triangles_message(&self) -> String {
-        let skipped: Vec<&str> = ["POINTS", "LINES", "LINE_LOOP", "LINE_STRIP"]
+        format!("no triangles to draw: {}", self.why_no_triangles())
+    }
+
+    /// The likeliest reason a file draws nothing, from what the walk counted: the first
+    /// stage at which everything was lost.
+    fn why_no_triangles(&self) -> String {
+        let w = &self.walked;
+        let singular = self.warnings.count("singular");
+        if w.roots == 0 {
+            return format!("{} has no nodes", w.scene);
+        }
+        if w.mesh_nodes == 0 {
+            return format!("none of the nodes of {} has a mesh ({} reached)", w.scene, w.nodes);
+        }
+        if singular == w.mesh_nodes {
+            let node = w.first_singular.as_deref().unwrap_or("a node");
+            let which = if singular == 1 {
+                node.to_owned()
+            } else {
+                format!("every node with a mesh ({node} and {} more)", singular - 1)
+            };
+            return format!(
+                "{which} has a singular transform (e.g. a zero scale), which flattens its mesh to nothing: give it a \
+                 non-zero scale"
+            );
+        }
+        let also = match singular {
+            0 => String::new(),
+            n => format!(" ({n} of the {} nodes with a mesh also have a singular transform)", w.mesh_nodes),
+        };
+        if w.primitives == 0 {
+            return format!("the meshes of its nodes have no primitives{also}");
+        }
+        let no_position = self.warnings.count("no positions");
+        let mut modes: Vec<&str> = ["POINTS", "LINES", "LINE_LOOP", "LINE_STRIP"]
             .into_iter()
             .filter(|m| self.warnings.count(&format!("mode {m}")) > 0)
             .collect();
-        if skipped.is_empty() {
-            "no triangles to draw in the scene".into()
-        } else {
+        if self.warnings.count("mode invalid") > 0 {
+            modes.push("unknown-mode");
+        }
+        let skipped: usize = ["POINTS", "LINES", "LINE_LOOP", "LINE_STRIP", "invalid"]
+            .into_iter()
+            .map(|m| self.warnings.count(&format!("mode {m}")))
+            .sum();
+        if no_position == w.primitives {
+            format!("no primitive has a POSITION attribute{also}")
+        } else if skipped > 0 && skipped + no_position == w.primitives {
+            let or = if no_position > 0 { ", or have no POSITION" } else { "" };
+            let modes = modes.join("/");
             format!(
-                "no triangles to draw: the scene has only {} primitives, which are not supported",
-                skipped.join("/")
+                "the scene has only {modes} primitives, which are not supported (only triangles, strips and \
+                 fans){or}{also}"
             )
+        } else {
+            format!("its primitives have too few vertices or indices to make a triangle{also}")
         }
     }
 }

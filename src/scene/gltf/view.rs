@@ -8,7 +8,7 @@ use gltf::json;
 use json::extensions::scene::khr_lights_punctual::{Light as JsonLight, Type as LightType};
 use json::validation::Checked;
 
-use super::nodes::{Loader, Placed};
+use super::nodes::{node_label, Loader, Placed};
 use super::Refused;
 use super::{MAX_OUTER_CONE_DEG, POINT_INNER_CONE_DEG, POINT_OUTER_CONE_DEG};
 use crate::scene::{Aabb, Camera, SpotLight};
@@ -45,9 +45,9 @@ impl<'a> Loader<'a> {
             });
         }
         match chosen {
-            Some((light, origin, note)) => {
-                if let Some(note) = note {
-                    self.warnings.add("light note", || note);
+            Some((light, origin, notes)) => {
+                for (kind, note) in notes {
+                    self.warnings.add(kind, || note);
                 }
                 Ok((light, origin))
             }
@@ -63,18 +63,19 @@ impl<'a> Loader<'a> {
     }
 
     /// A spot from a glTF spot (cone clamped) or point light (see POINT_OUTER_CONE_DEG);
-    /// candela are taken as W/sr. The third item is a warning to give, if any.
+    /// candela are taken as W/sr. The third item is the warnings to give (kind, line).
     fn spot_from(
         &self,
         placed: &Placed,
         light: &JsonLight,
         bounds: &Aabb,
-    ) -> (SpotLight, String, Option<String>) {
+    ) -> (SpotLight, String, Vec<(&'static str, String)>) {
         let position = placed.world.transform_point3(Vec3::ZERO);
         let name = light.name.clone().unwrap_or_else(|| format!("light {}", placed.index));
+        let to_center = (bounds.center() - position).try_normalize();
         let mut spot = SpotLight {
             position,
-            direction: placed.world.transform_vector3(Vec3::NEG_Z).try_normalize().unwrap_or(Vec3::NEG_Y),
+            direction: Vec3::NEG_Y,
             inner_cone: 0.0,
             outer_cone: std::f32::consts::FRAC_PI_4,
             // Out of range or infinite (1e39 in the JSON): warned about in check_scene.
@@ -82,18 +83,26 @@ impl<'a> Loader<'a> {
             color: Vec3::from(light.color).max(Vec3::ZERO).min(Vec3::splat(f32::MAX)),
         };
         if light.type_ == Checked::Valid(LightType::Spot) {
+            let (direction, singular) = self.spot_direction(placed, &name, to_center);
+            spot.direction = direction;
+            let mut notes: Vec<_> = singular.map(|n| ("singular light", n)).into_iter().collect();
             // A spot without its `spot` object has the extension's default cones.
             let (inner, outer) =
                 light.spot.as_ref().map_or((0.0, FRAC_PI_4), |s| (s.inner_cone_angle, s.outer_cone_angle));
             let max = MAX_OUTER_CONE_DEG.to_radians();
             spot.outer_cone = outer.clamp(1e-3, max);
             spot.inner_cone = inner.clamp(0.0, spot.outer_cone);
-            let note = (outer > max).then(|| {
-                format!("spot '{name}' has an outer cone wider than {MAX_OUTER_CONE_DEG}°: narrowed to it (the shadow map's limit)")
-            });
-            return (spot, format!("spot '{name}'"), note);
+            if outer > max {
+                let note = format!(
+                    "spot '{name}' has an outer cone wider than {MAX_OUTER_CONE_DEG}°: narrowed to it (the shadow \
+                     map's limit)"
+                );
+                notes.push(("light note", note));
+            }
+            return (spot, format!("spot '{name}'"), notes);
         }
-        let to_center = (bounds.center() - position).try_normalize();
+        // A point light's direction comes from the bounds, so its node's rotation and
+        // scale do not matter.
         spot.direction = to_center.unwrap_or(Vec3::NEG_Y);
         spot.outer_cone = POINT_OUTER_CONE_DEG.to_radians();
         spot.inner_cone = POINT_INNER_CONE_DEG.to_radians();
@@ -101,7 +110,26 @@ impl<'a> Loader<'a> {
             "point light '{name}' is drawn as a spot ({POINT_OUTER_CONE_DEG}° cone aimed at the scene's centre): \
              the renderer's primary light is a spot"
         );
-        (spot, format!("point '{name}' as a spot"), Some(note))
+        (spot, format!("point '{name}' as a spot"), vec![("light note", note)])
+    }
+
+    /// A spot's direction: its node's -Z; where the node's transform flattens that (a zero
+    /// scale), toward the scene's centre, as a point light is aimed, with the warning to
+    /// give. The file gives no direction to keep, and this one lights the scene.
+    fn spot_direction(&self, placed: &Placed, name: &str, to_center: Option<Vec3>) -> (Vec3, Option<String>) {
+        if let Some(direction) = world_direction(&placed.world, Vec3::NEG_Z) {
+            return (direction, None);
+        }
+        let why = "no direction: it is aimed at the scene's centre instead";
+        let note = self.singular_note(placed.node, &format!("spot '{name}'"), why);
+        (to_center.unwrap_or(Vec3::NEG_Y), Some(note))
+    }
+
+    /// `node 4 'lamp' has a singular transform (…), so WHAT on it has WHY`: a light or
+    /// camera whose node flattens the direction it is to take.
+    fn singular_note(&self, node: usize, what: &str, why: &str) -> String {
+        let who = self.root().nodes.get(node).map_or_else(|| format!("node {node}"), |n| node_label(node, n));
+        format!("{who} has a singular transform (e.g. a zero scale), so {what} on it has {why}")
     }
 
     /// The first perspective camera (in node order), else one framed from the bounds.
@@ -114,8 +142,12 @@ impl<'a> Loader<'a> {
             let name = camera.name.clone().unwrap_or_else(|| format!("camera {}", placed.index));
             match (&camera.type_, &camera.perspective) {
                 (Checked::Valid(json::camera::Type::Perspective), Some(p)) => {
+                    let (axes, note) = self.camera_axes(placed, &name, bounds);
+                    if let Some(note) = note {
+                        self.warnings.add("singular camera", || note);
+                    }
                     return Ok((
-                        perspective_camera(p, &placed.world, bounds),
+                        perspective_camera(p, &placed.world, axes, bounds),
                         format!("perspective '{name}'"),
                     ));
                 }
@@ -128,19 +160,47 @@ impl<'a> Loader<'a> {
             .add("no camera", || "no perspective camera: one is framed from the scene's bounds".into());
         Ok((framed_camera(bounds), "framed".into()))
     }
+
+    /// A camera's forward and up: its node's -Z and +Y. Where the node's transform
+    /// flattens one (a zero scale), it looks at the scene's centre, or keeps +Y up, and
+    /// says so (the second item): the file gives no direction to keep, and these show
+    /// the scene.
+    fn camera_axes(&self, placed: &Placed, name: &str, bounds: &Aabb) -> ((Vec3, Vec3), Option<String>) {
+        let position = placed.world.transform_point3(Vec3::ZERO);
+        let forward = world_direction(&placed.world, Vec3::NEG_Z);
+        let up = world_direction(&placed.world, Vec3::Y);
+        let lost = match (forward, up) {
+            (Some(_), Some(_)) => None,
+            (None, _) => Some("no view direction: it looks at the scene's centre instead"),
+            (Some(_), None) => Some("no up direction: +Y is used instead"),
+        };
+        let note = lost.map(|why| self.singular_note(placed.node, &format!("camera '{name}'"), why));
+        let toward_center = (bounds.center() - position).try_normalize();
+        ((forward.or(toward_center).unwrap_or(Vec3::NEG_Z), up.unwrap_or(Vec3::Y)), note)
+    }
+}
+
+/// `local`, a direction in a node's frame, in world space; `None` where the node's
+/// transform flattens it to nothing (a zero scale), so no direction can be taken.
+fn world_direction(world: &Mat4, local: Vec3) -> Option<Vec3> {
+    world.transform_vector3(local).try_normalize()
 }
 
 /// A wider vertical field of view is replaced (glTF asks for less than π; at π the
 /// projection is singular).
 pub(super) const MAX_FOV_Y: f32 = 3.1;
 
-/// A glTF perspective camera looks down its node's -Z with +Y up. The target is put
-/// where the view axis passes the bounds' centre, so a camera aimed at the centre comes
-/// back as exactly the `Camera` it was exported from.
-fn perspective_camera(p: &json::camera::Perspective, world: &Mat4, bounds: &Aabb) -> Camera {
+/// A glTF perspective camera looks down its node's -Z with +Y up (`axes`: forward and
+/// up, from [`Loader::camera_axes`]). The target is put where the view axis passes the
+/// bounds' centre, so a camera aimed at the centre comes back as exactly the `Camera` it
+/// was exported from.
+fn perspective_camera(
+    p: &json::camera::Perspective,
+    world: &Mat4,
+    (forward, mut up): (Vec3, Vec3),
+    bounds: &Aabb,
+) -> Camera {
     let position = world.transform_point3(Vec3::ZERO);
-    let forward = world.transform_vector3(Vec3::NEG_Z).try_normalize().unwrap_or(Vec3::NEG_Z);
-    let mut up = world.transform_vector3(Vec3::Y).try_normalize().unwrap_or(Vec3::Y);
     if up.cross(forward).length_squared() < 1e-8 {
         up = forward.any_orthonormal_vector();
     }
