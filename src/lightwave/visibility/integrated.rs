@@ -127,10 +127,14 @@ impl Integrated<'_> {
         if blocker.uncertain {
             return vec![Test::Lit, Test::Shadowed];
         }
-        match probe(&self.maps[blocker.map as usize], blocker.blocker_depth, e_t, x_o) {
-            Some(q) => self.hidden_verdicts(q, (i, j)),
-            None => vec![Test::Lit],
-        }
+        let points = probe_points(&self.maps[blocker.map as usize], blocker.blocker_depth, e_t, x_o);
+        points
+            .into_iter()
+            .flat_map(|point| match point {
+                Some(q) => self.hidden_verdicts(q, (i, j)),
+                None => vec![Test::Lit],
+            })
+            .collect()
     }
 
     /// Whether `q` is hidden in both maps of the pair, every way their ambiguous tests
@@ -171,21 +175,46 @@ fn plain_test(maps: &[DepthMap], m: u32, x_o: Vec3) -> Plain {
 
 /// Where the in-between ray `e_t` → `x_o` reaches depth `blocker_depth` plus one normal
 /// offset in `map`'s view (clip w is the view depth), or None if it never does: the ray
-/// runs across the map's axis, or the in-between eye is already past that depth.
-fn probe(map: &DepthMap, blocker_depth: f32, e_t: Vec3, x_o: Vec3) -> Option<Vec3> {
+/// runs across the map's axis, or the in-between eye is already past that depth. Every
+/// point the GPU's rounding could give: where the fraction along the ray is within
+/// rounding of 0, or the ray's span in depth within rounding of "across the axis",
+/// both the point and None (as the plain tests try every answer near a texel edge).
+fn probe_points(map: &DepthMap, blocker_depth: f32, e_t: Vec3, x_o: Vec3) -> Vec<Option<Vec3>> {
     let depth = |p: Vec3| (map.view_proj * p.extend(1.0)).w;
     let (w_t, w_x) = (depth(e_t), depth(x_o));
     let span = w_x - w_t;
-    if span.abs() <= 1e-6 * w_x.abs() {
-        return None;
+    let across = 1e-6 * w_x.abs();
+    // The span is a difference of two depths, and carries their rounding.
+    let across_cases: &[bool] = if (span.abs() - across).abs() <= PROBE_ROUNDING * (w_t.abs() + w_x.abs()) {
+        &[true, false]
+    } else {
+        &[span.abs() <= across]
+    };
+    let mut points = Vec::new();
+    for &runs_across in across_cases {
+        if runs_across || span == 0.0 {
+            points.push(None);
+            continue;
+        }
+        let reach = blocker_depth + map.normal_offset - w_t;
+        let f = reach / span;
+        let margin =
+            PROBE_ROUNDING * (blocker_depth.abs() + map.normal_offset.abs() + w_t.abs()) / span.abs();
+        if f <= margin {
+            points.push(None);
+        }
+        if f >= -margin {
+            let f = f.clamp(0.0, 1.0);
+            points.push(Some(e_t * (1.0 - f) + x_o * f)); // GLSL's mix, computed the same way
+        }
     }
-    let f = (blocker_depth + map.normal_offset - w_t) / span;
-    if f < 0.0 {
-        return None;
-    }
-    let f = f.min(1.0);
-    Some(e_t * (1.0 - f) + x_o * f) // GLSL's mix, computed the same way
+    points.dedup();
+    points
 }
+
+/// The relative rounding the probe's depths and its fraction may carry, on the GPU and
+/// here: a few ulps of the largest term.
+const PROBE_ROUNDING: f32 = 8.0 * f32::EPSILON;
 
 /// The answers an ambiguous plain test could give (any other gives itself).
 fn resolutions(plain: Plain) -> impl Iterator<Item = Plain> {

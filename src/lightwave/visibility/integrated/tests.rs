@@ -253,3 +253,28 @@ fn each_step_answers_what_its_in_between_eye_sees_past_one_convex_occluder() {
     assert!(share > 0.97, "{agree} of {total} steps agree with the in-between eye's view");
     assert!(1.0 - share < 0.5 * (1.0 - plain_share), "steps {share}, their maps alone {plain_share}");
 }
+
+#[test]
+fn a_probe_within_rounding_of_its_eye_or_of_running_across_the_axis_may_go_either_way() {
+    // The GPU's rounding may put the fraction along the in-between ray either side of 0,
+    // or its span in depth either side of "across the map's axis": the reference must try
+    // both answers there, and only there.
+    let s = setup(2, Some(&BLOCK));
+    let maps = maps(&s);
+    let map = &maps[0];
+    let depth = |p: Vec3| (map.view_proj * p.extend(1.0)).w;
+    let (e_t, x_o) = (s.eyes[1].position(), Vec3::new(0.1, 0.0, 0.05));
+    let at_the_eye = depth(e_t) - map.normal_offset;
+    let either = probe_points(map, at_the_eye, e_t, x_o);
+    assert!(matches!(either[..], [None, Some(q)] if q.distance(e_t) < 1e-5), "f = 0: either {either:?}");
+    let ahead = probe_points(map, at_the_eye + 0.3, e_t, x_o);
+    assert!(matches!(ahead[..], [Some(q)] if depth(q) > depth(e_t)), "f > 0 clearly: one point {ahead:?}");
+    assert_eq!(probe_points(map, at_the_eye - 0.3, e_t, x_o), vec![None], "f < 0 clearly: never reached");
+    // A ray whose depth span is exactly the threshold of "across the axis".
+    let w_x = depth(x_o);
+    let towards = (x_o - e_t).normalize();
+    let e_near = x_o - towards * ((1e-6 * w_x.abs()) / towards.dot(map.view_proj.row(3).truncate()));
+    let ahead_of_it = depth(e_near) - map.normal_offset + 0.01;
+    let points = probe_points(map, ahead_of_it, e_near, x_o);
+    assert_eq!(points, vec![None, Some(x_o)], "span at the threshold: across, or reaching x_o");
+}
