@@ -168,8 +168,8 @@ fn create_buffer(gpu: &Gpu, desc: &BufferDesc) -> GpuResult<vk::Buffer> {
 /// most the device's `maxStorageBufferRange`: 128 MiB on lavapipe, the least Vulkan
 /// allows. Past it the shader would read what the driver clipped (or validation fails),
 /// so the buffer is refused by name, in one line, before anything is allocated. The
-/// buffers that grow with the scene are the cut lists (about 256 B a vertex: some 500k
-/// vertices on lavapipe), the vertices' own and the VPLs'.
+/// buffers that grow with the scene are the cut lists (about 200–256 B a vertex: some
+/// 500k–670k vertices on lavapipe), the vertices' own and the VPLs'.
 fn check_storage_range(desc: &BufferDesc, max_range: u32) -> GpuResult<()> {
     if !desc.usage.contains(vk::BufferUsageFlags::STORAGE_BUFFER) || desc.size <= u64::from(max_range) {
         return Ok(());
