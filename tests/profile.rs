@@ -7,7 +7,8 @@ mod common;
 use common::lightwave;
 
 use common::with_renderer;
-use lightwave::app::profile::{measure, Motion, Run};
+use lightwave::app::profile::{measure, Motion, Run, Stats};
+use lightwave::gpu::timestamps::{elapsed_ms, valid_mask};
 use lightwave::lightwave::renderer::pass;
 use lightwave::lightwave::settings::{Mode, RenderSettings};
 use lightwave::scene::builtin;
@@ -101,15 +102,64 @@ const TINY_FLAGS: [&str; 16] = [
     "1",
 ];
 
+/// The `q` quantile of `x` by its definition (numpy's default, Excel's PERCENTILE.INC):
+/// rank h = (n − 1)·q from 0, then the straight line between the values either side of h.
+fn quantile_oracle(x: &[f64], q: f64) -> f64 {
+    let mut x = x.to_vec();
+    x.sort_by(f64::total_cmp);
+    let h = (x.len() - 1) as f64 * q;
+    let below = x[h as usize];
+    let above = x.get(h as usize + 1).copied().unwrap_or(below);
+    below + (h - h.trunc()) * (above - below)
+}
+
+/// `summary`-style figures (median_ms, p5_ms, p95_ms, mean_ms) against the oracle.
+fn assert_stats_match(figures: &serde_json::Value, x: &[f64], what: &str) {
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    for (key, want) in [
+        ("median_ms", quantile_oracle(x, 0.5)),
+        ("p5_ms", quantile_oracle(x, 0.05)),
+        ("p95_ms", quantile_oracle(x, 0.95)),
+        ("mean_ms", mean),
+    ] {
+        let got = figures[key].as_f64().unwrap();
+        assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{what} {key}: {got} != {want}");
+    }
+}
+
 #[test]
 fn the_json_parses_and_holds_every_frame() {
     let mut args = TINY_FLAGS.to_vec();
-    args.extend(["--frames", "3", "--json"]);
+    args.extend(["--frames", "4", "--json"]);
     let (code, stdout, stderr) = lightwave(&args);
     assert_eq!(code, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).expect("profile --json is JSON");
-    assert_eq!(v["summary"]["frames"], 3);
-    assert_eq!(v["samples"].as_array().unwrap().len(), 3);
+    assert_eq!(v["summary"]["frames"], 4);
+    let samples = v["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 4);
+    // Frame 0 is the full frame, frame 1 the warm-up: the figures start at frame 2.
+    let numbers: Vec<u64> = samples.iter().map(|s| s["frame"].as_u64().unwrap()).collect();
+    assert_eq!(numbers, [2, 3, 4, 5], "the first frame and the warm-up are left out");
+    // The summary is the statistics of the samples (an even count: the median is the
+    // mean of the middle two), and FPS comes from the median GPU frame.
+    let gpu: Vec<f64> = samples.iter().map(|s| s["gpu_frame_ms"].as_f64().unwrap()).collect();
+    assert_stats_match(&v["summary"]["gpu_frame"], &gpu, "gpu_frame");
+    let fps = v["summary"]["fps"].as_f64().unwrap();
+    assert!((fps - 1000.0 / quantile_oracle(&gpu, 0.5)).abs() < 1e-9 * fps, "fps {fps}");
+    for p in v["summary"]["passes"].as_array().unwrap() {
+        let name = p["pass"].as_str().unwrap();
+        let ms = |s: &serde_json::Value| {
+            s["passes"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|t| t["pass"] == name)
+                .map(|t| t["ms"].as_f64().unwrap())
+        };
+        let x: Vec<f64> = samples.iter().filter_map(ms).collect();
+        assert_eq!(p["frames"], x.len(), "{name}");
+        assert_stats_match(p, &x, name);
+    }
     assert_eq!(v["motion"], "dynamic");
     assert_eq!(v["validation"]["errors"], 0);
     let passes = v["summary"]["passes"].as_array().unwrap();
@@ -158,6 +208,61 @@ fn bad_counts_and_flags_are_one_line_exit_2() {
         assert_eq!(stderr.lines().count(), 1, "{extra:?}: {stderr}");
         assert!(stderr.contains(expect), "{extra:?}: {stderr}");
     }
+}
+
+#[test]
+fn frames_past_u32_are_refused_as_typed() {
+    // run_spec() saturates to u32::MAX: the message once said 4294967295 for either.
+    for typed in ["4294967296", "18446744073709551615"] {
+        let (code, _, stderr) = lightwave(&["profile", "--width", "64", "--height", "36", "--frames", typed]);
+        assert_eq!(code, 2, "{typed}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{typed}: {stderr}");
+        assert!(stderr.contains(&format!("--frames {typed} is out of range")), "{typed}: {stderr}");
+    }
+}
+
+#[test]
+fn measure_refuses_a_run_that_measures_nothing() {
+    // bench builds its Run itself: 0 frames came back Ok with no reports, and summary()
+    // then panicked ("at least one measured frame").
+    let refused = with_renderer(builtin("cornell").unwrap(), tiny(), |r| {
+        measure(r, &Run { frames: 0, warmup: 0, motion: Motion::Dynamic }).map(|m| m.reports.len())
+    });
+    let e = refused.expect_err("0 frames measure nothing");
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.message().contains("--frames 0 is out of range"), "{e:?}");
+}
+
+#[test]
+fn percentiles_of_one_to_four_frames_are_the_hand_computed_ones() {
+    // Linear interpolation between closest ranks, rank (n − 1)·q, worked by hand.
+    for (x, median, p5, p95) in [
+        (&[5.0][..], 5.0, 5.0, 5.0),
+        (&[20.0, 10.0][..], 15.0, 10.5, 19.5),
+        (&[3.0, 1.0, 2.0][..], 2.0, 1.1, 2.9),
+        (&[4.0, 1.0, 3.0, 2.0][..], 2.5, 1.15, 3.85),
+    ] {
+        let s = Stats::of(x).unwrap();
+        let near = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(near(s.median_ms, median) && near(s.p5_ms, p5) && near(s.p95_ms, p95), "{x:?}: {s:?}");
+        assert!(near(s.mean_ms, x.iter().sum::<f64>() / x.len() as f64), "{x:?}: {s:?}");
+    }
+}
+
+#[test]
+fn timestamp_ticks_wrap_at_the_valid_bits() {
+    // lavapipe has 64 valid bits and never wraps: this is the path of a 36-bit counter.
+    let m36 = valid_mask(36);
+    assert_eq!(m36, (1u64 << 36) - 1);
+    assert_eq!((valid_mask(0), valid_mask(64)), (0, u64::MAX));
+    let top = 1u64 << 36;
+    // 10 ticks before the wrap, 5 after: 15 ticks of 1 ns.
+    assert_eq!(elapsed_ms(top - 10, 5, m36, 1.0), 15e-6);
+    // Bits above the valid ones (zero by the spec) would not count.
+    assert_eq!(elapsed_ms(top - 10, top | 5, m36, 1.0), 15e-6);
+    assert_eq!(elapsed_ms(u64::MAX - 1, 3, u64::MAX, 1.0), 5e-6);
+    // timestampPeriod is nanoseconds per tick: 1000 ticks of 52.5 ns = 0.0525 ms.
+    assert!((elapsed_ms(7, 1007, m36, 52.5) - 0.0525).abs() < 1e-15);
 }
 
 /// Median of the GPU frame times of `samples[range]`.

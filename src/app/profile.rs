@@ -128,10 +128,7 @@ impl Run {
     /// Refuses frame counts that measure nothing or would take hours.
     pub fn validate(&self) -> Result<(), AppError> {
         if self.frames == 0 || self.frames > MAX_FRAMES {
-            return Err(AppError::Input(format!(
-                "--frames {} is out of range: measure 1..={MAX_FRAMES} frames",
-                self.frames
-            )));
+            return Err(frames_out_of_range(self.frames as usize));
         }
         if self.warmup > MAX_WARMUP {
             return Err(AppError::Input(format!(
@@ -141,6 +138,11 @@ impl Run {
         }
         Ok(())
     }
+}
+
+/// `--frames N` refused, with N as the user typed it.
+fn frames_out_of_range(frames: usize) -> AppError {
+    AppError::Input(format!("--frames {frames} is out of range: measure 1..={MAX_FRAMES} frames"))
 }
 
 /// The reports of the measured frames and the wall clock they took.
@@ -179,9 +181,13 @@ fn ledger_now(renderer: &Renderer) -> (usize, u64) {
     (ledger.allocations.len(), ledger.total_bytes)
 }
 
-/// Renders `run.warmup` frames, then measures `run.frames`, two in flight. The light and
-/// the camera are back where they were afterwards.
+/// Renders `run.warmup` frames, then measures `run.frames`, two in flight (a `Run` that
+/// [`Run::validate`] refuses renders nothing). The light and the camera are back where
+/// they were afterwards.
 pub fn measure(renderer: &mut Renderer, run: &Run) -> Result<Measured, AppError> {
+    // Callers other than the CLI (bench) build a Run themselves: 0 frames would come back
+    // as Ok with no reports, and `summary()` would then panic.
+    run.validate()?;
     let base = Poses { light: renderer.scene.light, camera: renderer.scene.camera };
     let mut moves = 0u64;
     // One frame that computes everything, never measured: it pays the cold start (lavapipe
@@ -440,7 +446,7 @@ impl ProfileArgs {
             (_, true) => Motion::Camera,
             _ => Motion::Dynamic,
         };
-        // Past u32 is past MAX_FRAMES too: saturate and let validate() refuse it.
+        // Past u32 is past MAX_FRAMES too: saturate (check_flags refuses it as typed).
         let frames = u32::try_from(self.render.frames).unwrap_or(u32::MAX);
         Run { frames, warmup: self.profile.warmup, motion }
     }
@@ -463,6 +469,10 @@ impl ProfileArgs {
         }
         if self.render.json && self.profile.csv {
             return Err(AppError::Input("--json and --csv are exclusive: choose one".into()));
+        }
+        // run_spec() saturates past u32::MAX: refuse those here, echoing what was typed.
+        if self.render.frames > MAX_FRAMES as usize {
+            return Err(frames_out_of_range(self.render.frames));
         }
         self.run_spec().validate()
     }

@@ -37,14 +37,13 @@ impl Timestamps {
         // SAFETY: plain query.
         let families = unsafe { gpu.0.instance.get_physical_device_queue_family_properties(gpu.0.physical) };
         let bits = families[gpu.0.queue_family as usize].timestamp_valid_bits;
-        let valid_mask = if bits >= 64 { u64::MAX } else { (1u64 << bits) - 1 };
         Ok(Timestamps {
             gpu: gpu.clone(),
             pool,
             capacity,
             names: Vec::new(),
             written: 0,
-            valid_mask: if bits == 0 { 0 } else { valid_mask },
+            valid_mask: valid_mask(bits),
             period_ns: gpu.limits().timestamp_period as f64,
         })
     }
@@ -107,11 +106,7 @@ impl Timestamps {
             )
         }
         .map_err(|e| GpuError::vk("vkGetQueryPoolResults", e))?;
-        let ms = |a: u64, b: u64| {
-            ((b & self.valid_mask).wrapping_sub(a & self.valid_mask) & self.valid_mask) as f64
-                * self.period_ns
-                / 1e6
-        };
+        let ms = |a: u64, b: u64| elapsed_ms(a, b, self.valid_mask, self.period_ns);
         Ok(self
             .names
             .iter()
@@ -119,6 +114,24 @@ impl Timestamps {
             .map(|(i, name)| PassTiming { pass: name.clone(), ms: ms(ticks[2 * i], ticks[2 * i + 1]) })
             .collect())
     }
+}
+
+/// The mask of a queue family's `timestampValidBits`: 0 bits (the queue cannot time)
+/// gives 0, 64 gives every bit (a plain shift by 64 would overflow).
+pub fn valid_mask(bits: u32) -> u64 {
+    match bits {
+        0 => 0,
+        64.. => u64::MAX,
+        b => (1u64 << b) - 1,
+    }
+}
+
+/// Milliseconds from `start` to `end` ticks. The difference is taken modulo 2^validBits,
+/// so a counter that wrapped once in between still gives the right time (a device with
+/// 36 valid bits at 1 ns per tick wraps every 69 s); ticks × `timestampPeriod` are ns.
+pub fn elapsed_ms(start: u64, end: u64, valid_mask: u64, period_ns: f64) -> f64 {
+    let ticks = (end & valid_mask).wrapping_sub(start & valid_mask) & valid_mask;
+    ticks as f64 * period_ns / 1e6
 }
 
 impl Drop for Timestamps {
