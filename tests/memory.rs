@@ -620,3 +620,77 @@ fn a_cut_whose_lists_pass_the_storage_range_is_refused_and_the_full_gather_is_no
         estimator.estimate(&settings(GatherMethod::Full)).expect("the full gather fits");
     });
 }
+
+#[test]
+fn a_suggestion_keeps_the_wave_and_near_field_it_was_asked_with() {
+    // The surface wave's near field has buffers of its own (136 B a vertex per frame in
+    // flight: 16 MiB on cornell-dense), which --near-field off and the volume wave leave
+    // out of the estimate. A suggestion's flags must select what was estimated: without
+    // the wave or the near field, they would select those buffers too, and not fit.
+    let screen = ["--scene", "cornell-dense", "--width", "320", "--height", "180", "--budget", "40MiB"];
+    for asked in [["--near-field", "off"], ["--wave", "volume"]] {
+        let mut args = vec!["memory", "--json"];
+        args.extend(screen.iter().chain(&asked));
+        let (code, stdout, stderr) = lightwave(&args);
+        assert_eq!(code, 2, "{asked:?} is refused at 40 MiB: {stderr}");
+        let refusal = json(&stdout);
+        let suggestions = refusal["suggestions"].as_array().expect("suggestions");
+        assert!(!suggestions.is_empty(), "{asked:?}");
+        for s in suggestions {
+            let flags = s["flags"].as_str().expect("flags");
+            let mut args = vec!["memory", "--json"];
+            args.extend(screen.iter().copied().chain(flags.split_whitespace()));
+            let (code, stdout, stderr) = lightwave(&args);
+            assert_eq!(code, 0, "{asked:?}: `{flags}` was said to fit: {stderr}");
+            // What the flags build, in the driver's own figures, is what was promised.
+            assert_eq!(json(&stdout)["total_bytes"], s["bytes"], "{asked:?}: `{flags}`");
+        }
+    }
+}
+
+#[test]
+fn the_plans_integrated_row_is_for_the_steps_asked() {
+    // With the cut gather, integrated's cut lists hold a count per cluster, (S + 2)·10 of
+    // them, in every tile of 128 vertices: S = 64 takes some 2.5 MB more than S = 2 on
+    // cornell-dense. The plan's row must be S = 64's own memory, not S = 2's.
+    use lightwave::lightwave::settings::GatherMethod;
+    let scene = builtin("cornell-dense").expect("dense scene");
+    let base = RenderSettings {
+        mode: Mode::Integrated,
+        steps: 64,
+        gather: GatherMethod::Cut,
+        width: 320,
+        height: 180,
+        ..Default::default()
+    };
+    on_gpu(None, |gpu| {
+        let proposed = budget::plan(&mut Estimator::new(gpu, &scene), &base, MIB_256).expect("a plan");
+        let row = proposed.iter().find(|c| c.mode == Mode::Integrated).expect("an integrated row");
+        assert_eq!((row.steps, row.indirect_shadows), (Some(64), (64 + 2) * 10));
+        let asked = RenderSettings { sm_ratio: row.sm_ratio, ..base.clone() };
+        let renderer = Renderer::new(gpu, scene.clone(), asked).expect("renderer");
+        assert_eq!(gpu.ledger().total_bytes, row.bytes, "the row's memory is the ledger's");
+        drop(renderer);
+    });
+}
+
+#[test]
+fn the_plan_of_a_large_screen_is_not_refused_for_a_ratio_it_does_not_use() {
+    // At 8192x4096 the default --sm-ratio 3 gives maps past lavapipe's 16384 texels, but
+    // the plan tries every ratio: it lists those within the device's limit and the heap.
+    let (code, stdout, stderr) =
+        lightwave(&["memory", "--plan", "--json", "--width", "8192", "--height", "4096"]);
+    assert_eq!(code, 0, "{stderr}");
+    let plan = json(&stdout);
+    let rows = plan["configurations"].as_array().expect("configurations");
+    assert!(!rows.is_empty(), "{plan}");
+    let largest = on_gpu(None, |gpu| u64::from(gpu.limits().max_image_dimension2_d));
+    for c in rows {
+        let ratio = c["sm_ratio"].as_f64().unwrap();
+        let side = |key: &str| c[key].as_u64().unwrap();
+        // The map is the screen times the ratio, within the device's largest image.
+        assert_eq!(side("shadow_map_width"), (8192.0 * ratio).round() as u64, "{c}");
+        assert!(side("shadow_map_width") <= largest && side("shadow_map_height") <= largest, "{c}");
+        assert!(c["peak_bytes"].as_u64().unwrap() <= LAVAPIPE_HEAP, "{c}");
+    }
+}

@@ -23,7 +23,7 @@ pub struct MemoryArgs {
     #[arg(long, value_enum, default_value_t = Mode::Accurate)]
     pub mode: Mode,
     /// The configuration whose resources are created (integrated's --steps changes the
-    /// shadow count, not the memory), and --budget, the one it must fit.
+    /// shadow count, and the memory a little), and --budget, the one it must fit.
     #[command(flatten)]
     pub frame: FrameArgs,
     #[command(flatten)]
@@ -175,13 +175,15 @@ pub fn run(args: &MemoryArgs) -> Result<(), AppError> {
     let budget = parse_budget(&args.frame.budget)?;
     let loaded = load_scene_args(&args.scene)?;
     let gpu = Gpu::new(&args.gpu.options(budget))?;
-    settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
     let counts = gpu.validation();
     // The ledger's budget: the device's own limit, or --budget below it.
     let limit = gpu.ledger().budget.unwrap_or(Budget::flag(u64::MAX));
     if args.plan {
+        // The plan tries every ratio and leaves out those past the device's limit: the
+        // --sm-ratio given (3 by default) is not one it must use, so it refuses nothing.
         return print_plan(&gpu, &loaded.scene, &args.scene.scene, &settings, limit, args.json);
     }
+    settings.check_device_limit(gpu.limits().max_image_dimension2_d)?;
     let mut report = measure(&gpu, &args.scene.scene, loaded.scene, &settings, limit, args.json)?;
     drop(gpu);
     report.validation =
@@ -580,7 +582,7 @@ fn print_plan_table(p: &PlanReport) {
     print!("{}", plan_table(&p.configurations).markdown());
     println!();
     println!(
-        "Memory is every device allocation of the configuration, from the driver's VkMemoryRequirements (shadow maps, camera depth, colour target, {} buffer arena blocks), measured on {}. Integrated needs the same memory for any --steps S: S steps give (S + 2)·10 shadows, at more gather time.",
+        "Memory is every device allocation of the configuration, from the driver's VkMemoryRequirements (shadow maps, camera depth, colour target, large buffers, {} buffer arena blocks), measured on {}. Integrated's row is for the --steps S given (2 by default): S steps give (S + 2)·10 shadows, at more gather time and a little more memory (its in-between VPLs and, with --gather cut, its cut lists).",
         mib(crate::gpu::memory::ARENA_BLOCK_BYTES),
         p.device
     );

@@ -176,6 +176,8 @@ pub struct MemoryManager {
     fail_at: Option<u64>,
     /// `vkAllocateMemory` calls made (or failed) so far.
     attempts: std::cell::Cell<u64>,
+    /// Test hook: `vkMapMemory` fails as if the address space were full.
+    fail_map: bool,
     entries: Vec<LedgerEntry>,
     memories: Vec<(u64, vk::DeviceMemory)>,
     subs: Vec<(u64, SubAllocation)>,
@@ -192,6 +194,7 @@ impl MemoryManager {
             budget,
             fail_at: None,
             attempts: std::cell::Cell::new(0),
+            fail_map: false,
             entries: Vec::new(),
             memories: Vec::new(),
             subs: Vec::new(),
@@ -235,10 +238,17 @@ impl MemoryManager {
             .map(|(i, _)| i as u32)
     }
 
+    /// Whether the ledger maps memory of this type, so buffers in it are written in place:
+    /// host-visible *and* coherent. The CPU's writes to non-coherent memory reach the
+    /// device only through `vkFlushMappedMemoryRanges` over `nonCoherentAtomSize`-aligned
+    /// ranges, which plain writes through the pointer never make; such memory (which a
+    /// GpuOnly buffer may get, as it asks nothing of the host) is left unmapped and
+    /// written through a staging copy, as device-only memory is.
     pub fn is_host_visible(&self, memory_type: u32) -> bool {
+        use vk::MemoryPropertyFlags as F;
         self.properties.memory_types[memory_type as usize]
             .property_flags
-            .contains(vk::MemoryPropertyFlags::HOST_VISIBLE)
+            .contains(F::HOST_VISIBLE | F::HOST_COHERENT)
     }
 
     fn heap_of(&self, memory_type: u32) -> u32 {
@@ -279,9 +289,8 @@ impl MemoryManager {
         let size = req.requirements.size;
         self.check_budget(req.name, size)?;
         let id = self.next_id;
-        let memory = self.vk_allocate(device, size, memory_type, req.dedicated)?;
+        let (memory, mapped) = self.allocate_mapped(device, size, memory_type, req.dedicated)?;
         self.next_id += 1;
-        let mapped = self.map_if_visible(device, memory, memory_type)?;
         self.record(
             LedgerEntry {
                 id,
@@ -325,10 +334,9 @@ impl MemoryManager {
     fn new_block(&mut self, device: &ash::Device, memory_type: u32) -> Result<u64, GpuError> {
         let name = self.arena.next_block_name(memory_type);
         self.check_budget(&name, ARENA_BLOCK_BYTES)?;
-        let memory = self.vk_allocate(device, ARENA_BLOCK_BYTES, memory_type, None)?;
+        let (memory, mapped) = self.allocate_mapped(device, ARENA_BLOCK_BYTES, memory_type, None)?;
         let id = self.next_id;
         self.next_id += 1;
-        let mapped = self.map_if_visible(device, memory, memory_type)?;
         self.record(
             LedgerEntry {
                 id,
@@ -345,6 +353,26 @@ impl MemoryManager {
         );
         self.blocks.push(BlockMemory { id, memory, mapped });
         Ok(id)
+    }
+
+    /// `vkAllocateMemory`, then `vkMapMemory` where the ledger maps the type. The memory
+    /// is not in the ledger yet, so a failed map must free it here or nothing ever would.
+    fn allocate_mapped(
+        &self,
+        device: &ash::Device,
+        size: u64,
+        memory_type: u32,
+        dedicated: Option<DedicatedTo>,
+    ) -> Result<(vk::DeviceMemory, Option<*mut u8>), GpuError> {
+        let memory = self.vk_allocate(device, size, memory_type, dedicated)?;
+        match self.map_if_visible(device, memory, memory_type) {
+            Ok(mapped) => Ok((memory, mapped)),
+            Err(e) => {
+                // SAFETY: just allocated, bound to nothing, mapped nowhere.
+                unsafe { device.free_memory(memory, None) };
+                Err(e)
+            }
+        }
     }
 
     fn record(&mut self, entry: LedgerEntry, memory: vk::DeviceMemory) {
@@ -426,9 +454,13 @@ impl MemoryManager {
         if !self.is_host_visible(memory_type) {
             return Ok(None);
         }
-        // SAFETY: host-visible memory, mapped once for its whole life.
-        let ptr = unsafe { device.map_memory(memory, 0, vk::WHOLE_SIZE, vk::MemoryMapFlags::empty()) }
-            .map_err(|e| GpuError::vk("vkMapMemory", e))?;
+        let mapped = if self.fail_map {
+            Err(vk::Result::ERROR_MEMORY_MAP_FAILED)
+        } else {
+            // SAFETY: host-visible memory, mapped once for its whole life.
+            unsafe { device.map_memory(memory, 0, vk::WHOLE_SIZE, vk::MemoryMapFlags::empty()) }
+        };
+        let ptr = mapped.map_err(|e| GpuError::vk("vkMapMemory", e))?;
         Ok(Some(ptr as *mut u8))
     }
 
@@ -473,5 +505,94 @@ impl MemoryManager {
         self.arena.clear();
         self.blocks.clear();
         self.subs.clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::{Buffer, BufferDesc, Gpu, GpuOptions};
+
+    /// Memory properties with the given types, all in heap 0.
+    fn properties(types: &[vk::MemoryPropertyFlags]) -> vk::PhysicalDeviceMemoryProperties {
+        let mut p = vk::PhysicalDeviceMemoryProperties {
+            memory_type_count: types.len() as u32,
+            ..Default::default()
+        };
+        for (slot, &flags) in p.memory_types.iter_mut().zip(types) {
+            *slot = vk::MemoryType { property_flags: flags, heap_index: 0 };
+        }
+        p.memory_heap_count = 1;
+        p
+    }
+
+    #[test]
+    fn non_coherent_memory_is_not_written_in_place() {
+        // A device whose first device-local type is host-visible but not coherent: a
+        // GpuOnly buffer gets it, and a write through a mapping would need a flush.
+        use vk::MemoryPropertyFlags as F;
+        let ledger = MemoryManager::new(
+            properties(&[F::DEVICE_LOCAL | F::HOST_VISIBLE, F::HOST_VISIBLE | F::HOST_COHERENT]),
+            None,
+        );
+        assert_eq!(ledger.memory_type(0b11, MemoryLocation::GpuOnly), Some(0));
+        assert!(!ledger.is_host_visible(0), "non-coherent memory is uploaded through staging");
+        assert_eq!(ledger.memory_type(0b11, MemoryLocation::CpuToGpu), Some(1));
+        assert!(ledger.is_host_visible(1));
+    }
+
+    #[test]
+    fn a_failed_map_frees_the_memory_it_mapped() {
+        // vkMapMemory may fail (VK_ERROR_MEMORY_MAP_FAILED) after vkAllocateMemory
+        // succeeded: the memory must go back, for an arena block and a dedicated buffer
+        // alike. A VkDeviceMemory left over is a validation error at vkDestroyDevice.
+        let gpu = Gpu::new(&GpuOptions { validate: true, ..Default::default() }).expect("lavapipe");
+        let counts = gpu.validation();
+        let desc = |size| BufferDesc {
+            name: "mapped",
+            kind: MemoryKind::Uniform,
+            size,
+            usage: vk::BufferUsageFlags::UNIFORM_BUFFER,
+            location: MemoryLocation::CpuToGpu,
+        };
+        gpu.0.memory.borrow_mut().fail_map = true;
+        for size in [256, DEDICATED_THRESHOLD] {
+            let e = Buffer::new(&gpu, &desc(size)).err().expect("the map fails");
+            assert!(e.to_string().contains("vkMapMemory"), "{e}");
+        }
+        gpu.0.memory.borrow_mut().fail_map = false;
+        assert_eq!(gpu.allocation_attempts(), 2, "both reached vkAllocateMemory");
+        assert_eq!(gpu.ledger().allocations.len(), 0, "nothing recorded");
+        drop(gpu);
+        assert_eq!(counts.errors(), 0, "validation errors: {:#?}", counts.first_errors());
+    }
+
+    #[test]
+    fn an_allocation_past_the_drivers_largest_is_refused_before_the_driver() {
+        // maxMemoryAllocationSize (2 GiB on lavapipe) is the most one vkAllocateMemory
+        // may ask for: a dedicated allocation past it is refused in one line, by name,
+        // without a call to the driver. (On lavapipe the budget, its 2 GiB heap, does it.)
+        let gpu = Gpu::new(&GpuOptions { validate: true, ..Default::default() }).expect("lavapipe");
+        let counts = gpu.validation();
+        let mut largest = vk::PhysicalDeviceMaintenance3Properties::default();
+        let mut properties = vk::PhysicalDeviceProperties2::default().push_next(&mut largest);
+        // SAFETY: plain query with a struct core in Vulkan 1.1.
+        unsafe { gpu.0.instance.get_physical_device_properties2(gpu.0.physical, &mut properties) };
+        let size = largest.max_memory_allocation_size + (64 << 10);
+        let desc = BufferDesc {
+            name: "huge readback",
+            kind: MemoryKind::Staging,
+            size,
+            usage: vk::BufferUsageFlags::TRANSFER_DST,
+            location: MemoryLocation::GpuToCpu,
+        };
+        let before = gpu.allocation_attempts();
+        let e = Buffer::new(&gpu, &desc).err().expect("refused");
+        assert_eq!(gpu.allocation_attempts(), before, "never passed to the driver");
+        let message = e.to_string();
+        assert!(message.contains("'huge readback'") && !message.contains('\n'), "{message}");
+        assert_eq!(gpu.ledger().allocations.len(), 0);
+        drop(gpu);
+        assert_eq!(counts.errors(), 0, "validation errors: {:#?}", counts.first_errors());
     }
 }

@@ -2,7 +2,7 @@
 //! them) and the search for the best ones that fit a number of bytes.
 use super::{Estimate, Estimator};
 use crate::gpu::GpuResult;
-use crate::lightwave::settings::{GatherMethod, Mode, RenderSettings, SM_RATIOS};
+use crate::lightwave::settings::{GatherMethod, Mode, NearField, RenderSettings, SM_RATIOS};
 use crate::lightwave::vpl::{vpl_count, VALID_ANGLES};
 use serde::Serialize;
 use std::cmp::Reverse;
@@ -110,8 +110,9 @@ impl Candidate {
     }
 }
 
-/// The flags that select `s`'s mode, maps and ratio, and its gather and wave where they
-/// are not the defaults.
+/// The flags that select `s`'s mode, maps and ratio, and its gather, wave and near field
+/// where they are not the defaults: everything that changes its memory, so that these
+/// flags with the screen and scene ones build exactly what was estimated.
 pub(super) fn flags(s: &RenderSettings) -> String {
     let defaults = RenderSettings::default();
     let mut flags = mode_flags(s);
@@ -123,6 +124,14 @@ pub(super) fn flags(s: &RenderSettings) -> String {
     }
     if s.vpls_per_ray != defaults.vpls_per_ray {
         flags += &format!(" --vpls-per-ray {}", s.vpls_per_ray);
+    }
+    // The surface wave's near field has buffers of its own (136 B a vertex, per frame in
+    // flight): left out, the flags would select more memory than was checked.
+    if s.wave != defaults.wave {
+        flags += &format!(" --wave {}", s.wave.as_str());
+    }
+    if s.near_field == NearField::Off {
+        flags += " --near-field off";
     }
     flags
 }
@@ -142,7 +151,9 @@ fn mode_flags(s: &RenderSettings) -> String {
 
 /// Indirect map counts the planner tries for accurate.
 pub const PLAN_MAP_COUNTS: [u32; 6] = [20, 15, 10, 5, 1, 0];
-/// Integrated steps the planner uses: memory does not depend on S, only the gather time.
+/// Integrated steps a suggestion to switch from accurate uses (the default S). Memory
+/// does depend on S, a little: the in-between VPLs and the clusters, and with the cut
+/// gather its lists, which hold a count per cluster in every tile.
 pub const PLAN_STEPS: u32 = 2;
 
 /// Ratios from the largest down.
@@ -153,15 +164,17 @@ fn ratios_descending() -> Vec<f32> {
 }
 
 /// The best configurations that fit `available` bytes: for accurate with each N of
-/// [`PLAN_MAP_COUNTS`] and for integrated (S = 2), the largest `--sm-ratio` that fits;
-/// ordered by indirect shadows, then shadow-map resolution. Screen, wave and scene come
-/// from `base`.
+/// [`PLAN_MAP_COUNTS`] and for integrated (at `base`'s S, 2 unless `--steps` says
+/// otherwise), the largest `--sm-ratio` that fits; ordered by indirect shadows, then
+/// shadow-map resolution. Screen, wave, gather and scene come from `base`.
 pub fn plan(est: &mut Estimator, base: &RenderSettings, available: u64) -> GpuResult<Vec<Candidate>> {
     let mut variants: Vec<RenderSettings> = PLAN_MAP_COUNTS
         .iter()
         .map(|&n| RenderSettings { mode: Mode::Accurate, indirect_shadow_maps: n, ..base.clone() })
         .collect();
-    variants.push(RenderSettings { mode: Mode::Integrated, steps: PLAN_STEPS, ..base.clone() });
+    // At the asked S (PLAN_STEPS unless --steps says otherwise): memory grows with S,
+    // so another S's row would not be what the asked S builds.
+    variants.push(RenderSettings { mode: Mode::Integrated, ..base.clone() });
     let mut out = Vec::new();
     for variant in variants {
         if let Some(c) = largest_ratio_that_fits(est, &variant, f32::INFINITY, available)? {
