@@ -77,11 +77,12 @@ impl Buffer {
                 return Err(e);
             }
         };
-        let mut buffer = Buffer { gpu: gpu.clone(), handle, size: desc.size, allocation: None };
         // SAFETY: the allocation is large enough and aligned (the ledger used the requirements).
-        unsafe { device.bind_buffer_memory(handle, allocation.memory, allocation.offset) }
-            .map_err(|e| GpuError::vk("vkBindBufferMemory", e))?;
-        buffer.allocation = Some(allocation);
+        let bound = unsafe { device.bind_buffer_memory(handle, allocation.memory, allocation.offset) };
+        // Held before the bind's result is checked, as `Image::new` does, so that a failed
+        // bind still gives the memory back to the ledger when the buffer drops.
+        let buffer = Buffer { gpu: gpu.clone(), handle, size: desc.size, allocation: Some(allocation) };
+        bound.map_err(|e| GpuError::vk("vkBindBufferMemory", e))?;
         Ok(buffer)
     }
 

@@ -75,6 +75,7 @@ impl Gpu {
         let heaps = super::devices::heaps_of(&instance, physical, true, memory_budget);
         let mut ledger = MemoryManager::new(memory_properties, Some(ledger_budget(&heaps, options.budget)));
         ledger.fail_allocation(crate::fault::failing_allocation());
+        ledger.limit_allocations(allocation_limits(&instance, physical, &properties));
         let memory = RefCell::new(ledger);
         let pipeline_cache = RefCell::new(PipelineCache::open(&device, &properties));
         let settle = Settle::new(driver_properties(&instance, physical).0 == vk::DriverId::MESA_LLVMPIPE);
@@ -345,5 +346,22 @@ fn ledger_budget(heaps: &[HeapInfo], flag: Option<u64>) -> Budget {
         (_, Some(f)) => Budget::flag(f),
         (Some(d), None) => d,
         (None, None) => Budget::flag(u64::MAX),
+    }
+}
+
+/// The device's `maxMemoryAllocationSize` (core since Vulkan 1.1, in the maintenance-3
+/// properties) and `maxMemoryAllocationCount`.
+fn allocation_limits(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    properties: &vk::PhysicalDeviceProperties,
+) -> super::memory::AllocationLimits {
+    let mut largest = vk::PhysicalDeviceMaintenance3Properties::default();
+    let mut query = vk::PhysicalDeviceProperties2::default().push_next(&mut largest);
+    // SAFETY: a plain query on a valid physical device of a Vulkan 1.3 instance.
+    unsafe { instance.get_physical_device_properties2(physical, &mut query) };
+    super::memory::AllocationLimits {
+        max_size: largest.max_memory_allocation_size,
+        max_count: properties.limits.max_memory_allocation_count,
     }
 }

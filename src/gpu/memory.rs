@@ -167,6 +167,15 @@ struct BlockMemory {
     mapped: Option<*mut u8>,
 }
 
+/// A device's limits on its memory allocations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AllocationLimits {
+    /// `maxMemoryAllocationSize` (Vulkan 1.1): the most one allocation may take.
+    pub max_size: u64,
+    /// `maxMemoryAllocationCount`: the most allocations alive at once.
+    pub max_count: u32,
+}
+
 /// The allocator and its ledger. Lives inside the device handle.
 pub struct MemoryManager {
     properties: vk::PhysicalDeviceMemoryProperties,
@@ -178,6 +187,9 @@ pub struct MemoryManager {
     attempts: std::cell::Cell<u64>,
     /// Test hook: `vkMapMemory` fails as if the address space were full.
     fail_map: bool,
+    /// The device's `maxMemoryAllocationSize` and `maxMemoryAllocationCount`
+    /// ([`MemoryManager::limit_allocations`]; none until told).
+    allocation_limits: Option<AllocationLimits>,
     entries: Vec<LedgerEntry>,
     memories: Vec<(u64, vk::DeviceMemory)>,
     subs: Vec<(u64, SubAllocation)>,
@@ -195,6 +207,7 @@ impl MemoryManager {
             fail_at: None,
             attempts: std::cell::Cell::new(0),
             fail_map: false,
+            allocation_limits: None,
             entries: Vec::new(),
             memories: Vec::new(),
             subs: Vec::new(),
@@ -203,6 +216,35 @@ impl MemoryManager {
             next_id: 1,
             peak: 0,
         }
+    }
+
+    /// The device's limits on one `vkAllocateMemory` and on how many may be alive: past
+    /// either, the driver may fail (or, for the size, the spec leaves it undefined), so
+    /// the ledger refuses by name before asking. A heap larger than the largest
+    /// allocation (most discrete GPUs) lets the budget pass what the driver cannot make.
+    pub fn limit_allocations(&mut self, limits: AllocationLimits) {
+        self.allocation_limits = Some(limits);
+    }
+
+    /// Refuses an allocation of `bytes` named `name` that the device's limits forbid.
+    fn check_device_limits(&self, name: &str, bytes: u64) -> Result<(), GpuError> {
+        let Some(limits) = self.allocation_limits else { return Ok(()) };
+        if bytes > limits.max_size {
+            return Err(GpuError::Input(format!(
+                "'{name}' needs {bytes} B in one allocation, over this device's maxMemoryAllocationSize of {} B: \
+                 lower --sm-ratio or the picture's size, or render a smaller scene",
+                limits.max_size
+            )));
+        }
+        if self.memories.len() as u64 >= u64::from(limits.max_count) {
+            return Err(GpuError::Input(format!(
+                "'{name}' would be allocation {} of this device's maxMemoryAllocationCount of {}: \
+                 use fewer shadow maps",
+                self.memories.len() + 1,
+                limits.max_count
+            )));
+        }
+        Ok(())
     }
 
     pub fn total_bytes(&self) -> u64 {
@@ -287,6 +329,7 @@ impl MemoryManager {
         memory_type: u32,
     ) -> Result<Allocation, GpuError> {
         let size = req.requirements.size;
+        self.check_device_limits(req.name, size)?;
         self.check_budget(req.name, size)?;
         let id = self.next_id;
         let (memory, mapped) = self.allocate_mapped(device, size, memory_type, req.dedicated)?;
@@ -333,6 +376,7 @@ impl MemoryManager {
 
     fn new_block(&mut self, device: &ash::Device, memory_type: u32) -> Result<u64, GpuError> {
         let name = self.arena.next_block_name(memory_type);
+        self.check_device_limits(&name, ARENA_BLOCK_BYTES)?;
         self.check_budget(&name, ARENA_BLOCK_BYTES)?;
         let (memory, mapped) = self.allocate_mapped(device, ARENA_BLOCK_BYTES, memory_type, None)?;
         let id = self.next_id;
@@ -591,6 +635,42 @@ mod tests {
         assert_eq!(gpu.allocation_attempts(), before, "never passed to the driver");
         let message = e.to_string();
         assert!(message.contains("'huge readback'") && !message.contains('\n'), "{message}");
+        assert_eq!(gpu.ledger().allocations.len(), 0);
+        drop(gpu);
+        assert_eq!(counts.errors(), 0, "validation errors: {:#?}", counts.first_errors());
+    }
+
+    #[test]
+    fn the_devices_allocation_size_and_count_are_refused_by_name_before_the_driver() {
+        // A heap larger than the largest allocation (most discrete GPUs) lets the budget
+        // pass what vkAllocateMemory may not make, and the count runs out on real drivers:
+        // lavapipe's own limits (2 GiB, its heap) never bind, so the test lowers them.
+        let gpu = Gpu::new(&GpuOptions { validate: true, ..Default::default() }).expect("lavapipe");
+        let counts = gpu.validation();
+        let desc = |name, size| BufferDesc {
+            name,
+            kind: MemoryKind::PerVertexBuffer,
+            size,
+            usage: vk::BufferUsageFlags::STORAGE_BUFFER,
+            location: MemoryLocation::GpuOnly,
+        };
+        let limits = AllocationLimits { max_size: 8 << 20, max_count: 2 };
+        gpu.0.memory.borrow_mut().limit_allocations(limits);
+        let before = gpu.allocation_attempts();
+        let too_large = Buffer::new(&gpu, &desc("too large", 9 << 20)).err().expect("past the size");
+        let message = too_large.to_string();
+        assert!(message.contains("'too large'") && message.contains("maxMemoryAllocationSize"), "{message}");
+        assert_eq!(gpu.allocation_attempts(), before, "never passed to the driver");
+        let first = Buffer::new(&gpu, &desc("first", 8 << 20)).expect("at the size: made");
+        let second = Buffer::new(&gpu, &desc("second", 8 << 20)).expect("the second allocation");
+        let third = Buffer::new(&gpu, &desc("third", 8 << 20)).err().expect("past the count");
+        let message = third.to_string();
+        assert!(
+            message.contains("'third'") && message.contains("maxMemoryAllocationCount of 2"),
+            "{message}"
+        );
+        assert_eq!(gpu.allocation_attempts(), before + 2, "the third never reached the driver");
+        drop((first, second));
         assert_eq!(gpu.ledger().allocations.len(), 0);
         drop(gpu);
         assert_eq!(counts.errors(), 0, "validation errors: {:#?}", counts.first_errors());
