@@ -21,6 +21,7 @@ pub const MIN_SUB_ALIGNMENT: u64 = 16;
 #[derive(Clone, Debug)]
 struct Block {
     id: u64,
+    name: String,
     memory_type: u32,
     free: RangeAllocator,
     live: usize,
@@ -49,9 +50,12 @@ impl ArenaPlacement {
         })
     }
 
-    /// The name the next new block gets ([`arena_block_name`]).
+    /// The name the next new block gets ([`arena_block_name`]): the least index no live
+    /// block has. Counting the live blocks instead named a new block as an older one that
+    /// outlived a freed block before it.
     pub fn next_block_name(&self, memory_type: u32) -> String {
-        arena_block_name(self.blocks.len(), memory_type)
+        let taken = |name: &str| self.blocks.iter().any(|b| b.name == name);
+        (0..).map(|i| arena_block_name(i, memory_type)).find(|name| !taken(name)).expect("a free index")
     }
 
     /// Adds block `id` (its memory just allocated) and places `size` bytes at its start.
@@ -59,15 +63,16 @@ impl ArenaPlacement {
         let mut free = RangeAllocator::new(ARENA_BLOCK_BYTES);
         let offset =
             free.allocate(size, align.max(MIN_SUB_ALIGNMENT)).expect("a small buffer fits an empty block");
-        self.blocks.push(Block { id, memory_type, free, live: 1 });
+        let name = self.next_block_name(memory_type);
+        self.blocks.push(Block { id, name, memory_type, free, live: 1 });
         offset
     }
 
-    /// Takes in a block that already holds `used` (offset, size) ranges: where the
-    /// estimate starts from a live ledger.
-    pub fn adopt(&mut self, id: u64, memory_type: u32, used: &[(u64, u64)]) {
+    /// Takes in a block named `name` that already holds `used` (offset, size) ranges:
+    /// where the estimate starts from a live ledger.
+    pub fn adopt(&mut self, (id, name): (u64, &str), memory_type: u32, used: &[(u64, u64)]) {
         let free = RangeAllocator::with_used(ARENA_BLOCK_BYTES, used);
-        self.blocks.push(Block { id, memory_type, free, live: used.len() });
+        self.blocks.push(Block { id, name: name.to_owned(), memory_type, free, live: used.len() });
     }
 
     /// Gives a placed range back; true when its block is now empty, and so removed
@@ -165,6 +170,21 @@ impl RangeAllocator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_new_block_never_takes_a_live_blocks_name() {
+        // Blocks 0 and 1; block 0 empties and goes; the next block must not be "1" again.
+        let mut arena = ArenaPlacement::default();
+        let first = arena.next_block_name(0);
+        arena.place_in_new_block(10, 0, 64, 16);
+        let second = arena.next_block_name(0);
+        arena.place_in_new_block(11, 0, 64, 16);
+        assert_ne!(first, second);
+        assert!(arena.release(10, 0, 64), "block 10 is empty and goes");
+        let third = arena.next_block_name(0);
+        assert_ne!(third, second, "a live block's name");
+        assert_eq!(third, first, "the least free index");
+    }
 
     #[test]
     fn range_allocator_aligns_and_merges() {

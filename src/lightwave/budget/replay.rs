@@ -82,7 +82,7 @@ impl Replay {
                 let sub_id = replay.take_id();
                 replay.subs.push((sub_id, sub));
             }
-            replay.arena.adopt(id, entry.memory_type, &used);
+            replay.arena.adopt((id, &entry.name), entry.memory_type, &used);
         }
         replay.first_new = replay.next_id;
         replay
