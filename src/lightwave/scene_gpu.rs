@@ -92,49 +92,114 @@ fn object_of_vertex(scene: &Scene) -> Vec<u32> {
 /// neighbour's texels.
 const ATLAS_PADDING: u32 = 2;
 
-/// Where each texture sits in the atlas: (x, y) in texels.
+/// Where each texture sits in the atlas: (x, y) in texels, every texture at
+/// 1/2^`shrink` of its size (at least a texel a side).
 #[derive(Clone, Debug, PartialEq)]
 pub struct AtlasLayout {
     pub width: u32,
     pub height: u32,
     pub offsets: Vec<(u32, u32)>,
+    pub shrink: u32,
+}
+
+impl AtlasLayout {
+    /// A texture's size in the atlas.
+    pub fn size_of(&self, t: &Texture) -> (u32, u32) {
+        ((t.width >> self.shrink).max(1), (t.height >> self.shrink).max(1))
+    }
 }
 
 /// Shelf packing: textures left to right in rows, a new row when one is full. All
 /// textures share one sampler and one binding this way: lavapipe (like other drivers)
-/// cannot index an array of textures with a per-fragment value.
-pub fn pack_atlas(textures: &[Texture], max_width: u32) -> AtlasLayout {
-    let (mut x, mut y, mut row_height, mut width) = (0u32, 0u32, 0u32, 1u32);
-    let mut offsets = Vec::with_capacity(textures.len());
+/// cannot index an array of textures with a per-fragment value. The atlas is one image,
+/// at most `max` a side: where the textures at their size would pass that (twelve
+/// 2048² textures already take 8,208 rows), every texture is halved until they fit,
+/// rather than losing the rows past the limit and, with them, every texture's place.
+pub fn pack_atlas(textures: &[Texture], max: u32) -> AtlasLayout {
+    let fits = |l: &AtlasLayout| l.width <= max && l.height <= max;
+    (0..u32::BITS).map(|shrink| pack_shelves(textures, max, shrink)).find(fits).unwrap_or_else(|| {
+        // More textures than texels of padding allow: the last try, clipped by the image.
+        pack_shelves(textures, max, u32::BITS - 1)
+    })
+}
+
+fn pack_shelves(textures: &[Texture], max_width: u32, shrink: u32) -> AtlasLayout {
+    let mut layout = AtlasLayout { width: 1, height: 1, offsets: Vec::with_capacity(textures.len()), shrink };
+    let (mut x, mut y, mut row_height) = (0u32, 0u32, 0u32);
     for t in textures {
-        let (w, h) = (t.width + 2 * ATLAS_PADDING, t.height + 2 * ATLAS_PADDING);
+        let (tw, th) = layout.size_of(t);
+        let (w, h) = (tw + 2 * ATLAS_PADDING, th + 2 * ATLAS_PADDING);
         if x > 0 && x + w > max_width {
             (x, y, row_height) = (0, y + row_height, 0);
         }
-        offsets.push((x + ATLAS_PADDING, y + ATLAS_PADDING));
-        (x, row_height, width) = (x + w, row_height.max(h), width.max(x + w));
+        layout.offsets.push((x + ATLAS_PADDING, y + ATLAS_PADDING));
+        (x, row_height, layout.width) = (x + w, row_height.max(h), layout.width.max(x + w));
     }
-    AtlasLayout { width, height: (y + row_height).max(1), offsets }
+    layout.height = (y + row_height).max(1);
+    layout
 }
 
-/// The texels of the atlas: each texture copied in, its border texels repeated into the
-/// padding.
+/// The texels of the atlas: each texture copied in at the layout's size (each texel the
+/// mean of the block of 2^shrink × 2^shrink it stands for, taken in linear light), its
+/// border texels repeated into the padding.
 fn atlas_texels(textures: &[Texture], layout: &AtlasLayout) -> Vec<u8> {
     let mut out = vec![255u8; (layout.width * layout.height * 4) as usize];
     for (t, &(ox, oy)) in textures.iter().zip(&layout.offsets) {
+        let (w, h) = layout.size_of(t);
+        let shrunk = if layout.shrink == 0 { t.rgba.clone() } else { shrink_texture(t, layout.shrink) };
         let p = ATLAS_PADDING as i64;
-        for y in -p..t.height as i64 + p {
-            for x in -p..t.width as i64 + p {
-                let (sx, sy) =
-                    (x.clamp(0, t.width as i64 - 1) as u32, y.clamp(0, t.height as i64 - 1) as u32);
-                let src = ((sy * t.width + sx) * 4) as usize;
+        for y in -p..h as i64 + p {
+            for x in -p..w as i64 + p {
+                let (sx, sy) = (x.clamp(0, w as i64 - 1) as u32, y.clamp(0, h as i64 - 1) as u32);
+                let src = ((sy * w + sx) * 4) as usize;
                 let (dx, dy) = ((ox as i64 + x) as u32, (oy as i64 + y) as u32);
                 let dst = ((dy * layout.width + dx) * 4) as usize;
-                out[dst..dst + 4].copy_from_slice(&t.rgba[src..src + 4]);
+                out[dst..dst + 4].copy_from_slice(&shrunk[src..src + 4]);
             }
         }
     }
     out
+}
+
+/// `t` at 1/2^`shrink` of its size: each texel the mean of its block of the original, in
+/// linear light for the colour (the texels are sRGB-encoded) and as stored for alpha.
+fn shrink_texture(t: &Texture, shrink: u32) -> Vec<u8> {
+    let (w, h) = ((t.width >> shrink).max(1), (t.height >> shrink).max(1));
+    let block = 1u32 << shrink;
+    let mut out = Vec::with_capacity((w * h * 4) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let mut sum = [0f64; 4];
+            let mut count = 0f64;
+            for sy in (y * block)..((y + 1) * block).min(t.height) {
+                for sx in (x * block)..((x + 1) * block).min(t.width) {
+                    let i = ((sy * t.width + sx) * 4) as usize;
+                    for (c, total) in sum[..3].iter_mut().enumerate() {
+                        *total += srgb_to_linear(t.rgba[i + c]);
+                    }
+                    sum[3] += f64::from(t.rgba[i + 3]);
+                    count += 1.0;
+                }
+            }
+            out.extend((0..3).map(|c| linear_to_srgb(sum[c] / count)));
+            out.push((sum[3] / count).round() as u8);
+        }
+    }
+    out
+}
+
+fn srgb_to_linear(v: u8) -> f64 {
+    let c = f64::from(v) / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn linear_to_srgb(l: f64) -> u8 {
+    let c = if l <= 0.0031308 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
+    (c * 255.0).round().clamp(0.0, 255.0) as u8
 }
 
 /// The atlas image, its sampler and each texture's rectangle in uv units.
@@ -189,12 +254,21 @@ impl TextureAtlas {
         let layout = &plan.layout;
         let image = Image::new(gpu, &plan.image)?;
         readback::upload_image(gpu, &image, &atlas_texels(textures, layout))?;
+        if layout.shrink > 0 {
+            log::warn!(
+                "the scene's {} textures do not fit one {}² atlas at their size: each is drawn at 1/{} of it",
+                textures.len(),
+                AtlasPlan::max_side(gpu),
+                1u32 << layout.shrink
+            );
+        }
         let (aw, ah) = (layout.width as f32, layout.height as f32);
-        let mut rects: Vec<[f32; 4]> = textures
-            .iter()
-            .zip(&layout.offsets)
-            .map(|(t, &(x, y))| [x as f32 / aw, y as f32 / ah, t.width as f32 / aw, t.height as f32 / ah])
-            .collect();
+        let rect = |t: &Texture, (x, y): (u32, u32)| {
+            let (w, h) = layout.size_of(t);
+            [x as f32 / aw, y as f32 / ah, w as f32 / aw, h as f32 / ah]
+        };
+        let mut rects: Vec<[f32; 4]> =
+            textures.iter().zip(&layout.offsets).map(|(t, &at)| rect(t, at)).collect();
         rects.push([0.0; 4]);
         debug_assert_eq!(plan.rects.size, rects.len() as u64 * 16);
         let rects = Buffer::with_data(gpu, &plan.rects, bytemuck::cast_slice(&rects))?;
@@ -230,6 +304,40 @@ mod tests {
             }
         }
         assert!(layout.width <= 30);
+    }
+
+    #[test]
+    fn textures_that_pass_the_atlas_side_are_halved_until_they_fit() {
+        // Twelve 2048² textures take 4 shelves of 2,052 rows: 8,208 > 8,192. Packing only
+        // reads the sizes, so the textures hold no texels.
+        let big = |_| Texture { name: String::new(), width: 2048, height: 2048, rgba: Vec::new() };
+        let textures: Vec<Texture> = (0..12).map(big).collect();
+        assert!(pack_shelves(&textures, 8192, 0).height > 8192, "at their size they do not fit");
+        let layout = pack_atlas(&textures, 8192);
+        assert_eq!(layout.shrink, 1);
+        assert!(layout.width <= 8192 && layout.height <= 8192, "{}x{}", layout.width, layout.height);
+        assert_eq!(layout.size_of(&textures[0]), (1024, 1024));
+        // A 16,384-wide texture (the loader's largest) fits only at a quarter.
+        let wide = [Texture { name: String::new(), width: 16384, height: 16, rgba: Vec::new() }];
+        let layout = pack_atlas(&wide, 8192);
+        assert_eq!((layout.shrink, layout.size_of(&wide[0])), (2, (4096, 4)));
+        assert!(layout.width <= 8192);
+    }
+
+    #[test]
+    fn a_halved_texture_is_the_mean_of_its_blocks_in_linear_light() {
+        // 4×2 texels: a black-and-white block, a grey block; alpha averaged as stored.
+        let texel = |v: u8, a: u8| [v, v, v, a];
+        let rows = [[texel(0, 0), texel(255, 255), texel(100, 10), texel(100, 20)]; 2];
+        let t = Texture { name: String::new(), width: 4, height: 2, rgba: rows.concat().concat() };
+        let half = shrink_texture(&t, 1);
+        // (0 + 1) / 2 in linear light is 0.5, which sRGB encodes as 0.7354 × 255 = 188.
+        let mid = 1.055 * 0.5f64.powf(1.0 / 2.4) - 0.055;
+        assert_eq!(
+            half[..4],
+            [(mid * 255.0).round() as u8; 3].iter().copied().chain([128]).collect::<Vec<_>>()[..]
+        );
+        assert_eq!(half[4..], [100, 100, 100, 15]);
     }
 
     #[test]
