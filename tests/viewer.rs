@@ -59,11 +59,16 @@ fn lightwave() -> &'static str {
 
 /// Runs `lightwave view <args>` under its own Xvfb server.
 fn view(args: &[&str]) -> Run {
+    view_logging(args, "warn")
+}
+
+/// [`view`] with `RUST_LOG` set to `log`.
+fn view_logging(args: &[&str], log: &str) -> Run {
     let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let out = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1280x1024x24", lightwave(), "view"])
         .args(args)
-        .env("RUST_LOG", "warn")
+        .env("RUST_LOG", log)
         .output()
         .expect("xvfb-run (apt-get install xvfb xauth) runs");
     run_of(out)
@@ -337,6 +342,117 @@ fn a_scripted_light_move_changes_the_picture_where_the_geometry_says() {
     assert!(agree(&brighter, 1.0) >= 0.9, "newly lit floor got brighter: {}", agree(&brighter, 1.0));
 }
 
+/// `render` of cornell at `size` with the view's defaults, for comparing screenshots.
+fn render_at(name: &str, (w, h): (u32, u32)) -> image::RgbImage {
+    let out = temp(name);
+    let (w, h) = (w.to_string(), h.to_string());
+    let render = Command::new(lightwave())
+        .args(["render", "--validate", "--sm-ratio", "1", "--width", &w, "--height", &h, "--out", &s(&out)])
+        .output()
+        .expect("render runs");
+    assert!(render.status.success(), "{}", String::from_utf8_lossy(&render.stderr));
+    load(&out)
+}
+
+#[test]
+fn a_screenshot_in_the_frame_that_closes_is_still_saved() {
+    // Both orders: the screenshot is asked for before or after the close in the file.
+    for (name, order) in [("shot-then-close", true), ("close-then-shot", false)] {
+        let shot = temp(&format!("{name}.png"));
+        let _ = std::fs::remove_file(&shot);
+        let (a, b) = (format!("at 2 screenshot {}\n", s(&shot)), "at 2 close\n".to_string());
+        let text = if order { a + &b } else { b + &a };
+        let path = script(&format!("{name}.txt"), &text);
+        let run = view(&[&SMALL[..], &["--no-overlay", "--validate", "--script", &s(&path)]].concat());
+        run.assert_clean();
+        // Frames 0 and 1, then frame 2, the screenshot's, and no more.
+        assert!(run.line("view:").starts_with("view: 3 frames"), "{name}: {}", run.stdout);
+        let (mean, max) =
+            mean_abs_diff(&load(&shot), &render_at("closing-render.png", (320, 180)), |_, _| true);
+        assert!(mean <= SAME_MEAN && max <= SAME_MAX, "{name}: the saved frame: mean {mean}, max {max}");
+    }
+}
+
+#[test]
+fn a_scripted_resize_is_the_size_of_the_frame_it_is_scheduled_before() {
+    let (at2, at3) = (temp("resize-at-2.png"), temp("resize-at-3.png"));
+    let text = format!("at 2 resize 256 144\nat 2 screenshot {}\nat 3 screenshot {}\n", s(&at2), s(&at3));
+    let path = script("resize-now.txt", &text);
+    let run =
+        view(&[&SMALL[..], &["--no-overlay", "--validate", "--frames", "4", "--script", &s(&path)]].concat());
+    run.assert_clean();
+    // The command runs just before frame 2 is drawn: frame 2 is 256×144, and rendered
+    // at that size (not the 320×180 picture stretched), as `render` draws it.
+    let expected = render_at("resize-render.png", (256, 144));
+    for (shot, frame) in [(&at2, 2), (&at3, 3)] {
+        let image = load(shot);
+        assert_eq!(image.dimensions(), (256, 144), "frame {frame}");
+        let (mean, max) = mean_abs_diff(&image, &expected, |_, _| true);
+        assert!(mean <= SAME_MEAN && max <= SAME_MAX, "frame {frame}: mean {mean}, max {max}");
+    }
+}
+
+#[test]
+fn an_unreachable_display_is_named_in_one_line_with_exit_2() {
+    // A display number no X server listens on.
+    let free = (90..200).find(|n| !std::path::Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()).unwrap();
+    let display = format!(":{free}");
+    let out = Command::new(lightwave())
+        .args(["view", "--frames", "1"])
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("run lightwave");
+    let run = run_of(out);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    let lines: Vec<&str> = run.stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "one line: {}", run.stderr);
+    assert!(lines[0].contains(&format!("DISPLAY={display} ")), "{}", lines[0]);
+    assert!(lines[0].contains("xvfb-run") && !lines[0].contains(".rs:"), "{}", lines[0]);
+}
+
+/// The VPLs cornell's renderer for `settings` makes in its first frame: the oracle of
+/// the stats panel's VPL figure.
+fn first_frame_vpls(settings: RenderSettings) -> usize {
+    common::with_renderer(builtin("cornell").unwrap(), settings, |r| {
+        r.render().expect("a frame");
+        r.vpls().len()
+    })
+}
+
+/// The stats panel's figures as the viewer logs them: (frame, VPLs, indirect shadows).
+fn panel_figures(stderr: &str) -> Vec<(i64, usize, u32)> {
+    let figures = |l: &str| {
+        let rest = l.split("panel figures after frame ").nth(1)?;
+        let (frame, rest) = rest.split_once(": ")?;
+        let (vpls, rest) = rest.split_once(" VPLs, ")?;
+        let shadows = rest.split(' ').next()?;
+        Some((frame.parse().ok()?, vpls.parse().ok()?, shadows.parse().ok()?))
+    };
+    stderr.lines().filter_map(figures).collect()
+}
+
+#[test]
+fn the_stats_panel_counts_the_vpls_of_the_frame_drawn_even_right_after_a_mode_change() {
+    let settings = RenderSettings { width: 320, height: 180, sm_ratio: 1.0, ..Default::default() };
+    // The surface wave's VPLs do not depend on the mode: one count before and after.
+    let vpls = first_frame_vpls(RenderSettings { mode: Mode::Accurate, ..settings.clone() });
+    assert!(vpls > 100, "{vpls} VPLs");
+    let path = script("panel-mode.txt", "at 3 mode accurate\n");
+    let log = "warn,lightwave::app::view::viewer=debug";
+    let run =
+        view_logging(&[&SMALL[..], &["--frames", "7", "--validate", "--script", &s(&path)]].concat(), log);
+    run.assert_clean();
+    let figures = panel_figures(&run.stderr);
+    // The figures are retaken for the frame the new renderer drew first.
+    assert!(figures.iter().any(|f| f.0 == 3), "{figures:?}\n{}", run.stderr);
+    // Indirect-no-shadows has no indirect shadow; accurate has --indirect-shadow-maps (20).
+    for &(frame, shown, shadows) in &figures {
+        let expected = if frame < 3 { 0 } else { settings.indirect_shadow_maps };
+        assert_eq!((shown, shadows), (vpls, expected), "after frame {frame}: {figures:?}");
+    }
+}
+
 #[test]
 fn closing_the_window_destroys_everything() {
     // `close` goes through what the window's close button does (CloseRequested).
@@ -403,8 +519,9 @@ fn a_live_change_that_runs_out_of_memory_keeps_the_current_settings() {
     // Every allocation of the rebuild to accurate fails in turn (the k-th from the
     // command on). Each failed rebuild must put back the integrated renderer it
     // replaced; the frames go on, and the overlay, which stays alive through rebuilds,
-    // with them. Then a resize whose first allocation, the overlay's, fails: the
-    // overlay is left out and the picture goes on.
+    // with them. Then a resize whose first allocation fails: the overlay keeps the
+    // painter it has (a resize needs no new one), so that allocation is the renderer's,
+    // and the resize is refused like the mode changes, with the panels still up.
     let accurate =
         RenderSettings { width: 320, height: 180, sm_ratio: 1.0, mode: Mode::Accurate, ..Default::default() };
     let n = renderer_allocations(accurate);
@@ -415,6 +532,8 @@ fn a_live_change_that_runs_out_of_memory_keeps_the_current_settings() {
         text += &format!("at {k} fail-allocation {k}\nat {k} mode accurate\nat {k} mode integrated\n");
     }
     text += &format!("at {} fail-allocation 1\nat {} resize 336 192\n", n + 1, n + 1);
+    let shot = temp("oom-resized.png");
+    text += &format!("at {} screenshot {}\n", n + 3, s(&shot));
     let frames = n + 6;
     let path = script("oom.txt", &text);
     let frames_arg = frames.to_string();
@@ -422,7 +541,7 @@ fn a_live_change_that_runs_out_of_memory_keeps_the_current_settings() {
     run.assert_clean();
     assert!(run.line("view:").starts_with(&format!("view: {frames} frames")), "{}", run.stdout);
     let kept = run.stderr.lines().filter(|l| l.contains("keeping the current settings")).count() as u64;
-    assert_eq!(kept, n, "one refusal per allocation of the renderer:\n{}", run.stderr);
+    assert_eq!(kept, n + 1, "one refusal per allocation of the renderer, and the resize's:\n{}", run.stderr);
     assert!(
         run.stderr
             .lines()
@@ -431,9 +550,40 @@ fn a_live_change_that_runs_out_of_memory_keeps_the_current_settings() {
         "each names the cause:\n{}",
         run.stderr
     );
-    assert!(
-        run.stderr.contains("no overlay"),
-        "the resize's first allocation fails the overlay, which is left out:\n{}",
-        run.stderr
-    );
+    assert!(!run.stderr.contains("no overlay"), "the resize kept the overlay:\n{}", run.stderr);
+    // The swapchain took the window's new size; the overlay is drawn on it.
+    assert_eq!(load(&shot).dimensions(), (336, 192), "the window was resized");
+    assert!(run.overlay_of(&s(&shot)).is_some(), "the overlay is still drawn:\n{}", run.stdout);
+}
+
+/// The ledger's total once cornell's renderer for `settings` exists on a fresh device:
+/// what the viewer holds before its overlay.
+fn renderer_bytes(settings: RenderSettings) -> u64 {
+    let gpu = lightwave::gpu::Gpu::new(&lightwave::gpu::GpuOptions::default()).expect("a Vulkan device");
+    let renderer = lightwave::lightwave::renderer::Renderer::new(&gpu, builtin("cornell").unwrap(), settings)
+        .expect("a renderer");
+    let bytes = gpu.ledger().total_bytes;
+    drop(renderer);
+    bytes
+}
+
+#[test]
+fn a_budget_with_no_room_for_the_overlay_leaves_it_out_not_the_picture() {
+    // 1 MiB over what the renderer holds: the overlay's 4 MiB atlas cannot fit.
+    let settings = RenderSettings { width: 320, height: 180, sm_ratio: 1.0, ..Default::default() };
+    let budget = (renderer_bytes(settings) + (1 << 20)).to_string();
+    let (shot, rendered) = (temp("no-room.png"), temp("no-room-render.png"));
+    let args = ["--frames", "3", "--validate", "--budget", &budget, "--screenshot", &s(&shot)];
+    let run = view(&[&SMALL[..], &args].concat());
+    run.assert_clean();
+    assert!(run.stderr.contains("no overlay") && run.stderr.contains("overlay font atlas"), "{}", run.stderr);
+    assert!(run.stdout.contains("no overlay)"), "the screenshot has no overlay:\n{}", run.stdout);
+    let render = Command::new(lightwave())
+        .args(["render", "--validate", "--out", &s(&rendered)])
+        .args(SMALL)
+        .output()
+        .expect("render runs");
+    assert!(render.status.success(), "{}", String::from_utf8_lossy(&render.stderr));
+    let (mean, max) = mean_abs_diff(&load(&shot), &load(&rendered), |_, _| true);
+    assert!(mean <= SAME_MEAN && max <= SAME_MAX, "the picture is render's: mean {mean}, max {max}");
 }

@@ -199,10 +199,14 @@ impl Viewer {
             Command::Wave(wave) => return self.apply_params(Params { wave, ..params }),
             Command::Set(param, value) => return self.apply_params(params.with(param, value)),
             Command::Resize(w, h) => {
-                self.immediate_resize = true;
-                if self.window.request_inner_size(PhysicalSize::new(w, h)).is_some() {
-                    self.resize_pending = true;
-                }
+                // X11 answers the request later, with a Resized event, but the surface
+                // already reports the size once the server applied it (the request goes
+                // first on the same connection): recreating the swapchain in this very
+                // frame draws it at the new size, as the script says, on every run.
+                let _ = self.window.request_inner_size(PhysicalSize::new(w, h));
+                self.resize_pending = true;
+                // Cleared by the rebuild, which a size the renderer already has never needs.
+                self.immediate_resize = (w, h) != (self.settings.width, self.settings.height);
             }
             Command::Overlay(on) => self.ui.panel.show_stats = on,
             Command::Help(on) => self.ui.panel.show_help = on,

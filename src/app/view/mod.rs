@@ -114,11 +114,7 @@ impl ViewArgs {
 pub fn run(args: &ViewArgs) -> Result<(), AppError> {
     let (config, script) = check_inputs(args)?;
     check_display()?;
-    let event_loop = winit::event_loop::EventLoop::new().map_err(|e| {
-        AppError::Runtime(format!(
-            "cannot connect to the display ({e}): use `lightwave render`, or `xvfb-run -a lightwave view …`"
-        ))
-    })?;
+    let event_loop = winit::event_loop::EventLoop::new().map_err(unreachable_display)?;
     let validate = config.validate;
     let mut app = app::App::new(config, script);
     let ran = event_loop.run_app(&mut app).map_err(|e| AppError::Runtime(format!("event loop: {e}")));
@@ -257,6 +253,22 @@ fn check_png_path(what: &str, path: &Path) -> Result<(), AppError> {
         )));
     }
     Ok(())
+}
+
+/// DISPLAY is set but no X server answers there (none runs, or it refuses us): as with
+/// no display at all, the user's to fix (exit 2), with the display named and without
+/// the source location winit puts in its OS errors ("os error at <file>:<line>: …").
+fn unreachable_display(e: winit::error::EventLoopError) -> AppError {
+    let text = e.to_string();
+    let winit::error::EventLoopError::Os(_) = e else {
+        return AppError::Runtime(format!("cannot start the event loop: {text}"));
+    };
+    let what = text.strip_prefix("os error at ").and_then(|r| r.split_once(": ")).map_or(&*text, |w| w.1);
+    let display = std::env::var("DISPLAY").unwrap_or_default();
+    AppError::Input(format!(
+        "cannot connect to the X display DISPLAY={display} ({what}): check that an X server runs there, \
+         use `lightwave render` for pictures without a window, or run `xvfb-run -a lightwave view …`"
+    ))
 }
 
 /// A window needs a display; without one, say what to do instead.

@@ -15,8 +15,9 @@
 //! - **Uploads before the draw, in the same frame.** What a frame staged is copied in
 //!   that frame's command buffer, outside the rendering scope.
 //! - The CPU copy of the atlas ([`FontAtlas`]) outlives the painter: a painter made anew
-//!   (a resize, a settings change) uploads the whole atlas once, since egui sends each
-//!   change only once.
+//!   (a swapchain of another format, or after a full device took the overlay away)
+//!   uploads the whole atlas once, since egui sends each change only once. A resize
+//!   keeps the painter: nothing in it depends on the size.
 use crate::gpu::pipeline::Binding;
 use crate::gpu::swapchain::composite;
 use crate::gpu::{
@@ -131,6 +132,8 @@ pub struct OverlayPainter {
     /// Whether the texture holds the atlas at all (before that nothing is drawn, and
     /// the first upload is the whole atlas).
     uploaded: bool,
+    /// The targets' format, which the pipeline was made for.
+    format: vk::Format,
     /// Whether the target is sRGB (the shader then outputs linear colour).
     srgb_target: bool,
     gpu: Gpu,
@@ -185,9 +188,15 @@ impl OverlayPainter {
             atlas,
             _sampler: sampler,
             uploaded: false,
+            format: color_format,
             srgb_target,
             gpu: gpu.clone(),
         })
+    }
+
+    /// The format of the targets it draws into.
+    pub fn format(&self) -> vk::Format {
+        self.format
     }
 
     /// Writes a frame's meshes (in points, `pixels_per_point` to the pixel) and any

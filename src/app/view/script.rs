@@ -14,14 +14,15 @@
 //! | `mode` | `direct`, `indirect-no-shadows`, `accurate`, `integrated` (or 1–4) | switches mode |
 //! | `wave` | `surface` or `volume` | switches where the VPLs sit |
 //! | `set` | `angle`, `k`, `n`, `steps` or `sm-ratio`, then a value | changes a parameter |
-//! | `resize` | `width height` | resizes the window |
+//! | `resize` | `width height` | resizes the window: that frame is drawn at the new size |
 //! | `overlay` / `help` | `on` or `off` | shows or hides the stats panel / the help |
-//! | `screenshot` | `path.png` | saves that frame (the swapchain image) |
+//! | `screenshot` | `path.png` | saves that frame (the swapchain image), even one that a `close` of the same frame ends on |
 //! | `close` | | closes the window, as its close button does |
 //! | `fail-allocation` | `k` | makes the k-th device allocation from now fail as on a full device (to see, and test, that a live change which runs out of memory keeps the current settings) |
 //!
 //! Any error names the file and line, and exits with status 2.
-use crate::lightwave::settings::{Mode, Wave};
+use crate::lightwave::settings::{Mode, Wave, MAX_INDIRECT_MAPS, MAX_STEPS};
+use crate::lightwave::vpl::MAX_VPLS_PER_RAY;
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 
@@ -45,6 +46,19 @@ impl Param {
             "sm-ratio" => Param::SmRatio,
             _ => return None,
         })
+    }
+
+    /// The whole numbers `set` takes for this parameter (`None`: the shadow-map ratio,
+    /// which is a fraction). Checked on the number as typed: one past `u32` would
+    /// otherwise be saturated, and the error would quote a number nobody wrote.
+    fn whole_range(self) -> Option<std::ops::RangeInclusive<u32>> {
+        match self {
+            Param::Angle => Some(1..=90),
+            Param::VplsPerRay => Some(1..=MAX_VPLS_PER_RAY),
+            Param::IndirectShadowMaps => Some(0..=MAX_INDIRECT_MAPS),
+            Param::Steps => Some(0..=MAX_STEPS),
+            Param::SmRatio => None,
+        }
     }
 }
 
@@ -233,8 +247,13 @@ fn set(args: &[&str]) -> Result<Command, String> {
     let param = Param::parse(args[0])
         .ok_or_else(|| format!("set: unknown parameter `{}` (use angle, k, n, steps, sm-ratio)", args[0]))?;
     let value = number("set", args[1])?;
-    if param != Param::SmRatio && (value < 0.0 || value.fract() != 0.0) {
+    let Some(range) = param.whole_range() else { return Ok(Command::Set(param, value)) };
+    if value < 0.0 || value.fract() != 0.0 {
         return Err(format!("set {}: `{}` is not a whole number ≥ 0", args[0], args[1]));
+    }
+    if !(*range.start() as f32..=*range.end() as f32).contains(&value) {
+        let (low, high) = (range.start(), range.end());
+        return Err(format!("set {}: `{}` is out of range: use {low}..={high}", args[0], args[1]));
     }
     Ok(Command::Set(param, value))
 }
@@ -308,6 +327,11 @@ mod tests {
             ("at 1 resize 0 100", 1, "1..=8192"),
             ("at 1 set colour 3", 1, "unknown parameter"),
             ("at 1 set k 2.5", 1, "whole number"),
+            // Past u32: the number as typed, and the parameter's own limits (0..=64).
+            ("at 1 set n 5000000000", 1, "set n: `5000000000` is out of range: use 0..=64"),
+            ("at 1 set k 17", 1, "set k: `17` is out of range: use 1..=16"),
+            ("at 1 set steps 65", 1, "use 0..=64"),
+            ("at 1 set angle 0", 1, "use 1..=90"),
             ("at 1 screenshot out.jpg", 1, "must end in .png"),
             ("at 1 overlay maybe", 1, "not on or off"),
             ("at 1 light-dir 0 0 0", 1, "non-zero"),

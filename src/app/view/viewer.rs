@@ -253,6 +253,8 @@ impl Viewer {
                 }
             }
         }
+        // The panel's figures are the old renderer's: retaken after the new one's frame.
+        self.ui.stats_taken = None;
         Ok(())
     }
 
@@ -264,9 +266,9 @@ impl Viewer {
         self.rebuild_renderer(params.apply(&self.settings))
     }
 
-    /// Recreates the swapchain for the window as it is now, then the renderer and the
-    /// overlay where the size or the format changed. With no area (minimised) there is
-    /// no swapchain until the window shows again.
+    /// Recreates the swapchain for the window as it is now, and the overlay if the
+    /// format changed (the renderer follows the size in `tick`, once it settles). With
+    /// no area (minimised) there is no swapchain until the window shows again.
     pub(super) fn recreate_swapchain(&mut self) -> Result<(), AppError> {
         self.resize_pending = false;
         self.gpu.wait_idle()?;
@@ -284,16 +286,28 @@ impl Viewer {
 
     /// The overlay for the current swapchain; one the budget refuses, or that the device
     /// has no memory left for, is left out (the picture matters more than the panels).
+    /// The painter depends on the images' format alone, so a resize keeps it: its atlas
+    /// is allocated once, and a resize on a full device cannot lose the panels.
     fn restore_overlay(&mut self) -> Result<(), AppError> {
         let Some(chain) = &self.swapchain else { return Ok(()) };
-        match self.rebuild_overlay(chain.format) {
-            Err(AppError::Input(why)) => {
-                log::warn!("no overlay: {why}");
-                self.overlay = None;
-                Ok(())
-            }
-            other => other,
+        if self.overlay.as_ref().is_some_and(|o| o.format() == chain.format) {
+            return Ok(());
         }
+        match self.rebuild_overlay(chain.format) {
+            Ok(()) => Ok(()),
+            Err(e) => self.leave_overlay_out(e),
+        }
+    }
+
+    /// After an overlay allocation failed: a device too full for it loses the overlay,
+    /// not the picture (once the frame in flight that may still draw it is done); any
+    /// other failure ends the viewer.
+    fn leave_overlay_out(&mut self, e: GpuError) -> Result<(), AppError> {
+        let why = overlay_left_out(e)?;
+        log::warn!("no overlay: {why}");
+        self.gpu.wait_idle()?;
+        self.overlay = None;
+        Ok(())
     }
 
     /// Whether the renderer should now follow the window's size: the size differs, it
@@ -309,12 +323,12 @@ impl Viewer {
         self.immediate_resize || self.last_resize.is_none_or(|t| t.elapsed() >= RESIZE_SETTLE)
     }
 
-    fn rebuild_overlay(&mut self, format: vk::Format) -> Result<(), AppError> {
+    fn rebuild_overlay(&mut self, format: vk::Format) -> Result<(), GpuError> {
         if !self.config.overlay {
             return Ok(());
         }
         self.overlay = None;
-        self.overlay = Some(OverlayPainter::new(&self.gpu, format, FRAMES_IN_FLIGHT).map_err(overlay_error)?);
+        self.overlay = Some(OverlayPainter::new(&self.gpu, format, FRAMES_IN_FLIGHT)?);
         Ok(())
     }
 
@@ -326,7 +340,9 @@ impl Viewer {
         self.run_script()?;
         self.update_panel()?;
         self.apply_held_keys(seconds);
-        if self.quit {
+        // A screenshot asked for in the frame that closes (a script's `screenshot` and
+        // `close` at the same frame) is still drawn and saved: quitting waits for it.
+        if self.quit && self.shot_request.is_none() {
             return Ok(());
         }
         if self.resize_pending || self.swapchain.is_none() {
@@ -349,6 +365,7 @@ impl Viewer {
             // and the renderer's submit, of which its report's CPU time is the work).
             let own = started.elapsed().saturating_sub(blocked).as_secs_f64() * 1e3;
             self.measures.presented(own + self.measures.renderer_cpu_ms);
+            self.refresh_stats();
         }
         if self.config.frames.is_some_and(|n| self.frames >= n) {
             self.quit = true;
@@ -357,16 +374,13 @@ impl Viewer {
     }
 
     /// Lays the panels out (one egui pass) with the input since the last frame, and
-    /// applies what the widgets changed. The figures are refreshed every `STATS_PERIOD`.
+    /// applies what the widgets changed. The figures are those of the frame before
+    /// ([`Self::refresh_stats`]).
     fn update_panel(&mut self) -> Result<(), AppError> {
         let input = self.ui.winit.take_egui_input(&self.window);
         if self.overlay.is_none() || !self.ui.panel.visible() {
             self.ui.primitives.clear(); // the input since the last pass is dropped with it
             return Ok(());
-        }
-        if self.ui.stats_taken.is_none_or(|t| t.elapsed() >= STATS_PERIOD) {
-            self.ui.stats = self.stats();
-            self.ui.stats_taken = Some(Instant::now());
         }
         let applied = Params::of(&self.settings);
         let OverlayState { panel, ctx, stats, .. } = &mut self.ui;
@@ -399,6 +413,25 @@ impl Viewer {
         let ppp = self.ui.pixels_per_point as f64;
         let shown = self.overlay.is_some() && self.ui.panel.visible();
         shown && self.ui.panel.wants_mouse(egui::pos2((x / ppp) as f32, (y / ppp) as f32))
+    }
+
+    /// Retakes the panel's figures after a frame was drawn, every `STATS_PERIOD` and at
+    /// once after the renderer changed, so the next frame's panel shows the frame just
+    /// drawn. Taken before the frame, as the panel is laid out, a renderer made in that
+    /// turn would show 0 VPLs (it has none before its first frame) until the next period.
+    fn refresh_stats(&mut self) {
+        if self.ui.stats_taken.is_some_and(|t| t.elapsed() < STATS_PERIOD) {
+            return;
+        }
+        self.ui.stats = self.stats();
+        self.ui.stats_taken = Some(Instant::now());
+        let s = &self.ui.stats;
+        let frame = self.frames - 1;
+        log::debug!(
+            "panel figures after frame {frame}: {} VPLs, {} indirect shadows",
+            s.vpls,
+            s.indirect_shadows
+        );
     }
 
     fn stats(&mut self) -> Stats {
@@ -490,6 +523,11 @@ impl Viewer {
     /// Submits the renderer's frame; keeps the timings of the one it finished.
     fn submit_renderer(&mut self) -> Result<(), AppError> {
         if let Some(report) = self.renderer().submit()? {
+            // A new renderer's first timings: the pass list shows them without waiting
+            // for the period.
+            if self.measures.passes.is_empty() && !report.passes.is_empty() {
+                self.ui.stats_taken = None;
+            }
             self.measures.record(&report);
         }
         Ok(())
@@ -497,7 +535,8 @@ impl Viewer {
 
     /// Hands the panels' meshes (and any atlas change) to the overlay for `slot` (its
     /// fence was just waited); whether the overlay is drawn this frame. A device too
-    /// full for the overlay's buffers loses the overlay, not the picture.
+    /// full for the overlay's growing buffers (or a budget they would exceed) loses the
+    /// overlay, not the picture.
     fn stage_overlay(&mut self, slot: usize) -> Result<bool, AppError> {
         let Some(overlay) = self.overlay.as_mut() else { return Ok(false) };
         if !self.ui.panel.visible() || self.ui.primitives.is_empty() {
@@ -507,13 +546,7 @@ impl Viewer {
         let ui = &mut self.ui;
         match overlay.stage(slot, &ui.primitives, ui.pixels_per_point, extent, &mut ui.atlas) {
             Ok(()) => Ok(true),
-            Err(e @ GpuError::OutOfMemory { .. }) => {
-                log::warn!("no overlay: {e}");
-                self.gpu.wait_idle()?; // the other frame in flight may still draw it
-                self.overlay = None;
-                Ok(false)
-            }
-            Err(e) => Err(e.into()),
+            Err(e) => self.leave_overlay_out(e).map(|()| false),
         }
     }
 
@@ -547,12 +580,14 @@ impl Viewer {
     }
 }
 
-/// The picture matters more than the panels: a device too full for the overlay leaves
-/// it out (an input error, which the caller turns into a warning).
-fn overlay_error(e: GpuError) -> AppError {
+/// The picture matters more than the panels: an overlay allocation that the device has
+/// no memory for, or that the budget refuses, leaves the overlay out (`Ok`: why, to
+/// log); any other failure is the viewer's error. Painting and growing the overlay's
+/// buffers go through this one rule alike.
+fn overlay_left_out(e: GpuError) -> Result<String, AppError> {
     match e {
-        e @ GpuError::OutOfMemory { .. } => AppError::Input(e.to_string()),
-        e => AppError::from(e),
+        GpuError::OutOfMemory { .. } | GpuError::OverBudget { .. } => Ok(e.to_string()),
+        e => Err(e.into()),
     }
 }
 
@@ -562,4 +597,26 @@ fn overlay_memory(ledger: &crate::gpu::LedgerReport) -> Vec<(String, u64)> {
     let whole = ledger.allocations.iter().filter(|a| a.kind == kind).map(|a| (a.name.clone(), a.bytes));
     let parts = ledger.sub_allocations.iter().filter(|a| a.kind == kind).map(|a| (a.name.clone(), a.bytes));
     whole.chain(parts).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_full_device_or_budget_leaves_the_overlay_out_and_other_failures_end_the_viewer() {
+        // A mesh buffer growing past the budget, as `OverlayPainter::stage` can meet it.
+        let over = GpuError::OverBudget {
+            name: "overlay vertices".into(),
+            bytes: 1 << 17,
+            in_use: 60 << 20,
+            budget: 60 << 20,
+            origin: "the --budget".into(),
+        };
+        assert!(overlay_left_out(over).expect("left out").contains("'overlay vertices'"));
+        let full = GpuError::OutOfMemory { bytes: 1 << 22, held: "40 MiB".into() };
+        assert!(overlay_left_out(full).expect("left out").contains("out of memory"));
+        let broken = GpuError::Vk("vkCreateGraphicsPipelines", vk::Result::ERROR_UNKNOWN);
+        assert!(matches!(overlay_left_out(broken), Err(AppError::Runtime(_))));
+    }
 }
