@@ -694,3 +694,35 @@ fn the_plan_of_a_large_screen_is_not_refused_for_a_ratio_it_does_not_use() {
         assert!(c["peak_bytes"].as_u64().unwrap() <= LAVAPIPE_HEAP, "{c}");
     }
 }
+
+#[test]
+fn a_reference_frames_upload_is_in_the_estimates_peak() {
+    // The reference mode uploads its CPU irradiance every frame through a staging buffer;
+    // past 4 MiB (262,144 vertices) that is a dedicated allocation, which the peak the
+    // budget is checked against must hold. Cornell refined to 471k vertices, a wave of
+    // a few VPLs so that the CPU's ray casts stay short.
+    let mut scene = cornell();
+    let (mesh, objects, _) =
+        lightwave::scene::refine::refine(&scene.mesh, &scene.objects, 0.014).expect("refine");
+    (scene.mesh, scene.objects) = (mesh, objects);
+    assert!(scene.mesh.vertex_count() * 16 > 4 << 20, "the upload is dedicated");
+    let settings = RenderSettings {
+        width: 64,
+        height: 36,
+        sm_ratio: 1.0,
+        mode: Mode::Reference,
+        angle: 45,
+        vpls_per_ray: 1,
+        ..Default::default()
+    };
+    let _large = large();
+    on_gpu(None, |gpu| {
+        let estimate = Estimator::new(gpu, &scene).estimate(&settings).expect("estimate");
+        let mut renderer = Renderer::new(gpu, scene.clone(), settings.clone()).expect("renderer");
+        renderer.render().expect("a reference frame");
+        let held = gpu.ledger();
+        assert_eq!(held.peak_bytes, estimate.peak_bytes, "the frame's upload is the peak");
+        assert_eq!(held.total_bytes, estimate.bytes, "and is freed after it");
+        drop(renderer);
+    });
+}

@@ -5,6 +5,8 @@ use ash::vk;
 
 /// The name of the staging buffer [`upload_image`] copies through.
 pub const IMAGE_UPLOAD: &str = "image upload";
+/// The name of the staging buffer [`write_buffer`] copies through.
+pub const BUFFER_UPLOAD: &str = "buffer upload";
 
 /// A host-visible buffer holding `data`, to copy from.
 fn upload_staging(gpu: &Gpu, name: &str, data: &[u8]) -> GpuResult<Buffer> {
@@ -101,7 +103,7 @@ pub fn write_buffer(
     data: &[u8],
     read_by: vk::PipelineStageFlags2,
 ) -> GpuResult<()> {
-    let host = upload_staging(gpu, "buffer upload", data)?;
+    let host = upload_staging(gpu, BUFFER_UPLOAD, data)?;
     commands::one_shot(gpu, |cmd| {
         let transfer = (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE);
         commands::memory_barrier(gpu, cmd, (read_by, vk::AccessFlags2::NONE), transfer);

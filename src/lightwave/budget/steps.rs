@@ -6,7 +6,7 @@
 use crate::gpu::{readback, BufferDesc, Gpu, ImageDesc};
 use crate::lightwave::renderer::{SlotPlan, TargetPlan, FRAMES_IN_FLIGHT};
 use crate::lightwave::scene_gpu::{scene_buffer_plan, AtlasPlan};
-use crate::lightwave::settings::RenderSettings;
+use crate::lightwave::settings::{Mode, RenderSettings};
 use crate::lightwave::shadows;
 use crate::lightwave::vpl;
 use crate::scene::Scene;
@@ -42,8 +42,18 @@ pub(super) fn renderer_steps(gpu: &Gpu, scene: &Scene, settings: &RenderSettings
         let slot = SlotPlan::new(settings, (vertices, objects), vpl_count);
         steps.extend(slot.in_order().into_iter().map(|desc| Step::Buffer(*desc)));
     }
+    if settings.mode == Mode::Reference {
+        // Each frame uploads the CPU's irradiance through a staging buffer
+        // (`Renderer::upload_reference_irradiance`), freed after the copy: past 4 MiB
+        // (262,144 vertices) a dedicated allocation, which the peak must hold.
+        let bytes = u64::from(vertices) * REFERENCE_BYTES_PER_VERTEX;
+        steps.push(Step::Staging(BufferDesc::upload_staging(readback::BUFFER_UPLOAD, bytes)));
+    }
     steps
 }
+
+/// What the reference mode uploads a frame per vertex: its irradiance as a vec4 of f32.
+const REFERENCE_BYTES_PER_VERTEX: u64 = 16;
 
 /// `Targets::new`, in its order: the colour target, its readback, the camera depth, the
 /// shadow maps, the per-vertex buffers.
