@@ -75,7 +75,10 @@ impl Viewer {
             }
             Action::ToggleStats => self.ui.panel.show_stats ^= true,
             Action::ToggleHelp => self.ui.panel.show_help ^= true,
-            Action::Screenshot => self.shot_request = Some(self.next_shot_path()),
+            Action::Screenshot => {
+                self.shot_request = Some(self.next_shot_path());
+                self.shot_from_key = true;
+            }
             Action::SelectNext => self.select_next(),
             Action::Deselect => self.selected = None,
             Action::Pick { x, y } => {
@@ -210,7 +213,10 @@ impl Viewer {
             }
             Command::Overlay(on) => self.ui.panel.show_stats = on,
             Command::Help(on) => self.ui.panel.show_help = on,
-            Command::Screenshot(path) => self.shot_request = Some(path),
+            Command::Screenshot(path) => {
+                self.shot_request = Some(path);
+                self.shot_from_key = false;
+            }
             Command::Close => self.quit = true,
             Command::FailAllocation(k) => {
                 self.gpu.fail_allocation(Some(k));

@@ -107,6 +107,9 @@ pub struct Viewer {
     /// A window size the budget refused to render at (not retried every frame).
     refused_size: Option<(u32, u32)>,
     pub(super) shot_request: Option<PathBuf>,
+    /// The requested screenshot is F12's: if it cannot be taken or saved, the session
+    /// goes on and says why, where a script's or `--screenshot`'s failure ends it.
+    pub(super) shot_from_key: bool,
     pub(super) shots: Vec<String>,
     last_tick: Option<Instant>,
 }
@@ -171,6 +174,7 @@ impl Viewer {
             immediate_resize: false,
             refused_size: None,
             shot_request: None,
+            shot_from_key: false,
             shots: Vec::new(),
             last_tick: None,
         };
@@ -277,11 +281,30 @@ impl Viewer {
         let old = self.swapchain.take();
         self.swapchain =
             Swapchain::new(&self.gpu, &self.surface, wanted, &self.config.present_modes, old.as_ref())?;
+        if old.is_none() && self.frames == 0 {
+            self.say_if_present_mode_fell_back();
+        }
         drop(old);
         if self.renderer.is_none() {
             self.rebuild_renderer(self.settings.clone())?;
         }
         self.restore_overlay()
+    }
+
+    /// `--present` or `--no-vsync` asked for a mode the surface does not offer: the
+    /// swapchain presents with FIFO (vsync), which every surface has; said once, at the
+    /// first swapchain, as the panel's header alone would not make it plain.
+    fn say_if_present_mode_fell_back(&self) {
+        let (Some(chain), Some(&asked)) = (&self.swapchain, self.config.present_modes.first()) else {
+            return;
+        };
+        if !self.config.present_modes.contains(&chain.present_mode) {
+            log::warn!(
+                "this surface does not offer {}: presenting with {}",
+                present_mode_name(asked),
+                present_mode_name(chain.present_mode)
+            );
+        }
     }
 
     /// The overlay for the current swapchain; one the budget refuses, or that the device
@@ -358,6 +381,7 @@ impl Viewer {
         if self.config.frames.is_some_and(|n| self.frames + 1 == n) {
             if let Some(path) = &self.config.screenshot {
                 self.shot_request = Some(path.clone());
+                self.shot_from_key = false;
             }
         }
         if let Some(blocked) = self.draw_frame()? {
@@ -475,8 +499,12 @@ impl Viewer {
         let submitting = Instant::now();
         self.submit_renderer()?;
         waited += submitting.elapsed();
+        let from_key = std::mem::take(&mut self.shot_from_key);
         let shot = match self.shot_request.take() {
-            Some(path) => Some(Shot::new(&self.gpu, self.swapchain.as_ref().expect("checked"), path)?),
+            Some(path) => match Shot::new(&self.gpu, self.swapchain.as_ref().expect("checked"), path) {
+                Ok(shot) => Some(shot),
+                Err(e) => skip_if_from_key(from_key, e).map(|()| None)?,
+            },
             None => None,
         };
         let overlay_drawn = self.stage_overlay(slot)?;
@@ -491,7 +519,10 @@ impl Viewer {
             let bounds = overlay_drawn
                 .then(|| painter::drawn_bounds(&self.ui.primitives, self.ui.pixels_per_point, extent))
                 .flatten();
-            self.shots.push(shot.save(chain.format, bounds)?);
+            match shot.save(chain.format, bounds) {
+                Ok(saved) => self.shots.push(saved),
+                Err(e) => skip_if_from_key(from_key, e)?,
+            }
         }
         self.next_slot = (slot + 1) % self.slots.len();
         self.frames += 1;
@@ -599,6 +630,17 @@ fn overlay_memory(ledger: &crate::gpu::LedgerReport) -> Vec<(String, u64)> {
     whole.chain(parts).collect()
 }
 
+/// An F12 screenshot that fails (the readback refused by the budget, a folder not
+/// writable) is said and skipped: the session the user is looking at goes on. A
+/// script's or `--screenshot`'s is the run's result, so its failure ends the run.
+fn skip_if_from_key(from_key: bool, e: AppError) -> Result<(), AppError> {
+    if !from_key {
+        return Err(e);
+    }
+    log::warn!("screenshot not saved: {}", e.message());
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -618,5 +660,14 @@ mod tests {
         assert!(overlay_left_out(full).expect("left out").contains("out of memory"));
         let broken = GpuError::Vk("vkCreateGraphicsPipelines", vk::Result::ERROR_UNKNOWN);
         assert!(matches!(overlay_left_out(broken), Err(AppError::Runtime(_))));
+    }
+
+    #[test]
+    fn an_f12_screenshot_that_fails_is_skipped_and_a_scripted_one_ends_the_run() {
+        let unwritable =
+            || AppError::Runtime("writing /nonexistent/shot.png: No such file or directory".into());
+        assert!(skip_if_from_key(true, unwritable()).is_ok(), "F12: the session goes on");
+        let ended = skip_if_from_key(false, unwritable()).expect_err("a script's shot is its result");
+        assert!(ended.message().contains("/nonexistent/shot.png"), "{}", ended.message());
     }
 }
