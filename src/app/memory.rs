@@ -395,15 +395,22 @@ fn print_header(r: &MemoryReport) {
         println!("  VK_EXT_memory_budget: not supported by this device (lavapipe has none), so the driver's own heap budget and usage are unknown; the figures below are the ledger's");
     }
     match &r.budget {
+        // The peak is what the budget is checked against; it passes the total where
+        // staging outgrows what is allocated after it (a large atlas, a reference frame).
         Some(Assessment::Fits { need, in_use_bytes, budget_bytes, budget }) => println!(
-            "budget: {}, {} ({} B): fits, needs {} ({} B) with {} B already in use, {} B to spare",
+            "budget: {}, {} ({} B): fits, needs {} ({} B){} with {} B already in use, {} B to spare",
             budget.describe(),
             mib(*budget_bytes),
             grouped(*budget_bytes),
-            mib(need.bytes),
-            grouped(need.bytes),
+            mib(need.peak_bytes),
+            grouped(need.peak_bytes),
+            if need.peak_bytes > need.bytes {
+                format!(" at its peak, {} B once created,", grouped(need.bytes))
+            } else {
+                String::new()
+            },
             grouped(*in_use_bytes),
-            grouped(budget_bytes - in_use_bytes - need.bytes)
+            grouped(budget_bytes - in_use_bytes - need.peak_bytes)
         ),
         _ => println!("budget: none"),
     }

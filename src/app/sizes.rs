@@ -63,7 +63,14 @@ fn scaled(number: &str, multiplier: u64) -> Result<u64, &'static str> {
     if frac.len() > 18 {
         return Err("too many decimals");
     }
-    let digits: u128 = format!("{int}{frac}").parse().map_err(|_| "not a number")?;
+    // Only digits are left here, so a number u128 cannot hold is too large, not malformed.
+    let digits: u128 = format!("{int}{frac}").parse().map_err(|e: std::num::ParseIntError| {
+        if *e.kind() == std::num::IntErrorKind::PosOverflow {
+            "too large"
+        } else {
+            "not a number"
+        }
+    })?;
     let denominator = 10u128.pow(frac.len() as u32);
     let product = digits.checked_mul(multiplier as u128).ok_or("too large")?;
     if product % denominator != 0 {
@@ -100,6 +107,7 @@ mod tests {
             ("MiB", "not a number"),
             ("1.5B", "whole number"),
             ("99999999999TiB", "too large"),
+            ("123456789012345678901234567890123456789012", "too large"),
         ] {
             let e = parse_size(text).unwrap_err();
             assert!(e.starts_with("--budget") && e.contains(why) && e.contains("MiB"), "{text}: {e}");

@@ -27,8 +27,9 @@ pub struct Candidate {
     pub vpls_per_ray: u32,
     /// Device memory of the whole configuration once created (the ledger's total).
     pub bytes: u64,
-    /// The most it holds at once while being created (= `bytes` unless staging buffers
-    /// outgrow what is allocated after them); what must fit a budget.
+    /// The most it holds at once while being created and in its first frame (= `bytes`
+    /// unless staging buffers, the atlas's or a reference frame's upload, outgrow what is
+    /// allocated after them); what must fit a budget.
     pub peak_bytes: u64,
     /// The flags that select it (append to the screen and scene flags).
     pub flags: String,
