@@ -397,18 +397,25 @@ fn an_unreachable_display_is_named_in_one_line_with_exit_2() {
     // A display number no X server listens on.
     let free = (90..200).find(|n| !std::path::Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()).unwrap();
     let display = format!(":{free}");
-    let out = Command::new(lightwave())
-        .args(["view", "--frames", "1"])
-        .env("DISPLAY", &display)
-        .env_remove("WAYLAND_DISPLAY")
-        .output()
-        .expect("run lightwave");
-    let run = run_of(out);
+    let line = refusal_with_display(Some(&display));
+    assert!(line.contains(&format!("DISPLAY={display} ")), "{line}");
+    assert!(line.contains("xvfb-run") && !line.contains(".rs:"), "{line}");
+}
+
+/// `view --frames 1` with `DISPLAY` set to `display` (or unset) and no Wayland display:
+/// it must be refused with exit 2 in one line, which is returned.
+fn refusal_with_display(display: Option<&str>) -> String {
+    let mut command = Command::new(lightwave());
+    command.args(["view", "--frames", "1"]).env_remove("WAYLAND_DISPLAY");
+    match display {
+        Some(d) => command.env("DISPLAY", d),
+        None => command.env_remove("DISPLAY"),
+    };
+    let run = run_of(command.output().expect("run lightwave"));
     assert_eq!(run.code, 2, "{}", run.stderr);
     let lines: Vec<&str> = run.stderr.lines().collect();
     assert_eq!(lines.len(), 1, "one line: {}", run.stderr);
-    assert!(lines[0].contains(&format!("DISPLAY={display} ")), "{}", lines[0]);
-    assert!(lines[0].contains("xvfb-run") && !lines[0].contains(".rs:"), "{}", lines[0]);
+    lines[0].to_owned()
 }
 
 /// The VPLs cornell's renderer for `settings` makes in its first frame: the oracle of
@@ -464,17 +471,8 @@ fn closing_the_window_destroys_everything() {
 
 #[test]
 fn without_a_display_view_says_what_to_do_instead() {
-    let out = Command::new(lightwave())
-        .args(["view", "--frames", "1"])
-        .env_remove("DISPLAY")
-        .env_remove("WAYLAND_DISPLAY")
-        .output()
-        .expect("run lightwave");
-    let run = run_of(out);
-    assert_eq!(run.code, 2, "{}", run.stderr);
-    let lines: Vec<&str> = run.stderr.lines().collect();
-    assert_eq!(lines.len(), 1, "one line: {}", run.stderr);
-    assert!(lines[0].contains("render") && lines[0].contains("xvfb-run"), "{}", lines[0]);
+    let line = refusal_with_display(None);
+    assert!(line.contains("render") && line.contains("xvfb-run"), "{line}");
 }
 
 #[test]

@@ -557,6 +557,17 @@ mod tests {
     use super::*;
     use crate::gpu::{Buffer, BufferDesc, Gpu, GpuOptions};
 
+    /// Runs `f` on a validated lavapipe device, then checks that the ledger is empty and
+    /// that the layer reported nothing, leaks at vkDestroyDevice included.
+    fn on_validated_gpu(f: impl FnOnce(&Gpu)) {
+        let gpu = Gpu::new(&GpuOptions { validate: true, ..Default::default() }).expect("lavapipe");
+        let counts = gpu.validation();
+        f(&gpu);
+        assert_eq!(gpu.ledger().allocations.len(), 0, "nothing left in the ledger");
+        drop(gpu);
+        assert_eq!(counts.errors(), 0, "validation errors: {:#?}", counts.first_errors());
+    }
+
     /// Memory properties with the given types, all in heap 0.
     fn properties(types: &[vk::MemoryPropertyFlags]) -> vk::PhysicalDeviceMemoryProperties {
         let mut p = vk::PhysicalDeviceMemoryProperties {
@@ -590,54 +601,53 @@ mod tests {
         // vkMapMemory may fail (VK_ERROR_MEMORY_MAP_FAILED) after vkAllocateMemory
         // succeeded: the memory must go back, for an arena block and a dedicated buffer
         // alike. A VkDeviceMemory left over is a validation error at vkDestroyDevice.
-        let gpu = Gpu::new(&GpuOptions { validate: true, ..Default::default() }).expect("lavapipe");
-        let counts = gpu.validation();
-        let desc = |size| BufferDesc {
-            name: "mapped",
-            kind: MemoryKind::Uniform,
+        on_validated_gpu(|gpu| {
+            let desc = |size| BufferDesc {
+                name: "mapped",
+                kind: MemoryKind::Uniform,
+                size,
+                usage: vk::BufferUsageFlags::UNIFORM_BUFFER,
+                location: MemoryLocation::CpuToGpu,
+            };
+            gpu.0.memory.borrow_mut().fail_map = true;
+            for size in [256, DEDICATED_THRESHOLD] {
+                let e = Buffer::new(gpu, &desc(size)).err().expect("the map fails");
+                assert!(e.to_string().contains("vkMapMemory"), "{e}");
+            }
+            gpu.0.memory.borrow_mut().fail_map = false;
+            assert_eq!(gpu.allocation_attempts(), 2, "both reached vkAllocateMemory");
+        });
+    }
+
+    /// A device-local buffer, which the ledger makes as a dedicated allocation past 4 MiB.
+    fn device_buffer(name: &str, size: u64) -> BufferDesc<'_> {
+        BufferDesc {
+            name,
+            kind: MemoryKind::PerVertexBuffer,
             size,
-            usage: vk::BufferUsageFlags::UNIFORM_BUFFER,
-            location: MemoryLocation::CpuToGpu,
-        };
-        gpu.0.memory.borrow_mut().fail_map = true;
-        for size in [256, DEDICATED_THRESHOLD] {
-            let e = Buffer::new(&gpu, &desc(size)).err().expect("the map fails");
-            assert!(e.to_string().contains("vkMapMemory"), "{e}");
+            usage: vk::BufferUsageFlags::TRANSFER_DST,
+            location: MemoryLocation::GpuOnly,
         }
-        gpu.0.memory.borrow_mut().fail_map = false;
-        assert_eq!(gpu.allocation_attempts(), 2, "both reached vkAllocateMemory");
-        assert_eq!(gpu.ledger().allocations.len(), 0, "nothing recorded");
-        drop(gpu);
-        assert_eq!(counts.errors(), 0, "validation errors: {:#?}", counts.first_errors());
     }
 
     #[test]
     fn an_allocation_past_the_drivers_largest_is_refused_before_the_driver() {
-        // maxMemoryAllocationSize (2 GiB on lavapipe) is the most one vkAllocateMemory
-        // may ask for: a dedicated allocation past it is refused in one line, by name,
-        // without a call to the driver. (On lavapipe the budget, its 2 GiB heap, does it.)
-        let gpu = Gpu::new(&GpuOptions { validate: true, ..Default::default() }).expect("lavapipe");
-        let counts = gpu.validation();
-        let mut largest = vk::PhysicalDeviceMaintenance3Properties::default();
-        let mut properties = vk::PhysicalDeviceProperties2::default().push_next(&mut largest);
-        // SAFETY: plain query with a struct core in Vulkan 1.1.
-        unsafe { gpu.0.instance.get_physical_device_properties2(gpu.0.physical, &mut properties) };
-        let size = largest.max_memory_allocation_size + (64 << 10);
-        let desc = BufferDesc {
-            name: "huge readback",
-            kind: MemoryKind::Staging,
-            size,
-            usage: vk::BufferUsageFlags::TRANSFER_DST,
-            location: MemoryLocation::GpuToCpu,
-        };
-        let before = gpu.allocation_attempts();
-        let e = Buffer::new(&gpu, &desc).err().expect("refused");
-        assert_eq!(gpu.allocation_attempts(), before, "never passed to the driver");
-        let message = e.to_string();
-        assert!(message.contains("'huge readback'") && !message.contains('\n'), "{message}");
-        assert_eq!(gpu.ledger().allocations.len(), 0);
-        drop(gpu);
-        assert_eq!(counts.errors(), 0, "validation errors: {:#?}", counts.first_errors());
+        // maxMemoryAllocationSize (2 GiB on lavapipe), as the driver reports it, is the
+        // most one vkAllocateMemory may ask for: past it, refused in one line, by name,
+        // without a call to the driver.
+        on_validated_gpu(|gpu| {
+            let mut largest = vk::PhysicalDeviceMaintenance3Properties::default();
+            let mut properties = vk::PhysicalDeviceProperties2::default().push_next(&mut largest);
+            // SAFETY: plain query with a struct core in Vulkan 1.1.
+            unsafe { gpu.0.instance.get_physical_device_properties2(gpu.0.physical, &mut properties) };
+            let before = gpu.allocation_attempts();
+            let size = largest.max_memory_allocation_size + (64 << 10);
+            let e = Buffer::new(gpu, &device_buffer("huge", size)).err().expect("refused");
+            assert_eq!(gpu.allocation_attempts(), before, "never passed to the driver");
+            let message = e.to_string();
+            assert!(message.contains("'huge'") && message.contains("maxMemoryAllocationSize"), "{message}");
+            assert!(!message.contains('\n'), "one line: {message}");
+        });
     }
 
     #[test]
@@ -645,34 +655,25 @@ mod tests {
         // A heap larger than the largest allocation (most discrete GPUs) lets the budget
         // pass what vkAllocateMemory may not make, and the count runs out on real drivers:
         // lavapipe's own limits (2 GiB, its heap) never bind, so the test lowers them.
-        let gpu = Gpu::new(&GpuOptions { validate: true, ..Default::default() }).expect("lavapipe");
-        let counts = gpu.validation();
-        let desc = |name, size| BufferDesc {
-            name,
-            kind: MemoryKind::PerVertexBuffer,
-            size,
-            usage: vk::BufferUsageFlags::STORAGE_BUFFER,
-            location: MemoryLocation::GpuOnly,
-        };
-        let limits = AllocationLimits { max_size: 8 << 20, max_count: 2 };
-        gpu.0.memory.borrow_mut().limit_allocations(limits);
-        let before = gpu.allocation_attempts();
-        let too_large = Buffer::new(&gpu, &desc("too large", 9 << 20)).err().expect("past the size");
-        let message = too_large.to_string();
-        assert!(message.contains("'too large'") && message.contains("maxMemoryAllocationSize"), "{message}");
-        assert_eq!(gpu.allocation_attempts(), before, "never passed to the driver");
-        let first = Buffer::new(&gpu, &desc("first", 8 << 20)).expect("at the size: made");
-        let second = Buffer::new(&gpu, &desc("second", 8 << 20)).expect("the second allocation");
-        let third = Buffer::new(&gpu, &desc("third", 8 << 20)).err().expect("past the count");
-        let message = third.to_string();
-        assert!(
-            message.contains("'third'") && message.contains("maxMemoryAllocationCount of 2"),
-            "{message}"
-        );
-        assert_eq!(gpu.allocation_attempts(), before + 2, "the third never reached the driver");
-        drop((first, second));
-        assert_eq!(gpu.ledger().allocations.len(), 0);
-        drop(gpu);
-        assert_eq!(counts.errors(), 0, "validation errors: {:#?}", counts.first_errors());
+        on_validated_gpu(|gpu| {
+            let limits = AllocationLimits { max_size: 8 << 20, max_count: 2 };
+            gpu.0.memory.borrow_mut().limit_allocations(limits);
+            let before = gpu.allocation_attempts();
+            let too_large =
+                Buffer::new(gpu, &device_buffer("too large", 9 << 20)).err().expect("past the size");
+            let message = too_large.to_string();
+            assert!(
+                message.contains("'too large'") && message.contains("maxMemoryAllocationSize"),
+                "{message}"
+            );
+            assert_eq!(gpu.allocation_attempts(), before, "never passed to the driver");
+            let first = Buffer::new(gpu, &device_buffer("first", 8 << 20)).expect("at the size: made");
+            let second = Buffer::new(gpu, &device_buffer("second", 8 << 20)).expect("the second allocation");
+            let third = Buffer::new(gpu, &device_buffer("third", 8 << 20)).err().expect("past the count");
+            let message = third.to_string();
+            assert!(message.contains("'third'") && message.contains("of 2"), "{message}");
+            assert_eq!(gpu.allocation_attempts(), before + 2, "the third never reached the driver");
+            drop((first, second));
+        });
     }
 }
