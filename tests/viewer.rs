@@ -129,7 +129,7 @@ const SAME_MAX: u8 = 3;
 
 #[test]
 fn the_viewers_screenshot_is_the_render_of_the_same_view_with_the_overlay_on_top() {
-    let (shot, bare, rendered) = (temp("shot.png"), temp("bare.png"), temp("render.png"));
+    let (shot, bare) = (temp("shot.png"), temp("bare.png"));
     let with_overlay =
         view(&[&SMALL[..], &["--frames", "4", "--validate", "--screenshot", &s(&shot)]].concat());
     with_overlay.assert_clean();
@@ -137,14 +137,8 @@ fn the_viewers_screenshot_is_the_render_of_the_same_view_with_the_overlay_on_top
         &[&SMALL[..], &["--frames", "2", "--validate", "--no-overlay", "--screenshot", &s(&bare)]].concat(),
     );
     without.assert_clean();
-    let render = Command::new(lightwave())
-        .args(["render", "--validate", "--out", &s(&rendered)])
-        .args(SMALL)
-        .output()
-        .expect("render runs");
     // render exits non-zero on any validation error.
-    assert!(render.status.success(), "{}", String::from_utf8_lossy(&render.stderr));
-    let (shot_img, bare_img, render_img) = (load(&shot), load(&bare), load(&rendered));
+    let (shot_img, bare_img, render_img) = (load(&shot), load(&bare), render_at("render.png", (320, 180)));
     assert_eq!(shot_img.dimensions(), (320, 180), "the renderer renders at the window's size");
 
     let (mean, max) = mean_abs_diff(&bare_img, &render_img, |_, _| true);
@@ -342,7 +336,8 @@ fn a_scripted_light_move_changes_the_picture_where_the_geometry_says() {
     assert!(agree(&brighter, 1.0) >= 0.9, "newly lit floor got brighter: {}", agree(&brighter, 1.0));
 }
 
-/// `render` of cornell at `size` with the view's defaults, for comparing screenshots.
+/// `render` of cornell at `size` with the view's defaults (`SMALL` at 320×180), under
+/// validation, for comparing screenshots.
 fn render_at(name: &str, (w, h): (u32, u32)) -> image::RgbImage {
     let out = temp(name);
     let (w, h) = (w.to_string(), h.to_string());
@@ -570,18 +565,13 @@ fn a_budget_with_no_room_for_the_overlay_leaves_it_out_not_the_picture() {
     // 1 MiB over what the renderer holds: the overlay's 4 MiB atlas cannot fit.
     let settings = RenderSettings { width: 320, height: 180, sm_ratio: 1.0, ..Default::default() };
     let budget = (renderer_bytes(settings) + (1 << 20)).to_string();
-    let (shot, rendered) = (temp("no-room.png"), temp("no-room-render.png"));
+    let shot = temp("no-room.png");
     let args = ["--frames", "3", "--validate", "--budget", &budget, "--screenshot", &s(&shot)];
     let run = view(&[&SMALL[..], &args].concat());
     run.assert_clean();
     assert!(run.stderr.contains("no overlay") && run.stderr.contains("overlay font atlas"), "{}", run.stderr);
     assert!(run.stdout.contains("no overlay)"), "the screenshot has no overlay:\n{}", run.stdout);
-    let render = Command::new(lightwave())
-        .args(["render", "--validate", "--out", &s(&rendered)])
-        .args(SMALL)
-        .output()
-        .expect("render runs");
-    assert!(render.status.success(), "{}", String::from_utf8_lossy(&render.stderr));
-    let (mean, max) = mean_abs_diff(&load(&shot), &load(&rendered), |_, _| true);
+    let rendered = render_at("no-room-render.png", (320, 180));
+    let (mean, max) = mean_abs_diff(&load(&shot), &rendered, |_, _| true);
     assert!(mean <= SAME_MEAN && max <= SAME_MAX, "the picture is render's: mean {mean}, max {max}");
 }
