@@ -170,19 +170,34 @@ fn create_buffer(gpu: &Gpu, desc: &BufferDesc) -> GpuResult<vk::Buffer> {
 /// allows. Past it the shader would read what the driver clipped (or validation fails),
 /// so the buffer is refused by name, in one line, before anything is allocated. The
 /// buffers that grow with the scene are the cut lists (about 200–256 B a vertex: some
-/// 500k–670k vertices on lavapipe), the vertices' own and the VPLs'.
+/// 500k–670k vertices on lavapipe), the near field's samples (128 B a vertex), the
+/// vertices' own and the VPLs'.
 fn check_storage_range(desc: &BufferDesc, max_range: u32) -> GpuResult<()> {
     if !desc.usage.contains(vk::BufferUsageFlags::STORAGE_BUFFER) || desc.size <= u64::from(max_range) {
         return Ok(());
     }
     Err(GpuError::Input(format!(
         "'{}' would take {} MiB in one storage buffer, over this device's maxStorageBufferRange of {} MiB: \
-         render fewer vertices (a smaller scene, or a larger --max-edge), fewer VPLs (a larger --angle), \
-         or --gather full, whose buffers are smaller",
+         render fewer vertices (a smaller scene; for a glTF file, a larger --max-edge){}",
         desc.name,
         desc.size.div_ceil(1 << 20),
-        max_range >> 20
+        max_range >> 20,
+        range_advice(desc.name)
     )))
+}
+
+/// What else shrinks the buffers that grow with the scene, by the names the renderer
+/// gives them: the cut lists go with `--gather full`, the near field's samples with
+/// `--near-field off`; the others only with fewer vertices or VPLs.
+fn range_advice(name: &str) -> &'static str {
+    match name {
+        "cut lists" => ", or --gather full, which needs no cut lists",
+        "near-field samples" | "near-field ranges" => {
+            ", or --near-field off (or --wave volume), which needs no samples"
+        }
+        "VPLs" | "light tree" => ", or fewer VPLs (a larger --angle, a lower --vpls-per-ray)",
+        _ => "",
+    }
 }
 
 impl Drop for Buffer {
