@@ -589,8 +589,8 @@ fn a_storage_buffer_past_the_devices_range_is_refused_by_name_before_anything_is
 
 #[test]
 fn a_cut_whose_lists_pass_the_storage_range_is_refused_and_the_full_gather_is_not() {
-    // Cornell refined to about 600k vertices: the cut lists take about 256 B a vertex,
-    // past lavapipe's 128 MiB; the full gather's buffers stay under it.
+    // Cornell refined past 700k vertices: the cut lists take about 200 B a vertex at
+    // 6,485 VPLs, past lavapipe's 128 MiB; the full gather's buffers stay under it.
     use lightwave::lightwave::settings::GatherMethod;
     const EDGE: f32 = 0.009;
     let mut scene = cornell();
@@ -724,5 +724,34 @@ fn a_reference_frames_upload_is_in_the_estimates_peak() {
         assert_eq!(held.peak_bytes, estimate.peak_bytes, "the frame's upload is the peak");
         assert_eq!(held.total_bytes, estimate.bytes, "and is freed after it");
         drop(renderer);
+    });
+}
+
+#[test]
+fn the_estimate_refuses_what_the_devices_largest_allocation_cannot_hold_as_the_ledger_does() {
+    // A device whose largest allocation is 16 MiB (lavapipe's is its 2 GiB heap, so the
+    // test lowers it): a 3840x2160 depth map (33 MB) is refused by the estimate, by name,
+    // with the message the ledger gives when the renderer tries; maps of 1280x720 fit.
+    use lightwave::gpu::AllocationLimits;
+    let scene = cornell();
+    let settings = |sm_ratio| RenderSettings { width: 1280, height: 720, sm_ratio, ..Default::default() };
+    let _large = large();
+    on_gpu(None, |gpu| {
+        let limits = gpu.allocation_limits().expect("the device's limits");
+        gpu.limit_allocations(AllocationLimits { max_size: 16 << 20, ..limits });
+        let estimated =
+            Estimator::new(gpu, &scene).estimate(&settings(3.0)).expect_err("the map is too large");
+        let built = match Renderer::new(gpu, scene.clone(), settings(3.0)) {
+            Ok(_) => panic!("the ledger refuses the map too"),
+            Err(e) => e.to_string(),
+        };
+        let message = estimated.to_string();
+        assert!(
+            message.contains("'direct shadow map'") && message.contains("maxMemoryAllocationSize"),
+            "{message}"
+        );
+        assert_eq!(message, built, "the estimate refuses as the ledger does");
+        Estimator::new(gpu, &scene).estimate(&settings(1.0)).expect("maps of the screen's size fit");
+        gpu.limit_allocations(limits);
     });
 }

@@ -8,7 +8,7 @@ use super::debug::ValidationCounts;
 use super::devices::HeapInfo;
 use super::inlining::Settle;
 use super::instance::{GpuOptions, PartialInstance};
-use super::memory::{Budget, BudgetOrigin, MemoryManager};
+use super::memory::{AllocationLimits, Budget, BudgetOrigin, MemoryManager};
 use super::pipeline_cache::{CacheOrigin, PipelineCache};
 use super::GpuError;
 use ash::vk;
@@ -134,8 +134,8 @@ impl Gpu {
     pub fn memory_type_for(&self, type_bits: u32, location: super::MemoryLocation) -> Option<u32> {
         self.0.memory.borrow().memory_type(type_bits, location)
     }
-    /// Whether the ledger maps memory of this type (host-visible), so buffers in it are
-    /// written directly rather than through a staging copy.
+    /// Whether the ledger maps memory of this type (host-visible and coherent), so
+    /// buffers in it are written directly rather than through a staging copy.
     pub fn is_host_visible(&self, memory_type: u32) -> bool {
         self.0.memory.borrow().is_host_visible(memory_type)
     }
@@ -189,6 +189,18 @@ impl Gpu {
     /// `vkAllocateMemory` calls made so far, failed ones included.
     pub fn allocation_attempts(&self) -> u64 {
         self.0.memory.borrow().allocation_attempts()
+    }
+
+    /// The device's `maxMemoryAllocationSize` and `maxMemoryAllocationCount`, as the
+    /// ledger enforces them.
+    pub fn allocation_limits(&self) -> Option<AllocationLimits> {
+        self.0.memory.borrow().allocation_limits()
+    }
+
+    /// Lowers the limits the ledger (and the estimate, which reads them here) enforces:
+    /// for tests, and to see what a device with smaller limits would refuse.
+    pub fn limit_allocations(&self, limits: AllocationLimits) {
+        self.0.memory.borrow_mut().limit_allocations(limits);
     }
 
     /// Whether a depth format can be sampled with linear filtering (for hardware PCF).
@@ -355,7 +367,7 @@ fn allocation_limits(
     instance: &ash::Instance,
     physical: vk::PhysicalDevice,
     properties: &vk::PhysicalDeviceProperties,
-) -> super::memory::AllocationLimits {
+) -> AllocationLimits {
     let mut largest = vk::PhysicalDeviceMaintenance3Properties::default();
     let mut query = vk::PhysicalDeviceProperties2::default().push_next(&mut largest);
     // SAFETY: a plain query on a valid physical device of a Vulkan 1.3 instance.

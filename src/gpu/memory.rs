@@ -176,6 +176,30 @@ pub struct AllocationLimits {
     pub max_count: u32,
 }
 
+impl AllocationLimits {
+    /// Refuses, by name and in one line, an allocation of `bytes` made while `live`
+    /// others are alive, where the device forbids it: the ledger before it asks the
+    /// driver, the estimate for every allocation it plans.
+    pub fn check(&self, name: &str, bytes: u64, live: usize) -> Result<(), GpuError> {
+        if bytes > self.max_size {
+            return Err(GpuError::Input(format!(
+                "'{name}' needs {bytes} B in one allocation, over this device's maxMemoryAllocationSize of {} B: \
+                 lower --sm-ratio or the picture's size, or render a smaller scene",
+                self.max_size
+            )));
+        }
+        if live as u64 >= u64::from(self.max_count) {
+            return Err(GpuError::Input(format!(
+                "'{name}' would be allocation {} of this device's maxMemoryAllocationCount of {}: \
+                 use fewer shadow maps",
+                live + 1,
+                self.max_count
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// The allocator and its ledger. Lives inside the device handle.
 pub struct MemoryManager {
     properties: vk::PhysicalDeviceMemoryProperties,
@@ -226,25 +250,17 @@ impl MemoryManager {
         self.allocation_limits = Some(limits);
     }
 
+    /// The device's limits on allocations, once told.
+    pub fn allocation_limits(&self) -> Option<AllocationLimits> {
+        self.allocation_limits
+    }
+
     /// Refuses an allocation of `bytes` named `name` that the device's limits forbid.
     fn check_device_limits(&self, name: &str, bytes: u64) -> Result<(), GpuError> {
-        let Some(limits) = self.allocation_limits else { return Ok(()) };
-        if bytes > limits.max_size {
-            return Err(GpuError::Input(format!(
-                "'{name}' needs {bytes} B in one allocation, over this device's maxMemoryAllocationSize of {} B: \
-                 lower --sm-ratio or the picture's size, or render a smaller scene",
-                limits.max_size
-            )));
+        match self.allocation_limits {
+            Some(limits) => limits.check(name, bytes, self.memories.len()),
+            None => Ok(()),
         }
-        if self.memories.len() as u64 >= u64::from(limits.max_count) {
-            return Err(GpuError::Input(format!(
-                "'{name}' would be allocation {} of this device's maxMemoryAllocationCount of {}: \
-                 use fewer shadow maps",
-                self.memories.len() + 1,
-                limits.max_count
-            )));
-        }
-        Ok(())
     }
 
     pub fn total_bytes(&self) -> u64 {

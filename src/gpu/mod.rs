@@ -35,7 +35,9 @@ pub use debug::ValidationCounts;
 pub use devices::HeapInfo;
 pub use image::{Image, ImageDesc};
 pub use instance::GpuOptions;
-pub use memory::{Budget, BudgetOrigin, LedgerEntry, LedgerReport, MemoryKind, MemoryLocation};
+pub use memory::{
+    AllocationLimits, Budget, BudgetOrigin, LedgerEntry, LedgerReport, MemoryKind, MemoryLocation,
+};
 pub use pipeline::{ComputePipeline, DescriptorSet, GraphicsPipeline, GraphicsPipelineDesc, SetLayout};
 pub use timestamps::{PassTiming, Timestamps};
 

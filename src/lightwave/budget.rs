@@ -214,6 +214,7 @@ impl<'a> Estimator<'a> {
             }
         }
         let added = replay.added();
+        self.check_allocation_limits(&added.allocations)?;
         let arena_blocks = added.allocations.iter().filter(|a| a.kind == MemoryKind::Arena).count() as u32;
         let bytes = added.allocations.iter().map(|a| a.bytes).sum();
         Ok(Estimate {
@@ -223,6 +224,14 @@ impl<'a> Estimator<'a> {
             bytes,
             peak_bytes: added.peak_above_start,
         })
+    }
+
+    /// Refuses what the ledger would refuse by the device's limits on allocations: each
+    /// planned allocation's size, and their count beside what is alive already.
+    fn check_allocation_limits(&self, planned: &[PlannedAllocation]) -> GpuResult<()> {
+        let Some(limits) = self.gpu.allocation_limits() else { return Ok(()) };
+        let alive = self.ledger.allocations.len();
+        planned.iter().enumerate().try_for_each(|(i, a)| limits.check(&a.name, a.bytes, alive + i))
     }
 
     /// Places `desc` as the ledger will; also returns the memory type it gets, whose
