@@ -9,8 +9,8 @@ pub const ARENA_BLOCK_BYTES: u64 = 16 << 20;
 /// Buffers at least this large get a dedicated allocation instead.
 pub const DEDICATED_THRESHOLD: u64 = ARENA_BLOCK_BYTES / 4;
 
-/// How the ledger names arena block `index` (counted among the live blocks) of a
-/// memory type.
+/// How the ledger names arena block `index` (the least index no live block has,
+/// [`ArenaPlacement::next_block_name`]) of a memory type.
 pub fn arena_block_name(index: usize, memory_type: u32) -> String {
     format!("buffer arena {index} (type {memory_type})")
 }

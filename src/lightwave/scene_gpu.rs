@@ -103,9 +103,10 @@ pub struct AtlasLayout {
 }
 
 impl AtlasLayout {
-    /// A texture's size in the atlas.
+    /// A texture's size in the atlas: 1/2^shrink of its own, rounded up, so that a last
+    /// partial block keeps its texel and the texture is not stretched.
     pub fn size_of(&self, t: &Texture) -> (u32, u32) {
-        ((t.width >> self.shrink).max(1), (t.height >> self.shrink).max(1))
+        shrunk_size(t, self.shrink)
     }
 }
 
@@ -118,7 +119,9 @@ impl AtlasLayout {
 pub fn pack_atlas(textures: &[Texture], max: u32) -> AtlasLayout {
     let fits = |l: &AtlasLayout| l.width <= max && l.height <= max;
     (0..u32::BITS).map(|shrink| pack_shelves(textures, max, shrink)).find(fits).unwrap_or_else(|| {
-        // More textures than texels of padding allow: the last try, clipped by the image.
+        // Even at one texel each (five with their padding) they pass the side: over 2.6
+        // million distinct images at 8192, which only a file made for it holds. The last
+        // try, clipped by the image: those textures' colours are wrong, nothing worse.
         pack_shelves(textures, max, u32::BITS - 1)
     })
 }
@@ -161,10 +164,17 @@ fn atlas_texels(textures: &[Texture], layout: &AtlasLayout) -> Vec<u8> {
     out
 }
 
-/// `t` at 1/2^`shrink` of its size: each texel the mean of its block of the original, in
-/// linear light for the colour (the texels are sRGB-encoded) and as stored for alpha.
+/// `t`'s size at 1/2^`shrink`, rounded up.
+fn shrunk_size(t: &Texture, shrink: u32) -> (u32, u32) {
+    let side = |s: u32| (u64::from(s).div_ceil(1 << shrink) as u32).max(1);
+    (side(t.width), side(t.height))
+}
+
+/// `t` at 1/2^`shrink` of its size: each texel the mean of its block of the original (the
+/// last blocks of a side that 2^shrink does not divide are partial), in linear light for
+/// the colour (the texels are sRGB-encoded) and as stored for alpha.
 fn shrink_texture(t: &Texture, shrink: u32) -> Vec<u8> {
-    let (w, h) = ((t.width >> shrink).max(1), (t.height >> shrink).max(1));
+    let (w, h) = shrunk_size(t, shrink);
     let block = 1u32 << shrink;
     let mut out = Vec::with_capacity((w * h * 4) as usize);
     for y in 0..h {
@@ -317,6 +327,9 @@ mod tests {
         assert_eq!(layout.shrink, 1);
         assert!(layout.width <= 8192 && layout.height <= 8192, "{}x{}", layout.width, layout.height);
         assert_eq!(layout.size_of(&textures[0]), (1024, 1024));
+        // An odd side rounds up: its last partial block keeps a texel.
+        let odd = [Texture { name: String::new(), width: 8193, height: 3, rgba: Vec::new() }];
+        assert_eq!(pack_atlas(&odd, 8192).size_of(&odd[0]), (4097, 2));
         // A 16,384-wide texture (the loader's largest) fits only at a quarter.
         let wide = [Texture { name: String::new(), width: 16384, height: 16, rgba: Vec::new() }];
         let layout = pack_atlas(&wide, 8192);

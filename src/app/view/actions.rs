@@ -205,7 +205,8 @@ impl Viewer {
                 // X11 answers the request later, with a Resized event, but the surface
                 // already reports the size once the server applied it (the request goes
                 // first on the same connection): recreating the swapchain in this very
-                // frame draws it at the new size, as the script says, on every run.
+                // frame draws it at the new size, as the script says (where no window
+                // manager holds the request back: under Xvfb, as the tests run).
                 let _ = self.window.request_inner_size(PhysicalSize::new(w, h));
                 self.resize_pending = true;
                 // Cleared by the rebuild, which a size the renderer already has never needs.

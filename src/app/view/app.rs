@@ -110,10 +110,11 @@ impl ApplicationHandler for App {
     /// The loop is idle: draw the next frame (Poll keeps it coming, vsync paces it).
     fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
         let Some(viewer) = self.viewer.as_mut() else { return };
-        let result = if viewer.quit { Ok(()) } else { viewer.tick() };
+        // A screenshot asked for as it closes keeps the loop going until it is drawn.
+        let result = if viewer.quit && !viewer.shot_pending() { Ok(()) } else { viewer.tick() };
         match result {
             Err(e) => self.finish(event_loop, Some(e)),
-            Ok(()) if viewer.quit => self.finish(event_loop, None),
+            Ok(()) if viewer.quit && !viewer.shot_pending() => self.finish(event_loop, None),
             Ok(()) => {}
         }
     }

@@ -110,6 +110,8 @@ pub struct Viewer {
     /// The requested screenshot is F12's: if it cannot be taken or saved, the session
     /// goes on and says why, where a script's or `--screenshot`'s failure ends it.
     pub(super) shot_from_key: bool,
+    /// Ticks since the script or the user closed the viewer with a screenshot pending.
+    ticks_since_quit: u32,
     pub(super) shots: Vec<String>,
     last_tick: Option<Instant>,
 }
@@ -175,6 +177,7 @@ impl Viewer {
             refused_size: None,
             shot_request: None,
             shot_from_key: false,
+            ticks_since_quit: 0,
             shots: Vec::new(),
             last_tick: None,
         };
@@ -356,6 +359,11 @@ impl Viewer {
     }
 
     /// One turn of the loop: scripted inputs, the panel, held keys, then a frame.
+    /// Whether a screenshot is asked for and not drawn yet.
+    pub fn shot_pending(&self) -> bool {
+        self.shot_request.is_some()
+    }
+
     pub fn tick(&mut self) -> Result<(), AppError> {
         let started = Instant::now();
         let seconds = self.last_tick.map_or(0.0, |t| started.duration_since(t).as_secs_f32().min(0.1));
@@ -364,9 +372,20 @@ impl Viewer {
         self.update_panel()?;
         self.apply_held_keys(seconds);
         // A screenshot asked for in the frame that closes (a script's `screenshot` and
-        // `close` at the same frame) is still drawn and saved: quitting waits for it.
+        // `close` at the same frame) is still drawn and saved: quitting waits for it,
+        // through an out-of-date swapchain or a minimised window, for so many ticks.
         if self.quit && self.shot_request.is_none() {
             return Ok(());
+        }
+        if self.quit {
+            self.ticks_since_quit += 1;
+            if self.ticks_since_quit > SHOT_AT_CLOSE_TICKS {
+                let path = self.shot_request.take().unwrap_or_default();
+                return Err(AppError::Runtime(format!(
+                    "screenshot {} not saved: the window could not draw a frame before it closed",
+                    path.display()
+                )));
+            }
         }
         if self.resize_pending || self.swapchain.is_none() {
             self.recreate_swapchain()?;
@@ -629,6 +648,11 @@ fn overlay_memory(ledger: &crate::gpu::LedgerReport) -> Vec<(String, u64)> {
     let parts = ledger.sub_allocations.iter().filter(|a| a.kind == kind).map(|a| (a.name.clone(), a.bytes));
     whole.chain(parts).collect()
 }
+
+/// How many ticks a screenshot asked for as the viewer closes may wait for a frame: a
+/// swapchain out of date is recreated in the next tick, a minimised window sleeps 20 ms
+/// a tick, so this is a few seconds.
+const SHOT_AT_CLOSE_TICKS: u32 = 200;
 
 /// An F12 screenshot that fails (the readback refused by the budget, a folder not
 /// writable) is said and skipped: the session the user is looking at goes on. A
