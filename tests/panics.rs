@@ -29,7 +29,12 @@ struct Run {
 
 fn render_with_panic_at(point: &str, backtrace: bool) -> Run {
     let slug: String = point.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect();
-    let png = std::env::temp_dir().join(format!("lightwave-panic-{}-{slug}.png", std::process::id()));
+    // A name of its own per run: the tests run in parallel, and two of them panic at the
+    // same point (and two render with none), so a name per point let one run's stderr
+    // file be read, or removed, by the other.
+    static RUNS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let run = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let png = std::env::temp_dir().join(format!("lightwave-panic-{}-{run}-{slug}.png", std::process::id()));
     let _ = std::fs::remove_file(&png);
     // Stderr goes to a file, not a pipe: a child that filled a pipe nobody reads would
     // block, and look like a hang.
