@@ -5,6 +5,7 @@ use crate::gpu::image::Sampler;
 use crate::gpu::{
     readback, vk, Buffer, BufferDesc, Gpu, GpuResult, Image, ImageDesc, MemoryKind, MemoryLocation,
 };
+use crate::scene::material::{linear_to_srgb, srgb_to_linear};
 use crate::scene::{Scene, Texture, NO_TEXTURE};
 use glam::Vec3;
 
@@ -185,31 +186,17 @@ fn shrink_texture(t: &Texture, shrink: u32) -> Vec<u8> {
                 for sx in (x * block)..((x + 1) * block).min(t.width) {
                     let i = ((sy * t.width + sx) * 4) as usize;
                     for (c, total) in sum[..3].iter_mut().enumerate() {
-                        *total += srgb_to_linear(t.rgba[i + c]);
+                        *total += f64::from(srgb_to_linear(t.rgba[i + c]));
                     }
                     sum[3] += f64::from(t.rgba[i + 3]);
                     count += 1.0;
                 }
             }
-            out.extend((0..3).map(|c| linear_to_srgb(sum[c] / count)));
+            out.extend((0..3).map(|c| linear_to_srgb((sum[c] / count) as f32)));
             out.push((sum[3] / count).round() as u8);
         }
     }
     out
-}
-
-fn srgb_to_linear(v: u8) -> f64 {
-    let c = f64::from(v) / 255.0;
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-fn linear_to_srgb(l: f64) -> u8 {
-    let c = if l <= 0.0031308 { l * 12.92 } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
-    (c * 255.0).round().clamp(0.0, 255.0) as u8
 }
 
 /// The atlas image, its sampler and each texture's rectangle in uv units.

@@ -24,6 +24,12 @@ pub fn srgb_to_linear(encoded: u8) -> f32 {
     }
 }
 
+/// Its inverse, rounded to the nearest code: what a linear value is stored as.
+pub fn linear_to_srgb(linear: f32) -> u8 {
+    let c = if linear <= 0.0031308 { linear * 12.92 } else { 1.055 * linear.powf(1.0 / 2.4) - 0.055 };
+    (c * 255.0).round().clamp(0.0, 255.0) as u8
+}
+
 impl LinearTexture {
     fn new(t: &Texture) -> Self {
         let texels = t
